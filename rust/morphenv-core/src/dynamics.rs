@@ -6,7 +6,7 @@
 //! so the altitude is `Y`. Euler angles follow the z-y-x order pitch `phi`, yaw `psi`, roll `gamma`.
 
 use crate::atmosphere::{AtmosphereState, density_near, gravity, us76};
-use crate::trig::sin_cos;
+use crate::trig::{shifted_lanes, sin_cos, sin_cos_lanes};
 use crate::vehicle::Vehicle;
 
 /// The 12-element state vector; see the module docs for the order and units.
@@ -115,7 +115,10 @@ impl Plant {
     fn rhs(&self, s: &State, trig: &AngleTrig, density: f64, speed_of_sound: f64, stage: &StageInputs, delta: [f64; 3]) -> Evaluation {
         let v = &self.vehicle;
         let speed = s[idx::V];
-        let [(sa, ca), (sb, cb), (sg, cg), (sp, cp), (sf, cf)] = trig.0;
+        let AngleTrig {
+            sin: [sa, sb, sg, sp, sf],
+            cos: [ca, cb, cg, cp, cf],
+        } = *trig;
         let omega = [s[idx::OMEGA_X], s[idx::OMEGA_Y], s[idx::OMEGA_Z]];
         let [wx, wy, wz] = omega;
 
@@ -303,36 +306,42 @@ impl Plant {
     }
 }
 
-/// Sines and cosines of `alpha, beta, gamma, psi, phi`.
+/// Sines and cosines of `alpha, beta, gamma, psi, phi`, lane by lane (the layout lets the
+/// five evaluations share SIMD registers).
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct AngleTrig([(f64, f64); 5]);
+pub(crate) struct AngleTrig {
+    sin: [f64; 5],
+    cos: [f64; 5],
+}
 
 const ANGLES: [usize; 5] = [idx::ALPHA, idx::BETA, idx::GAMMA, idx::PSI, idx::PHI];
+
+#[inline(always)]
+fn angles(s: &State) -> [f64; 5] {
+    let [a, b, c, d, e] = ANGLES;
+    [s[a], s[b], s[c], s[d], s[e]]
+}
 
 impl AngleTrig {
     #[inline(always)]
     pub(crate) fn of(s: &State) -> Self {
-        // Spelt out: `ANGLES.map` stays an out-of-line call here, which costs more than the sines.
-        let [a, b, c, d, e] = ANGLES;
-        AngleTrig([sin_cos(s[a]), sin_cos(s[b]), sin_cos(s[c]), sin_cos(s[d]), sin_cos(s[e])])
+        let (sin, cos) = sin_cos_lanes(angles(s));
+        AngleTrig { sin, cos }
     }
 
     /// [`euler_rates`] at the state these are of, with body rates `omega`: the same values
     /// without the two `sin_cos`.
     #[inline]
     pub(crate) fn euler_rates(&self, omega: [f64; 3]) -> [f64; 3] {
-        let [_, _, (sg, cg), (sp, cp), _] = self.0;
-        euler_rates_trig(sg, cg, sp, cp, omega)
+        euler_rates_trig(self.sin[2], self.cos[2], self.sin[3], self.cos[3], omega)
     }
 
     /// The trigonometry of `xs = x + a k`, from that of `x`.
     #[inline(always)]
     fn advanced(&self, xs: &State, a: f64, k: &State) -> Self {
-        let mut out = self.0;
-        for (slot, &i) in out.iter_mut().zip(ANGLES.iter()) {
-            *slot = crate::trig::shifted(*slot, xs[i], a * k[i]);
-        }
-        AngleTrig(out)
+        let step = angles(k).map(|ki| a * ki);
+        let (sin, cos) = shifted_lanes(&self.sin, &self.cos, &angles(xs), &step);
+        AngleTrig { sin, cos }
     }
 }
 

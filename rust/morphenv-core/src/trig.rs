@@ -27,6 +27,12 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     if x.abs() > FRAC_PI_4 {
         return x.sin_cos();
     }
+    kernel(x)
+}
+
+/// The fdlibm kernel polynomials, for `|x| <= pi/4`.
+#[inline(always)]
+fn kernel(x: f64) -> (f64, f64) {
     let z = x * x;
     let w = z * z;
     let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
@@ -48,6 +54,12 @@ pub fn shifted((sin_a, cos_a): (f64, f64), a_plus_d: f64, d: f64) -> (f64, f64) 
     if d.abs() > 0.125 {
         return sin_cos_cold(a_plus_d);
     }
+    shift_series(sin_a, cos_a, d)
+}
+
+/// The angle-addition series of [`shifted`], without the range check.
+#[inline(always)]
+fn shift_series(sin_a: f64, cos_a: f64, d: f64) -> (f64, f64) {
     // Reciprocal factorial ratios as constants: a division per term would cost more than the rest.
     const R6: f64 = 1.0 / 6.0;
     const R20: f64 = 1.0 / 20.0;
@@ -64,6 +76,58 @@ pub fn shifted((sin_a, cos_a): (f64, f64), a_plus_d: f64, d: f64) -> (f64, f64) 
         sin_a + (sin_a * cos_d_minus_1 + cos_a * sin_d),
         cos_a + (cos_a * cos_d_minus_1 - sin_a * sin_d),
     )
+}
+
+/// [`sin_cos`] of `N` angles at once, as `(sines, cosines)`: the same kernel lane by lane, so
+/// the compiler can evaluate it in SIMD registers (bit-identical to `N` calls).
+#[inline(always)]
+pub fn sin_cos_lanes<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
+    if x.iter().any(|v| !(v.abs() <= FRAC_PI_4)) {
+        return sin_cos_lanes_cold(x);
+    }
+    let mut sin = [0.0; N];
+    let mut cos = [0.0; N];
+    for i in 0..N {
+        (sin[i], cos[i]) = kernel(x[i]);
+    }
+    (sin, cos)
+}
+
+#[cold]
+#[inline(never)]
+fn sin_cos_lanes_cold<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
+    let mut sin = [0.0; N];
+    let mut cos = [0.0; N];
+    for i in 0..N {
+        (sin[i], cos[i]) = sin_cos(x[i]);
+    }
+    (sin, cos)
+}
+
+/// [`shifted`] for `N` angles at once: `(sin, cos)` of `a + d` from those of `a`, lane by lane
+/// (bit-identical to `N` calls).
+#[inline(always)]
+pub fn shifted_lanes<const N: usize>(sin_a: &[f64; N], cos_a: &[f64; N], a_plus_d: &[f64; N], d: &[f64; N]) -> ([f64; N], [f64; N]) {
+    if d.iter().any(|v| !(v.abs() <= 0.125)) {
+        return shifted_lanes_cold(sin_a, cos_a, a_plus_d, d);
+    }
+    let mut sin = [0.0; N];
+    let mut cos = [0.0; N];
+    for i in 0..N {
+        (sin[i], cos[i]) = shift_series(sin_a[i], cos_a[i], d[i]);
+    }
+    (sin, cos)
+}
+
+#[cold]
+#[inline(never)]
+fn shifted_lanes_cold<const N: usize>(sin_a: &[f64; N], cos_a: &[f64; N], a_plus_d: &[f64; N], d: &[f64; N]) -> ([f64; N], [f64; N]) {
+    let mut sin = [0.0; N];
+    let mut cos = [0.0; N];
+    for i in 0..N {
+        (sin[i], cos[i]) = shifted((sin_a[i], cos_a[i]), a_plus_d[i], d[i]);
+    }
+    (sin, cos)
 }
 
 #[cold]
