@@ -180,4 +180,21 @@ mod tests {
         assert_eq!(sin_cos(0.0), (0.0, 1.0));
         assert_eq!(sin_cos(1e-300).0, 1e-300);
     }
+
+    #[test]
+    fn lanes_are_bit_identical_to_one_call_per_angle() {
+        let angles = [[-0.7, -1e-3, 0.0, 0.2, 0.78], [0.1, 0.9, -2.0, 1e-300, f64::NAN]];
+        for x in angles {
+            let (s, c) = sin_cos_lanes(x);
+            let d = [0.01, -0.1, 0.3, 1e-9, 0.0];
+            let a_plus_d: [f64; 5] = std::array::from_fn(|i| x[i] + d[i]);
+            let (s2, c2) = shifted_lanes(&s, &c, &a_plus_d, &d);
+            for i in 0..5 {
+                assert_eq!(sin_cos(x[i]).0.to_bits(), s[i].to_bits());
+                assert_eq!(sin_cos(x[i]).1.to_bits(), c[i].to_bits());
+                let one = shifted(sin_cos(x[i]), a_plus_d[i], d[i]);
+                assert_eq!((one.0.to_bits(), one.1.to_bits()), (s2[i].to_bits(), c2[i].to_bits()), "{x:?} + {d:?}");
+            }
+        }
+    }
 }
