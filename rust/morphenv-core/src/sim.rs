@@ -490,8 +490,9 @@ impl Simulation {
             return Err(Error::invalid_value("step", "the run has ended: reset it first"));
         }
         if let TorqueInput::Direct(u) | TorqueInput::Residual(u) = input {
-            for (c, v) in u.iter().enumerate() {
-                check::finite(&format!("torque[{c}]"), *v)?;
+            // The name is only formatted on failure: this runs every step.
+            if let Some(c) = u.iter().position(|v| !v.is_finite()) {
+                check::finite(&format!("torque[{c}]"), u[c])?;
             }
         }
         let limits = self.torque_limits();
@@ -605,8 +606,8 @@ pub fn integrate_open_loop(scenario: &Scenario, deflections: &[[f64; 3]]) -> Res
     let mut s = scenario.initial_state;
     states.push(s);
     for (k, d) in deflections.iter().enumerate() {
-        for (c, v) in d.iter().enumerate() {
-            check::finite(&format!("deflections[{k}][{c}]"), *v)?;
+        if let Some(c) = d.iter().position(|v| !v.is_finite()) {
+            check::finite(&format!("deflections[{k}][{c}]"), d[c])?;
         }
         s = scenario.advance(&s, scenario.time(k), *d);
         states.push(s);
