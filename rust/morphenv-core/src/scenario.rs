@@ -263,9 +263,18 @@ impl DisturbanceTerm {
                 }
             }
             DisturbanceTerm::Noise(n) => {
-                for &(c, a, w, p) in &n.tones {
-                    for (i, s) in sines_over_substep(t0, h, w, p).into_iter().enumerate() {
-                        out[i].disturbance[c] += a * s;
+                // Four tones at a time share SIMD registers; each channel still sums its tones in order.
+                for chunk in n.tones.chunks(TONE_LANES) {
+                    let mut w = [0.0; TONE_LANES];
+                    let mut p = [0.0; TONE_LANES];
+                    for (j, &(_, _, wj, pj)) in chunk.iter().enumerate() {
+                        (w[j], p[j]) = (wj, pj);
+                    }
+                    let sines = sines_over_substep_lanes(t0, h, &w, &p);
+                    for (j, &(c, a, _, _)) in chunk.iter().enumerate() {
+                        for i in 0..3 {
+                            out[i].disturbance[c] += a * sines[i][j];
+                        }
                     }
                 }
             }
@@ -306,6 +315,20 @@ impl DisturbanceTerm {
         }
         Ok(())
     }
+}
+
+/// Noise tones evaluated together by [`sines_over_substep_lanes`].
+const TONE_LANES: usize = 4;
+
+/// [`sines_over_substep`] of several tones at once, `[stage][tone]` (bit-identical per tone).
+#[inline]
+fn sines_over_substep_lanes<const N: usize>(t0: f64, h: f64, w: &[f64; N], phase: &[f64; N]) -> [[f64; N]; 3] {
+    let at = |t: f64| std::array::from_fn(|j| w[j] * t + phase[j]);
+    let (sin, cos) = crate::trig::sin_cos_reduced_lanes(&at(t0));
+    let shift = |t: f64, d: [f64; N]| crate::trig::shifted_lanes(&sin, &cos, &at(t), &d).0;
+    let mid = shift(t0 + 0.5 * h, std::array::from_fn(|j| w[j] * 0.5 * h));
+    let end = shift(t0 + h, std::array::from_fn(|j| w[j] * h));
+    [sin, mid, end]
 }
 
 /// `sin(w t + phase)` at `t0`, `t0 + h/2` and `t0 + h`: one `sin_cos` and two angle additions.

@@ -3,9 +3,21 @@
 //! Every right-hand-side evaluation needs the sines and cosines of five angles, which made libm's
 //! `sincos` the largest single cost of a step. The angles of a flying vehicle are almost always
 //! inside `[-pi/4, pi/4]`, where the fdlibm kernel polynomials (as in musl's `__sin`/`__cos`) are
-//! accurate to about one ulp without any range reduction; outside it we defer to libm.
+//! accurate to about one ulp without any range reduction. Larger arguments (the disturbance
+//! tones' `w t + phase`) take a Cody-Waite reduction by `pi/2` into the same kernel, which unlike
+//! libm's call can share SIMD registers across tones; beyond [`REDUCTION_LIMIT`] we defer to libm.
 
-use std::f64::consts::FRAC_PI_4;
+use std::f64::consts::{FRAC_2_PI, FRAC_PI_4};
+
+/// Largest `|x|` reduced here. The quotient `n = round(x 2 / pi)` then has at most 20 bits, so
+/// `n P1` and `n P2` (33-bit halves of `pi/2`) are exact products.
+pub const REDUCTION_LIMIT: f64 = 5.0e5;
+/// `pi/2` as `P1 + P2 + P2T`: fdlibm's `pio2_1`, `pio2_2` and `pio2_2t`.
+const P1: f64 = 1.570_796_326_734_125_614_17e+00;
+const P2: f64 = 6.077_100_506_303_965_976_60e-11;
+const P2T: f64 = 2.022_266_248_795_950_631_54e-21;
+/// `1.5 * 2^52`: adding and subtracting it rounds to the nearest integer (ties to even).
+const ROUNDING_SHIFT: f64 = 6_755_399_441_055_744.0;
 
 const S1: f64 = -1.666_666_666_666_663_243_48e-01;
 const S2: f64 = 8.333_333_333_322_489_461_24e-03;
@@ -25,9 +37,44 @@ const C6: f64 = -1.135_964_755_778_819_482_65e-11;
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
     if x.abs() > FRAC_PI_4 {
-        return x.sin_cos();
+        return if x.abs() < REDUCTION_LIMIT { reduced(x) } else { x.sin_cos() };
     }
     kernel(x)
+}
+
+/// `sin_cos` through the reduction, for `|x| < REDUCTION_LIMIT`; exactly [`kernel`] for
+/// `|x| <= pi/4` (the quotient is then 0).
+#[inline(always)]
+fn reduced(x: f64) -> (f64, f64) {
+    let shifted = x * FRAC_2_PI + ROUNDING_SHIFT;
+    let n = shifted - ROUNDING_SHIFT;
+    // The low bits of the shifted sum are n in two's complement.
+    let quadrant = shifted.to_bits() & 3;
+    let r = ((x - n * P1) - n * P2) - n * P2T;
+    let (s, c) = kernel(r);
+    match quadrant {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+/// [`sin_cos`] of `N` arguments of any size below [`REDUCTION_LIMIT`], lane by lane.
+#[inline(always)]
+pub fn sin_cos_reduced_lanes<const N: usize>(x: &[f64; N]) -> ([f64; N], [f64; N]) {
+    let mut sin = [0.0; N];
+    let mut cos = [0.0; N];
+    if x.iter().any(|v| !(v.abs() < REDUCTION_LIMIT)) {
+        for i in 0..N {
+            (sin[i], cos[i]) = sin_cos_cold(x[i]);
+        }
+        return (sin, cos);
+    }
+    for i in 0..N {
+        (sin[i], cos[i]) = reduced(x[i]);
+    }
+    (sin, cos)
 }
 
 /// The fdlibm kernel polynomials, for `|x| <= pi/4`.
@@ -173,9 +220,41 @@ mod tests {
     }
 
     #[test]
-    fn falls_back_outside_the_kernel_range_and_keeps_tiny_angles_exact() {
-        for x in [0.8, -1.0, 3.0, 100.0, -1e6] {
-            assert_eq!(sin_cos(x), x.sin_cos());
+    fn reduction_agrees_with_libm_to_two_ulps_of_one() {
+        // Absolute error in units of 2^-53: the result's ulp for values near 1, and the honest
+        // measure near a zero of sin or cos, where the reduced argument's rounding dominates.
+        let mut rng = crate::rng::StableRng::seed_from_u64(7);
+        let mut worst: f64 = 0.0;
+        for i in 0..400_000 {
+            let scale = [1.0, 10.0, 1e3, 1e5, REDUCTION_LIMIT][i % 5];
+            let x = scale * (2.0 * rng.uniform() - 1.0);
+            let (s, c) = sin_cos(x);
+            let (s_ref, c_ref) = x.sin_cos();
+            worst = worst.max((s - s_ref).abs().max((c - c_ref).abs()) / f64::EPSILON);
+        }
+        assert!(worst <= 2.0, "worst error {worst} x 2^-52");
+        for x in [FRAC_PI_4, -FRAC_PI_4, 0.3, -1e-300, 0.0] {
+            assert_eq!(reduced(x), kernel(x), "{x}");
+        }
+    }
+
+    #[test]
+    fn reduced_lanes_are_bit_identical_to_one_call_per_argument() {
+        for x in [[0.1, -3.0, 40.0, 1e4], [7.0, 2e5, -REDUCTION_LIMIT, f64::NAN], [1.0, 2.0, 3.0, 1e300]] {
+            let (s, c) = sin_cos_reduced_lanes(&x);
+            for i in 0..4 {
+                let one = sin_cos(x[i]);
+                assert_eq!((one.0.to_bits(), one.1.to_bits()), (s[i].to_bits(), c[i].to_bits()), "{}", x[i]);
+            }
+        }
+    }
+
+    #[test]
+    fn falls_back_outside_the_reduction_range_and_keeps_tiny_angles_exact() {
+        for x in [REDUCTION_LIMIT, -1e6, 1e300, f64::INFINITY] {
+            let (s, c) = sin_cos(x);
+            let (s_ref, c_ref) = x.sin_cos();
+            assert_eq!((s.to_bits(), c.to_bits()), (s_ref.to_bits(), c_ref.to_bits()), "{x}");
         }
         assert_eq!(sin_cos(0.0), (0.0, 1.0));
         assert_eq!(sin_cos(1e-300).0, 1e-300);
