@@ -87,6 +87,8 @@ pub struct AtmosphereState {
     pub speed_of_sound: f64,
     /// Geopotential altitude, m.
     pub geopotential: f64,
+    /// Geometric altitude these values are for (the argument clamped to the model's range), m.
+    pub altitude: f64,
     /// Index of the standard's layer (0 = troposphere).
     pub layer: usize,
 }
@@ -100,7 +102,8 @@ pub fn geopotential(h: f64) -> f64 {
 /// US76 at geometric altitude `h` (m), clamped to [`MIN_ALTITUDE`], [`MAX_ALTITUDE`].
 pub fn us76(h: f64) -> AtmosphereState {
     let bases = layer_bases();
-    let hg = geopotential(h.clamp(MIN_ALTITUDE, MAX_ALTITUDE));
+    let altitude = h.clamp(MIN_ALTITUDE, MAX_ALTITUDE);
+    let hg = geopotential(altitude);
     let layer = LAYERS.iter().rposition(|&(base, _)| hg >= base).unwrap_or(0);
     let (base, lapse) = LAYERS[layer];
     let tb = bases.temperature[layer];
@@ -112,45 +115,97 @@ pub fn us76(h: f64) -> AtmosphereState {
         density: pressure * MOLAR_MASS / (R_STAR * temperature),
         speed_of_sound: (GAMMA_AIR * R_STAR * temperature / MOLAR_MASS).sqrt(),
         geopotential: hg,
+        altitude,
         layer,
     }
 }
 
-/// Density at geometric altitude `h` near an altitude whose state `base` is known (within an
-/// RK4 step the vehicle moves metres). The same US76 laws, evaluated as series in the small
-/// height change instead of `exp`/`powf`: within rounding of [`us76`]`(h).density`, and it falls
-/// back to [`us76`] when the change is not small or crosses a layer boundary.
-// Always inlined: the RK4 stages call it three times a step, and the call cost a tenth of it.
-#[inline(always)]
-pub fn density_near(base: &AtmosphereState, h: f64) -> f64 {
-    if !(MIN_ALTITUDE..=MAX_ALTITUDE).contains(&h) {
-        return us76(h).density;
+/// Farthest height change, m, that [`DensityExpansion::density`] covers by its series.
+const EXPANSION_REACH: f64 = 50.0;
+/// Degree of the density series: the first omitted term is below 3e-21 relative over the reach.
+const EXPANSION_DEGREE: usize = 7;
+
+/// `c_j` of `rho / rho_b = sum c_j u^j` in each layer, `u = s dH` for a geopotential change `dH`
+/// from the base: with a lapse rate `L`, `rho / rho_b = (1 + u)^-(k/L + 1)` with `s = L / T_b`
+/// (binomial coefficients); isothermal, `exp(u)` with `s = -k / T_b`, `k = g0 M0 / R*`.
+const fn expansion_coefficients() -> [[f64; EXPANSION_DEGREE + 1]; 7] {
+    let mut out = [[0.0; EXPANSION_DEGREE + 1]; 7];
+    let mut layer = 0;
+    while layer < 7 {
+        let lapse = LAYERS[layer].1;
+        let mut c = 1.0;
+        let mut j = 0;
+        while j <= EXPANSION_DEGREE {
+            out[layer][j] = c;
+            let next = (j + 1) as f64;
+            c = if lapse == 0.0 { c / next } else { -c * (HYDROSTATIC / lapse + next) / next };
+            j += 1;
+        }
+        layer += 1;
     }
-    let hg = geopotential(h);
-    let layer = base.layer;
-    let (layer_base, lapse) = LAYERS[layer];
-    let next_base = if layer + 1 < LAYERS.len() {
-        LAYERS[layer + 1].0
-    } else {
-        f64::INFINITY
-    };
-    let dh = hg - base.geopotential;
-    if !(hg >= layer_base && hg < next_base) || dh.abs() > 50.0 {
-        return us76(h).density;
+    out
+}
+const EXPANSION_COEFFICIENTS: [[f64; EXPANSION_DEGREE + 1]; 7] = expansion_coefficients();
+
+/// The air density near one altitude as a short series in the height change: the RK4 stages
+/// need the density at three points within metres of the step's start, and `exp`/`powf` there
+/// would cost most of a stage. Built once per step from [`us76`] at the start; within rounding
+/// of [`us76`]`(h).density` (the same US76 laws), falling back to it beyond
+/// [`EXPANSION_REACH`] or across a layer boundary.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DensityExpansion {
+    altitude: f64,
+    density: f64,
+    /// `1 / (R + h_b)`, 1/m.
+    inv_radius: f64,
+    /// `(R / (R + h_b))^2`: geopotential metres per geometric metre at the base.
+    geopotential_rate: f64,
+    /// Geopotential room from the base down to its layer's floor (<= 0) and up to its ceiling, m.
+    room_below: f64,
+    room_above: f64,
+    /// `s` of the series variable `u = s dH`, 1/m.
+    scale: f64,
+    coefficients: [f64; EXPANSION_DEGREE + 1],
+}
+
+impl DensityExpansion {
+    pub fn new(base: &AtmosphereState) -> Self {
+        let layer = base.layer;
+        let (floor, lapse) = LAYERS[layer];
+        let ceiling = if layer + 1 < LAYERS.len() { LAYERS[layer + 1].0 } else { f64::INFINITY };
+        let r = EARTH_RADIUS / (EARTH_RADIUS + base.altitude);
+        DensityExpansion {
+            altitude: base.altitude,
+            density: base.density,
+            inv_radius: 1.0 / (EARTH_RADIUS + base.altitude),
+            geopotential_rate: r * r,
+            room_below: floor - base.geopotential,
+            room_above: ceiling - base.geopotential,
+            scale: if lapse == 0.0 { -HYDROSTATIC / base.temperature } else { lapse / base.temperature },
+            coefficients: EXPANSION_COEFFICIENTS[layer],
+        }
     }
-    // ln(p / p0): -k dh / T0 in an isothermal layer, -(k / L) ln(1 + L dh / T0) otherwise; |.| < 1e-2.
-    let t0 = base.temperature;
-    let log_ratio = if lapse == 0.0 {
-        -HYDROSTATIC * dh / t0
-    } else {
-        let e = lapse * dh / t0; // |e| < 1e-3
-        let ln1p = e * (1.0 - e * (0.5 - e * (1.0 / 3.0 - e * (0.25 - e * (0.2 - e * (1.0 / 6.0))))));
-        -HYDROSTATIC / lapse * ln1p
-    };
-    let x = log_ratio;
-    let exp = 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0 + x * (1.0 / 720.0 + x * (1.0 / 5040.0)))))));
-    let temperature = t0 + lapse * dh;
-    base.pressure * exp * MOLAR_MASS / (R_STAR * temperature)
+
+    /// Density at geometric altitude `h`, kg/m^3.
+    // Always inlined: the RK4 stages call it three times a step, and the call cost a tenth of it.
+    #[inline(always)]
+    pub fn density(&self, h: f64) -> f64 {
+        let dy = h - self.altitude;
+        // R^2 dy / ((R + h_b)(R + h_b + dy)): the geopotential change without cancellation.
+        let dhg = self.geopotential_rate * dy / (1.0 + dy * self.inv_radius);
+        let in_reach = dy.abs() <= EXPANSION_REACH && (MIN_ALTITUDE..=MAX_ALTITUDE).contains(&h);
+        if !(in_reach && dhg >= self.room_below && dhg < self.room_above) {
+            return us76(h).density;
+        }
+        let u = self.scale * dhg;
+        // Estrin's scheme: the same terms as Horner's, in a third of the dependent steps.
+        let c = &self.coefficients;
+        let u2 = u * u;
+        let u4 = u2 * u2;
+        let low = (c[0] + c[1] * u) + u2 * (c[2] + c[3] * u);
+        let high = (c[4] + c[5] * u) + u2 * (c[6] + c[7] * u);
+        self.density * (low + u4 * high)
+    }
 }
 
 /// Gravity at geometric altitude `h` (m): inverse-square with the standard's Earth radius, m/s^2.
@@ -174,12 +229,12 @@ mod tests {
     }
 
     #[test]
-    fn density_near_agrees_with_us76_to_rounding() {
-        for base_h in [0.0, 5_000.0, 11_010.0, 25_000.0, 45_000.0, 48_000.0, 60_000.0, 80_000.0] {
-            let base = us76(base_h);
-            for dh in [-60.0, -20.0, -1.0, -1e-3, 0.0, 1e-3, 0.5, 7.0, 30.0, 60.0] {
+    fn density_expansion_agrees_with_us76_to_rounding() {
+        for base_h in [-4_990.0, 0.0, 5_000.0, 11_010.0, 25_000.0, 45_000.0, 48_000.0, 60_000.0, 80_000.0, 85_990.0] {
+            let expansion = DensityExpansion::new(&us76(base_h));
+            for dh in [-60.0, -50.0, -20.0, -1.0, -1e-3, 0.0, 1e-3, 0.5, 7.0, 30.0, 49.9, 60.0] {
                 let exact = us76(base_h + dh).density;
-                let near = density_near(&base, base_h + dh);
+                let near = expansion.density(base_h + dh);
                 // us76 itself is good to about n ulps in a gradient layer (the rounding of the
                 // temperature ratio is raised to n = g0 M0 / (R* L), up to 34), hence 64 eps.
                 assert!(

@@ -5,7 +5,7 @@
 //! (m/s, rad, rad, m, m, m, rad/s x3, rad x3). `X, Y, Z` are launch-frame coordinates with `Y` up,
 //! so the altitude is `Y`. Euler angles follow the z-y-x order pitch `phi`, yaw `psi`, roll `gamma`.
 
-use crate::atmosphere::{AtmosphereState, density_near, gravity, us76};
+use crate::atmosphere::{AtmosphereState, DensityExpansion, gravity, us76};
 use crate::trig::{shifted_lanes, sin_cos, sin_cos_lanes};
 use crate::vehicle::Vehicle;
 
@@ -127,6 +127,9 @@ impl Plant {
         let y1 = [cf * sp * sg - sf * cg, sf * sp * sg + cf * cg, cp * sg];
         let z1 = [cf * sp * cg + sf * sg, sf * sp * cg - cf * sg, cp * cg];
 
+        // Reciprocals once: a division costs several multiplications, and each is used twice or more.
+        let inv_speed = 1.0 / speed;
+        let inv_mass = 1.0 / v.mass;
         let q = 0.5 * density * speed * speed;
         let mach = speed / speed_of_sound;
         let qs = q * v.reference_area;
@@ -135,7 +138,8 @@ impl Plant {
         let mut force = [0.0; 3];
         let mut moment = stage.disturbance;
         if self.options.aerodynamics {
-            let c = v.coefficients(s[idx::ALPHA], s[idx::BETA], omega, speed, stage.span, delta);
+            let rate_scale = 0.5 * v.reference_length * inv_speed;
+            let c = v.coefficients_at_rate_scale(s[idx::ALPHA], s[idx::BETA], omega, rate_scale, stage.span, delta);
             force = [-c.axial * qs, c.normal * qs, c.lateral * qs];
             moment[0] += c.roll * qsl;
             moment[1] += c.yaw * qsl;
@@ -149,12 +153,13 @@ impl Plant {
             force[2] -= w * z1[1];
         }
         let [fx, fy, fz] = force;
-        let m = v.mass;
+        let inv_cb = 1.0 / cb;
+        let inv_mass_speed = inv_mass * inv_speed;
 
         let mut d = [0.0; 12];
-        d[idx::V] = (fx * ca * cb - fy * sa * cb + fz * sb) / m;
-        d[idx::ALPHA] = wz + sb / cb * (wy * sa - wx * ca) - (fy * ca + fx * sa) / (m * speed * cb);
-        d[idx::BETA] = wx * sa + wy * ca + (fz * cb - sb * (fx * ca - fy * sa)) / (m * speed);
+        d[idx::V] = (fx * ca * cb - fy * sa * cb + fz * sb) * inv_mass;
+        d[idx::ALPHA] = wz + sb * inv_cb * (wy * sa - wx * ca) - (fy * ca + fx * sa) * (inv_mass_speed * inv_cb);
+        d[idx::BETA] = wx * sa + wy * ca + (fz * cb - sb * (fx * ca - fy * sa)) * inv_mass_speed;
 
         // Launch-frame velocity = DCM^T V_b with V_b = V (ca cb, -sa cb, sb).
         let vb = [speed * ca * cb, -speed * sa * cb, speed * sb];
@@ -245,10 +250,11 @@ impl Plant {
     ) -> Evaluation {
         let [start, mid, end] = inputs;
         let e1 = self.rhs(x, &trig1, atmosphere.density, atmosphere.speed_of_sound, start, delta);
+        let air = DensityExpansion::new(atmosphere);
         let k1 = e1.derivative;
-        let k2 = self.later_stage(x, &trig1, atmosphere, 0.5 * h, &k1, mid, delta);
-        let k3 = self.later_stage(x, &trig1, atmosphere, 0.5 * h, &k2, mid, delta);
-        let k4 = self.later_stage(x, &trig1, atmosphere, h, &k3, end, delta);
+        let k2 = self.later_stage(x, &trig1, &air, 0.5 * h, &k1, mid, delta);
+        let k3 = self.later_stage(x, &trig1, &air, 0.5 * h, &k2, mid, delta);
+        let k4 = self.later_stage(x, &trig1, &air, h, &k3, end, delta);
         for i in 0..12 {
             x[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
         }
@@ -263,7 +269,7 @@ impl Plant {
         &self,
         x: &State,
         trig: &AngleTrig,
-        atmosphere: &AtmosphereState,
+        air: &DensityExpansion,
         a: f64,
         k: &State,
         inputs: &StageInputs,
@@ -271,8 +277,9 @@ impl Plant {
     ) -> State {
         let xs = axpy(x, a, k);
         let trig = trig.advanced(&xs, a, k);
-        let density = density_near(atmosphere, xs[idx::Y]);
-        self.rhs(&xs, &trig, density, atmosphere.speed_of_sound, inputs, delta).derivative
+        let density = air.density(xs[idx::Y]);
+        // The speed of sound only sets the Mach number, which the later stages do not report.
+        self.rhs(&xs, &trig, density, f64::NAN, inputs, delta).derivative
     }
 
     /// The total moment `(M_x, M_y, M_z)` at `s` with deflections `delta`: what a moment sensor reads.
@@ -367,5 +374,6 @@ pub fn euler_rates(gamma: f64, psi: f64, omega: [f64; 3]) -> [f64; 3] {
 fn euler_rates_trig(sg: f64, cg: f64, sp: f64, cp: f64, omega: [f64; 3]) -> [f64; 3] {
     let [wx, wy, wz] = omega;
     let lateral = wy * sg + wz * cg;
-    [lateral / cp, wy * cg - wz * sg, wx + sp / cp * lateral]
+    let inv_cp = 1.0 / cp;
+    [lateral * inv_cp, wy * cg - wz * sg, wx + sp * inv_cp * lateral]
 }

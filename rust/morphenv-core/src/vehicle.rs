@@ -159,8 +159,22 @@ impl Vehicle {
     /// airspeed `speed` (m/s), span ratio `xi` and deflections `delta` (rad, x/y/z channels).
     #[inline]
     pub fn coefficients(&self, alpha: f64, beta: f64, omega: [f64; 3], speed: f64, xi: f64, delta: [f64; 3]) -> AeroCoefficients {
+        self.coefficients_at_rate_scale(alpha, beta, omega, self.reference_length / (2.0 * speed), xi, delta)
+    }
+
+    /// [`Vehicle::coefficients`] given `rate_scale = L / (2 V)`, s, which turns body rates into
+    /// the non-dimensional `w L / (2 V)`.
+    #[inline]
+    pub fn coefficients_at_rate_scale(
+        &self,
+        alpha: f64,
+        beta: f64,
+        omega: [f64; 3],
+        rate_scale: f64,
+        xi: f64,
+        delta: [f64; 3],
+    ) -> AeroCoefficients {
         let e = (xi - 1.0) / (self.span_max - 1.0);
-        let rate_scale = self.reference_length / (2.0 * speed);
         let [p, r, q] = [omega[0] * rate_scale, omega[1] * rate_scale, omega[2] * rate_scale];
         AeroCoefficients {
             axial: self.ca0 + self.ca_alpha2 * alpha * alpha + self.ca_e * e,
