@@ -113,15 +113,18 @@ pub fn us76(h: f64) -> AtmosphereState {
         temperature,
         pressure,
         density: pressure * MOLAR_MASS / (R_STAR * temperature),
-        speed_of_sound: (GAMMA_AIR * R_STAR * temperature / MOLAR_MASS).sqrt(),
+        speed_of_sound: speed_of_sound(temperature),
         geopotential: hg,
         altitude,
         layer,
     }
 }
 
-/// Farthest height change, m, that [`DensityExpansion::density`] covers by its series.
+/// Farthest height change, m, that [`LocalAtmosphere::density`] covers by its series.
 const EXPANSION_REACH: f64 = 50.0;
+/// Farthest height change, m, at which [`LocalAtmosphere::at`] still serves a step's start: half
+/// the reach, so the step's own stages stay inside it.
+const START_REACH: f64 = 25.0;
 /// Degree of the density series: the first omitted term is below 3e-21 relative over the reach.
 const EXPANSION_DEGREE: usize = 7;
 
@@ -147,15 +150,18 @@ const fn expansion_coefficients() -> [[f64; EXPANSION_DEGREE + 1]; 7] {
 }
 const EXPANSION_COEFFICIENTS: [[f64; EXPANSION_DEGREE + 1]; 7] = expansion_coefficients();
 
-/// The air density near one altitude as a short series in the height change: the RK4 stages
-/// need the density at three points within metres of the step's start, and `exp`/`powf` there
-/// would cost most of a stage. Built once per step from [`us76`] at the start; within rounding
-/// of [`us76`]`(h).density` (the same US76 laws), falling back to it beyond
-/// [`EXPANSION_REACH`] or across a layer boundary.
+/// The atmosphere near one base altitude, as short series in the height change: the RK4 stages
+/// need the density at three points within metres of a step's start, and the closed loop the
+/// density and speed of sound at each step's start, and `exp`/`powf` there would cost most of a
+/// stage. Built from [`us76`] at the base; within rounding of [`us76`] (the same US76 laws),
+/// falling back to it beyond [`EXPANSION_REACH`] or across a layer boundary. Nothing accumulates:
+/// every value is one series step from a full evaluation at the base.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DensityExpansion {
+pub struct LocalAtmosphere {
     altitude: f64,
     density: f64,
+    temperature: f64,
+    lapse: f64,
     /// `1 / (R + h_b)`, 1/m.
     inv_radius: f64,
     /// `(R / (R + h_b))^2`: geopotential metres per geometric metre at the base.
@@ -168,15 +174,17 @@ pub struct DensityExpansion {
     coefficients: [f64; EXPANSION_DEGREE + 1],
 }
 
-impl DensityExpansion {
+impl LocalAtmosphere {
     pub fn new(base: &AtmosphereState) -> Self {
         let layer = base.layer;
         let (floor, lapse) = LAYERS[layer];
         let ceiling = if layer + 1 < LAYERS.len() { LAYERS[layer + 1].0 } else { f64::INFINITY };
         let r = EARTH_RADIUS / (EARTH_RADIUS + base.altitude);
-        DensityExpansion {
+        LocalAtmosphere {
             altitude: base.altitude,
             density: base.density,
+            temperature: base.temperature,
+            lapse,
             inv_radius: 1.0 / (EARTH_RADIUS + base.altitude),
             geopotential_rate: r * r,
             room_below: floor - base.geopotential,
@@ -186,17 +194,24 @@ impl DensityExpansion {
         }
     }
 
-    /// Density at geometric altitude `h`, kg/m^3.
-    // Always inlined: the RK4 stages call it three times a step, and the call cost a tenth of it.
+    /// The base's [`LocalAtmosphere`] at `h` itself.
+    pub fn at_altitude(h: f64) -> Self {
+        Self::new(&us76(h))
+    }
+
+    /// The geopotential change from the base to `h`, if `h` is within `reach` of the base and in
+    /// its layer.
     #[inline(always)]
-    pub fn density(&self, h: f64) -> f64 {
+    fn geopotential_change(&self, h: f64, reach: f64) -> Option<f64> {
         let dy = h - self.altitude;
         // R^2 dy / ((R + h_b)(R + h_b + dy)): the geopotential change without cancellation.
         let dhg = self.geopotential_rate * dy / (1.0 + dy * self.inv_radius);
-        let in_reach = dy.abs() <= EXPANSION_REACH && (MIN_ALTITUDE..=MAX_ALTITUDE).contains(&h);
-        if !(in_reach && dhg >= self.room_below && dhg < self.room_above) {
-            return us76(h).density;
-        }
+        let in_reach = dy.abs() <= reach && (MIN_ALTITUDE..=MAX_ALTITUDE).contains(&h);
+        (in_reach && dhg >= self.room_below && dhg < self.room_above).then_some(dhg)
+    }
+
+    #[inline(always)]
+    fn density_ratio(&self, dhg: f64) -> f64 {
         let u = self.scale * dhg;
         // Estrin's scheme: the same terms as Horner's, in a third of the dependent steps.
         let c = &self.coefficients;
@@ -204,8 +219,33 @@ impl DensityExpansion {
         let u4 = u2 * u2;
         let low = (c[0] + c[1] * u) + u2 * (c[2] + c[3] * u);
         let high = (c[4] + c[5] * u) + u2 * (c[6] + c[7] * u);
-        self.density * (low + u4 * high)
+        low + u4 * high
     }
+
+    /// `(density kg/m^3, speed of sound m/s)` at `h` when it is within [`START_REACH`] of the
+    /// base and in its layer; `None` means: build a new one at `h`.
+    #[inline]
+    pub fn at(&self, h: f64) -> Option<(f64, f64)> {
+        let dhg = self.geopotential_change(h, START_REACH)?;
+        let temperature = self.temperature + self.lapse * dhg;
+        Some((self.density * self.density_ratio(dhg), speed_of_sound(temperature)))
+    }
+
+    /// Density at geometric altitude `h`, kg/m^3.
+    // Always inlined: the RK4 stages call it three times a step, and the call cost a tenth of it.
+    #[inline(always)]
+    pub fn density(&self, h: f64) -> f64 {
+        match self.geopotential_change(h, EXPANSION_REACH) {
+            Some(dhg) => self.density * self.density_ratio(dhg),
+            None => us76(h).density,
+        }
+    }
+}
+
+/// Speed of sound at kinetic temperature `temperature` (K), m/s.
+#[inline]
+fn speed_of_sound(temperature: f64) -> f64 {
+    (GAMMA_AIR * R_STAR * temperature / MOLAR_MASS).sqrt()
 }
 
 /// Gravity at geometric altitude `h` (m): inverse-square with the standard's Earth radius, m/s^2.
@@ -231,10 +271,16 @@ mod tests {
     #[test]
     fn density_expansion_agrees_with_us76_to_rounding() {
         for base_h in [-4_990.0, 0.0, 5_000.0, 11_010.0, 25_000.0, 45_000.0, 48_000.0, 60_000.0, 80_000.0, 85_990.0] {
-            let expansion = DensityExpansion::new(&us76(base_h));
+            let local = LocalAtmosphere::at_altitude(base_h);
             for dh in [-60.0, -50.0, -20.0, -1.0, -1e-3, 0.0, 1e-3, 0.5, 7.0, 30.0, 49.9, 60.0] {
-                let exact = us76(base_h + dh).density;
-                let near = expansion.density(base_h + dh);
+                let full = us76(base_h + dh);
+                let exact = full.density;
+                let near = local.density(base_h + dh);
+                if let Some((density, speed_of_sound)) = local.at(base_h + dh) {
+                    assert!(dh.abs() <= START_REACH);
+                    assert_eq!(density, near);
+                    assert!((speed_of_sound / full.speed_of_sound - 1.0).abs() < 4.0 * f64::EPSILON, "{base_h} + {dh}");
+                }
                 // us76 itself is good to about n ulps in a gradient layer (the rounding of the
                 // temperature ratio is raised to n = g0 M0 / (R* L), up to 34), hence 64 eps.
                 assert!(
@@ -243,6 +289,16 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn local_atmosphere_hands_back_across_a_layer_boundary_or_beyond_its_reach() {
+        let local = LocalAtmosphere::at_altitude(11_010.0); // 10 991 m geopotential, troposphere
+        assert!(local.at(11_015.0).is_some());
+        assert!(local.at(11_030.0).is_none(), "crosses the tropopause at 11 000 m geopotential");
+        let local = LocalAtmosphere::at_altitude(30_000.0);
+        assert!(local.at(30_000.0 + START_REACH).is_some() && local.at(30_000.0 - START_REACH - 0.1).is_none());
+        assert!(LocalAtmosphere::at_altitude(MAX_ALTITUDE).at(MAX_ALTITUDE + 1.0).is_none());
     }
 
     #[test]

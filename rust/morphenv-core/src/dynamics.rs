@@ -5,7 +5,7 @@
 //! (m/s, rad, rad, m, m, m, rad/s x3, rad x3). `X, Y, Z` are launch-frame coordinates with `Y` up,
 //! so the altitude is `Y`. Euler angles follow the z-y-x order pitch `phi`, yaw `psi`, roll `gamma`.
 
-use crate::atmosphere::{AtmosphereState, DensityExpansion, gravity, us76};
+use crate::atmosphere::{LocalAtmosphere, gravity, us76};
 use crate::trig::{shifted_lanes, sin_cos, sin_cos_lanes};
 use crate::vehicle::Vehicle;
 
@@ -202,13 +202,17 @@ impl Plant {
     #[inline]
     pub fn rk4_step(&self, s: &State, t: f64, dt: f64, substeps: usize, delta: [f64; 3], inputs: impl StageSource) -> State {
         let first = inputs.substep(t, dt / substeps as f64);
-        self.rk4_step_with_trig(s, t, dt, substeps, delta, &first, &us76(s[idx::Y]), &AngleTrig::of(s), inputs)
+        let base = us76(s[idx::Y]);
+        let start_air = (base.density, base.speed_of_sound);
+        let air = LocalAtmosphere::new(&base);
+        self.rk4_step_with_trig(s, t, dt, substeps, delta, &first, &air, start_air, &AngleTrig::of(s), inputs)
             .0
     }
 
-    /// [`Plant::rk4_step`] for a step whose first substep's inputs, starting atmosphere and angle
+    /// [`Plant::rk4_step`] for a step whose first substep's inputs, atmosphere and angle
     /// trigonometry the caller already has (the closed loop needs them to measure the moment and
-    /// the Euler rates); also returns the evaluation at the start, which the trajectory records.
+    /// the Euler rates): `air` near the start, and `start_air` the density and speed of sound at
+    /// the start itself. Also returns the evaluation at the start, which the trajectory records.
     #[inline]
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn rk4_step_with_trig(
@@ -219,42 +223,46 @@ impl Plant {
         substeps: usize,
         delta: [f64; 3],
         first_inputs: &[StageInputs; 3],
-        atmosphere: &AtmosphereState,
+        air: &LocalAtmosphere,
+        start_air: (f64, f64),
         trig: &AngleTrig,
         inputs: impl StageSource,
     ) -> (State, Evaluation) {
         let h = dt / substeps as f64;
         let mut x = *s;
-        let first = self.rk4_substep(&mut x, h, delta, first_inputs, atmosphere, *trig);
+        let first = self.rk4_substep(&mut x, h, delta, first_inputs, air, start_air, *trig);
         for j in 1..substeps {
             let t0 = t + j as f64 * h;
-            let atmosphere = us76(x[idx::Y]);
+            let base = us76(x[idx::Y]);
             let trig = AngleTrig::of(&x);
-            self.rk4_substep(&mut x, h, delta, &inputs.substep(t0, h), &atmosphere, trig);
+            let start_air = (base.density, base.speed_of_sound);
+            self.rk4_substep(&mut x, h, delta, &inputs.substep(t0, h), &LocalAtmosphere::new(&base), start_air, trig);
         }
         (x, first)
     }
 
-    /// One classic RK4 step of length `h`, in place, given the stage inputs and the atmosphere at
-    /// the start. The later stages reuse the start's trigonometry and air (angle addition and a
-    /// density series, exact to rounding), which is most of a step's cost.
+    /// One classic RK4 step of length `h`, in place, given the stage inputs, the air near the
+    /// start and `(density, speed of sound)` at it. The later stages reuse the start's
+    /// trigonometry and air (angle addition and a density series, exact to rounding), which is
+    /// most of a step's cost.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn rk4_substep(
         &self,
         x: &mut State,
         h: f64,
         delta: [f64; 3],
         inputs: &[StageInputs; 3],
-        atmosphere: &AtmosphereState,
+        air: &LocalAtmosphere,
+        (density, speed_of_sound): (f64, f64),
         trig1: AngleTrig,
     ) -> Evaluation {
         let [start, mid, end] = inputs;
-        let e1 = self.rhs(x, &trig1, atmosphere.density, atmosphere.speed_of_sound, start, delta);
-        let air = DensityExpansion::new(atmosphere);
+        let e1 = self.rhs(x, &trig1, density, speed_of_sound, start, delta);
         let k1 = e1.derivative;
-        let k2 = self.later_stage(x, &trig1, &air, 0.5 * h, &k1, mid, delta);
-        let k3 = self.later_stage(x, &trig1, &air, 0.5 * h, &k2, mid, delta);
-        let k4 = self.later_stage(x, &trig1, &air, h, &k3, end, delta);
+        let k2 = self.later_stage(x, &trig1, air, 0.5 * h, &k1, mid, delta);
+        let k3 = self.later_stage(x, &trig1, air, 0.5 * h, &k2, mid, delta);
+        let k4 = self.later_stage(x, &trig1, air, h, &k3, end, delta);
         for i in 0..12 {
             x[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
         }
@@ -269,7 +277,7 @@ impl Plant {
         &self,
         x: &State,
         trig: &AngleTrig,
-        air: &DensityExpansion,
+        air: &LocalAtmosphere,
         a: f64,
         k: &State,
         inputs: &StageInputs,

@@ -14,6 +14,7 @@
 use std::collections::VecDeque;
 
 use crate::control::{Channel, Mmfac, MmfacParams, PdMfac, PdMfacParams, RudderMfac, RudderParams};
+use crate::atmosphere::{LocalAtmosphere, us76};
 use crate::dynamics::{AngleTrig, StageSource, State, euler_rates, idx};
 use crate::error::{Error, Result, check};
 use crate::indices::{IndexAccumulator, Indices};
@@ -290,6 +291,9 @@ pub struct Simulation {
     state: State,
     /// Trigonometry of `state`'s angles, shared by sensing and the first RK4 stage.
     trig: AngleTrig,
+    /// The atmosphere near `state`'s altitude; rebuilt when the vehicle leaves its reach, so a
+    /// step costs a short series instead of a full US76 evaluation.
+    air: LocalAtmosphere,
     step: usize,
     /// Deflections applied over the previous step (`delta(k-1)`).
     deflection: [f64; 3],
@@ -310,6 +314,7 @@ impl Simulation {
         let mut sim = Simulation {
             state: scenario.initial_state,
             trig: AngleTrig::of(&scenario.initial_state),
+            air: LocalAtmosphere::at_altitude(scenario.initial_state[idx::Y]),
             scenario,
             config,
             loops,
@@ -338,6 +343,7 @@ impl Simulation {
         self.rudders.iter_mut().for_each(RudderMfac::reset);
         self.state = self.scenario.initial_state;
         self.trig = AngleTrig::of(&self.state);
+        self.air = LocalAtmosphere::at_altitude(self.state[idx::Y]);
         self.step = 0;
         self.deflection = [0.0; 3];
         self.rng = StableRng::seed_from_u64(seed);
@@ -510,13 +516,18 @@ impl Simulation {
         let h = self.scenario.dt / self.scenario.substeps as f64;
         let plain = self.scenario.substep_inputs(t, h);
         let stage = plain[0];
-        let atmosphere = crate::atmosphere::us76(self.state[idx::Y]);
+        let altitude = self.state[idx::Y];
+        let start_air = self.air.at(altitude).unwrap_or_else(|| {
+            let base = us76(altitude);
+            self.air = LocalAtmosphere::new(&base);
+            (base.density, base.speed_of_sound)
+        });
         let (deflection, applied) = match self.config.actuation {
             Actuation::RudderMfac => {
                 let measured = self
                     .scenario
                     .plant
-                    .moment_in(&self.state, &stage, self.deflection, atmosphere.density);
+                    .moment_in(&self.state, &stage, self.deflection, start_air.0);
                 let dt = self.scenario.dt;
                 let actuator = self.scenario.actuator;
                 let finite = measured.iter().chain(&torque_command).all(|v| v.is_finite());
@@ -544,7 +555,8 @@ impl Simulation {
             scenario.substeps,
             deflection,
             &first_inputs,
-            &atmosphere,
+            &self.air,
+            start_air,
             &self.trig,
             stages,
         );
