@@ -107,21 +107,21 @@ pub fn shifted((sin_a, cos_a): (f64, f64), a_plus_d: f64, d: f64) -> (f64, f64) 
 /// The angle-addition series of [`shifted`], without the range check.
 #[inline(always)]
 fn shift_series(sin_a: f64, cos_a: f64, d: f64) -> (f64, f64) {
-    // Reciprocal factorial ratios as constants: a division per term would cost more than the rest.
-    const R6: f64 = 1.0 / 6.0;
-    const R20: f64 = 1.0 / 20.0;
-    const R42: f64 = 1.0 / 42.0;
-    const R72: f64 = 1.0 / 72.0;
-    const R12: f64 = 1.0 / 12.0;
-    const R30: f64 = 1.0 / 30.0;
-    const R56: f64 = 1.0 / 56.0;
-    const R90: f64 = 1.0 / 90.0;
+    // Horner in d^2 on the reciprocal factorials: 19 flops for the pair.
+    const F3: f64 = 1.0 / 6.0;
+    const F5: f64 = 1.0 / 120.0;
+    const F7: f64 = 1.0 / 5040.0;
+    const F9: f64 = 1.0 / 362_880.0;
+    const F4: f64 = 1.0 / 24.0;
+    const F6: f64 = 1.0 / 720.0;
+    const F8: f64 = 1.0 / 40_320.0;
+    const F10: f64 = 1.0 / 3_628_800.0;
     let d2 = d * d;
-    let sin_d = d * (1.0 - d2 * R6 * (1.0 - d2 * R20 * (1.0 - d2 * R42 * (1.0 - d2 * R72))));
-    let cos_d_minus_1 = -0.5 * d2 * (1.0 - d2 * R12 * (1.0 - d2 * R30 * (1.0 - d2 * R56 * (1.0 - d2 * R90))));
+    let sin_d = d - (d * d2) * (F3 - d2 * (F5 - d2 * (F7 - d2 * F9)));
+    let one_minus_cos_d = d2 * (0.5 - d2 * (F4 - d2 * (F6 - d2 * (F8 - d2 * F10))));
     (
-        sin_a + (sin_a * cos_d_minus_1 + cos_a * sin_d),
-        cos_a + (cos_a * cos_d_minus_1 - sin_a * sin_d),
+        sin_a + (cos_a * sin_d - sin_a * one_minus_cos_d),
+        cos_a - (cos_a * one_minus_cos_d + sin_a * sin_d),
     )
 }
 
