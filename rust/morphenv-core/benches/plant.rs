@@ -37,7 +37,7 @@ fn episode(c: &mut Criterion) {
         g.bench_function(format!("paper_case2_{}_recorded", law.name()), |b| {
             b.iter(|| {
                 sim.reset(0);
-                black_box(sim.run())
+                black_box(sim.run().into_column_major())
             })
         });
     }

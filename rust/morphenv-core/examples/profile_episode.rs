@@ -1,5 +1,6 @@
 //! Paper Case 2 MMFAC episodes through `Simulation::step`, for instruction counts:
-//! `valgrind --tool=callgrind target/release/examples/profile_episode 10`.
+//! `valgrind --tool=callgrind target/release/examples/profile_episode 10` (`run10` for the
+//! recorded path: `Simulation::run` and the column-major hand-over `morphenv.simulate` makes).
 //!
 //! `profile_episode check` instead runs one MMFAC and one PD-MFAC episode and prints a digest of
 //! every row, so a speed-up can be checked to leave the results bit-identical.
@@ -25,6 +26,15 @@ fn main() {
                 }
             }
             println!("{}: {} steps, digest {digest:016x}", law.name(), sim.step_index());
+        }
+        return;
+    }
+    if let Some(n) = arg.strip_prefix("run") {
+        // `run N`: the recorded path (`Simulation::run`, what `morphenv.simulate` calls).
+        let mut sim = simulation(AttitudeLaw::Mmfac);
+        for _ in 0..n.trim().parse().unwrap_or(10) {
+            sim.reset(0);
+            black_box(sim.run().into_column_major());
         }
         return;
     }

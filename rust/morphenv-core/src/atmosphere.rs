@@ -141,7 +141,11 @@ const fn expansion_coefficients() -> [[f64; EXPANSION_DEGREE + 1]; 7] {
         while j <= EXPANSION_DEGREE {
             out[layer][j] = c;
             let next = (j + 1) as f64;
-            c = if lapse == 0.0 { c / next } else { -c * (HYDROSTATIC / lapse + next) / next };
+            c = if lapse == 0.0 {
+                c / next
+            } else {
+                -c * (HYDROSTATIC / lapse + next) / next
+            };
             j += 1;
         }
         layer += 1;
@@ -178,7 +182,11 @@ impl LocalAtmosphere {
     pub fn new(base: &AtmosphereState) -> Self {
         let layer = base.layer;
         let (floor, lapse) = LAYERS[layer];
-        let ceiling = if layer + 1 < LAYERS.len() { LAYERS[layer + 1].0 } else { f64::INFINITY };
+        let ceiling = if layer + 1 < LAYERS.len() {
+            LAYERS[layer + 1].0
+        } else {
+            f64::INFINITY
+        };
         let r = EARTH_RADIUS / (EARTH_RADIUS + base.altitude);
         LocalAtmosphere {
             altitude: base.altitude,
@@ -189,7 +197,11 @@ impl LocalAtmosphere {
             geopotential_rate: r * r,
             room_below: floor - base.geopotential,
             room_above: ceiling - base.geopotential,
-            scale: if lapse == 0.0 { -HYDROSTATIC / base.temperature } else { lapse / base.temperature },
+            scale: if lapse == 0.0 {
+                -HYDROSTATIC / base.temperature
+            } else {
+                lapse / base.temperature
+            },
             coefficients: EXPANSION_COEFFICIENTS[layer],
         }
     }
@@ -270,7 +282,9 @@ mod tests {
 
     #[test]
     fn density_expansion_agrees_with_us76_to_rounding() {
-        for base_h in [-4_990.0, 0.0, 5_000.0, 11_010.0, 25_000.0, 45_000.0, 48_000.0, 60_000.0, 80_000.0, 85_990.0] {
+        for base_h in [
+            -4_990.0, 0.0, 5_000.0, 11_010.0, 25_000.0, 45_000.0, 48_000.0, 60_000.0, 80_000.0, 85_990.0,
+        ] {
             let local = LocalAtmosphere::at_altitude(base_h);
             for dh in [-60.0, -50.0, -20.0, -1.0, -1e-3, 0.0, 1e-3, 0.5, 7.0, 30.0, 49.9, 60.0] {
                 let full = us76(base_h + dh);
@@ -279,7 +293,10 @@ mod tests {
                 if let Some((density, speed_of_sound)) = local.at(base_h + dh) {
                     assert!(dh.abs() <= START_REACH);
                     assert_eq!(density, near);
-                    assert!((speed_of_sound / full.speed_of_sound - 1.0).abs() < 4.0 * f64::EPSILON, "{base_h} + {dh}");
+                    assert!(
+                        (speed_of_sound / full.speed_of_sound - 1.0).abs() < 4.0 * f64::EPSILON,
+                        "{base_h} + {dh}"
+                    );
                 }
                 // us76 itself is good to about n ulps in a gradient layer (the rounding of the
                 // temperature ratio is raised to n = g0 M0 / (R* L), up to 34), hence 64 eps.

@@ -236,7 +236,15 @@ impl Plant {
             let base = us76(x[idx::Y]);
             let trig = AngleTrig::of(&x);
             let start_air = (base.density, base.speed_of_sound);
-            self.rk4_substep(&mut x, h, delta, &inputs.substep(t0, h), &LocalAtmosphere::new(&base), start_air, trig);
+            self.rk4_substep(
+                &mut x,
+                h,
+                delta,
+                &inputs.substep(t0, h),
+                &LocalAtmosphere::new(&base),
+                start_air,
+                trig,
+            );
         }
         (x, first)
     }

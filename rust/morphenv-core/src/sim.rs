@@ -13,8 +13,8 @@
 
 use std::collections::VecDeque;
 
-use crate::control::{Channel, Mmfac, MmfacParams, PdMfac, PdMfacParams, RudderMfac, RudderParams};
 use crate::atmosphere::{LocalAtmosphere, us76};
+use crate::control::{Channel, Mmfac, MmfacParams, PdMfac, PdMfacParams, RudderMfac, RudderParams};
 use crate::dynamics::{AngleTrig, StageSource, State, euler_rates, idx};
 use crate::error::{Error, Result, check};
 use crate::indices::{IndexAccumulator, Indices};
@@ -150,7 +150,7 @@ pub struct Row {
 }
 
 /// Column names of a trajectory, in order. SI units, radians.
-pub const COLUMNS: [&str; 34] = [
+pub const COLUMNS: [&str; COLUMN_COUNT] = [
     "t",
     "V",
     "alpha",
@@ -189,8 +189,8 @@ pub const COLUMNS: [&str; 34] = [
 
 impl Row {
     /// The row's values in [`COLUMNS`] order.
-    pub fn values(&self) -> [f64; 34] {
-        let mut v = [0.0; 34];
+    pub fn values(&self) -> [f64; COLUMN_COUNT] {
+        let mut v = [0.0; COLUMN_COUNT];
         v[0] = self.t;
         v[1..13].copy_from_slice(&self.state);
         v[13..16].copy_from_slice(&self.reference);
@@ -206,17 +206,18 @@ impl Row {
     }
 }
 
-/// Rows recorded over a run, stored column-major in a buffer sized for the whole run, so the
-/// columns hand over to NumPy without a transpose.
+/// Rows recorded over a run. Stored row by row as they come (one contiguous write per step,
+/// into memory reserved up front and never zeroed) and turned column-major once, at the end, for
+/// NumPy: cheaper than scattering each row over 34 columns.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Trajectory {
-    /// `COLUMNS.len()` runs of `capacity` values; the first `rows` of each are filled.
-    data: Vec<f64>,
-    capacity: usize,
-    rows: usize,
+    rows: Vec<[f64; COLUMN_COUNT]>,
     pub indices: Indices,
     pub termination: Termination,
 }
+
+/// `COLUMNS.len()`.
+const COLUMN_COUNT: usize = 34;
 
 impl Default for Termination {
     fn default() -> Self {
@@ -227,53 +228,33 @@ impl Default for Termination {
 impl Trajectory {
     pub fn with_capacity(rows: usize) -> Self {
         Trajectory {
-            data: vec![0.0; rows * COLUMNS.len()],
-            capacity: rows,
+            rows: Vec::with_capacity(rows),
             ..Default::default()
         }
     }
 
     #[inline]
     pub fn push(&mut self, row: &Row) {
-        if self.rows == self.capacity {
-            self.grow();
-        }
-        for (c, v) in row.values().into_iter().enumerate() {
-            self.data[c * self.capacity + self.rows] = v;
-        }
-        self.rows += 1;
-    }
-
-    fn grow(&mut self) {
-        let capacity = (2 * self.capacity).max(64);
-        let mut data = vec![0.0; capacity * COLUMNS.len()];
-        for c in 0..COLUMNS.len() {
-            data[c * capacity..c * capacity + self.rows].copy_from_slice(&self.data[c * self.capacity..c * self.capacity + self.rows]);
-        }
-        self.data = data;
-        self.capacity = capacity;
+        self.rows.push(row.values());
     }
 
     pub fn rows(&self) -> usize {
-        self.rows
+        self.rows.len()
     }
 
     /// One column by name (see [`COLUMNS`]).
-    pub fn column(&self, name: &str) -> Option<&[f64]> {
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
         let c = COLUMNS.iter().position(|n| *n == name)?;
-        Some(&self.data[c * self.capacity..c * self.capacity + self.rows])
+        Some(self.rows.iter().map(|r| r[c]).collect())
     }
 
     /// All values column after column: `COLUMNS.len()` runs of `rows()` values.
-    pub fn into_column_major(mut self) -> Vec<f64> {
-        if self.rows != self.capacity {
-            for c in 1..COLUMNS.len() {
-                self.data
-                    .copy_within(c * self.capacity..c * self.capacity + self.rows, c * self.rows);
-            }
-            self.data.truncate(COLUMNS.len() * self.rows);
+    pub fn into_column_major(self) -> Vec<f64> {
+        let mut data = Vec::with_capacity(COLUMN_COUNT * self.rows.len());
+        for c in 0..COLUMN_COUNT {
+            data.extend(self.rows.iter().map(|r| r[c]));
         }
-        self.data
+        data
     }
 }
 
@@ -524,10 +505,7 @@ impl Simulation {
         });
         let (deflection, applied) = match self.config.actuation {
             Actuation::RudderMfac => {
-                let measured = self
-                    .scenario
-                    .plant
-                    .moment_in(&self.state, &stage, self.deflection, start_air.0);
+                let measured = self.scenario.plant.moment_in(&self.state, &stage, self.deflection, start_air.0);
                 let dt = self.scenario.dt;
                 let actuator = self.scenario.actuator;
                 let finite = measured.iter().chain(&torque_command).all(|v| v.is_finite());
@@ -654,7 +632,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn trajectory_columns_survive_growth_and_early_end() {
+    fn trajectory_columns_survive_growth() {
         let mut traj = Trajectory::with_capacity(3);
         for k in 0..70 {
             traj.push(&Row {

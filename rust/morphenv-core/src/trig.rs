@@ -240,7 +240,11 @@ mod tests {
 
     #[test]
     fn reduced_lanes_are_bit_identical_to_one_call_per_argument() {
-        for x in [[0.1, -3.0, 40.0, 1e4], [7.0, 2e5, -REDUCTION_LIMIT, f64::NAN], [1.0, 2.0, 3.0, 1e300]] {
+        for x in [
+            [0.1, -3.0, 40.0, 1e4],
+            [7.0, 2e5, -REDUCTION_LIMIT, f64::NAN],
+            [1.0, 2.0, 3.0, 1e300],
+        ] {
             let (s, c) = sin_cos_reduced_lanes(&x);
             for i in 0..4 {
                 let one = sin_cos(x[i]);
@@ -272,7 +276,11 @@ mod tests {
                 assert_eq!(sin_cos(x[i]).0.to_bits(), s[i].to_bits());
                 assert_eq!(sin_cos(x[i]).1.to_bits(), c[i].to_bits());
                 let one = shifted(sin_cos(x[i]), a_plus_d[i], d[i]);
-                assert_eq!((one.0.to_bits(), one.1.to_bits()), (s2[i].to_bits(), c2[i].to_bits()), "{x:?} + {d:?}");
+                assert_eq!(
+                    (one.0.to_bits(), one.1.to_bits()),
+                    (s2[i].to_bits(), c2[i].to_bits()),
+                    "{x:?} + {d:?}"
+                );
             }
         }
     }
