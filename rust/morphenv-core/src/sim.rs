@@ -12,6 +12,7 @@
 //! Channel arrays are in body-axis order: `[roll (x), yaw (y), pitch (z)]`.
 
 use std::collections::VecDeque;
+use std::mem::MaybeUninit;
 
 use crate::atmosphere::{LocalAtmosphere, us76};
 use crate::control::{Channel, Mmfac, MmfacParams, PdMfac, PdMfacParams, RudderMfac, RudderParams};
@@ -206,12 +207,17 @@ impl Row {
     }
 }
 
-/// Rows recorded over a run. Stored row by row as they come (one contiguous write per step,
-/// into memory reserved up front and never zeroed) and turned column-major once, at the end, for
-/// NumPy: cheaper than scattering each row over 34 columns.
-#[derive(Debug, Clone, PartialEq, Default)]
+/// Rows recorded over a run, column-major in one buffer reserved for the whole run, so the
+/// columns hand over to NumPy as one array without a transpose. The buffer is never zeroed (a
+/// step writes one value per column into reserved memory), and being one block of about a
+/// megabyte it is the allocator's to reuse from run to run: the same data as many separate
+/// columns came back from the OS every run, a page fault per 4 kB.
+#[derive(Debug, Default)]
 pub struct Trajectory {
-    rows: Vec<[f64; COLUMN_COUNT]>,
+    /// `COLUMN_COUNT` runs of `capacity` slots; the first `rows` of each are written.
+    data: Vec<MaybeUninit<f64>>,
+    capacity: usize,
+    rows: usize,
     pub indices: Indices,
     pub termination: Termination,
 }
@@ -228,33 +234,86 @@ impl Default for Termination {
 impl Trajectory {
     pub fn with_capacity(rows: usize) -> Self {
         Trajectory {
-            rows: Vec::with_capacity(rows),
+            data: uninit(rows * COLUMN_COUNT),
+            capacity: rows,
             ..Default::default()
         }
     }
 
     #[inline]
     pub fn push(&mut self, row: &Row) {
-        self.rows.push(row.values());
+        if self.rows == self.capacity {
+            self.grow();
+        }
+        let rows = self.rows;
+        for (column, v) in self.data.chunks_exact_mut(self.capacity).zip(row.values()) {
+            column[rows].write(v);
+        }
+        self.rows += 1;
+    }
+
+    fn grow(&mut self) {
+        let capacity = (2 * self.capacity).max(64);
+        let mut data = uninit(capacity * COLUMN_COUNT);
+        for c in 0..COLUMN_COUNT {
+            data[c * capacity..c * capacity + self.rows].copy_from_slice(&self.data[c * self.capacity..c * self.capacity + self.rows]);
+        }
+        self.data = data;
+        self.capacity = capacity;
     }
 
     pub fn rows(&self) -> usize {
-        self.rows.len()
+        self.rows
     }
 
     /// One column by name (see [`COLUMNS`]).
-    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+    pub fn column(&self, name: &str) -> Option<&[f64]> {
         let c = COLUMNS.iter().position(|n| *n == name)?;
-        Some(self.rows.iter().map(|r| r[c]).collect())
+        let written = &self.data[c * self.capacity..c * self.capacity + self.rows];
+        // SAFETY: the first `rows` slots of every column have been written by `push`, and
+        // `MaybeUninit<f64>` has the layout of `f64`.
+        Some(unsafe { &*(written as *const [MaybeUninit<f64>] as *const [f64]) })
     }
 
     /// All values column after column: `COLUMNS.len()` runs of `rows()` values.
-    pub fn into_column_major(self) -> Vec<f64> {
-        let mut data = Vec::with_capacity(COLUMN_COUNT * self.rows.len());
-        for c in 0..COLUMN_COUNT {
-            data.extend(self.rows.iter().map(|r| r[c]));
+    pub fn into_column_major(mut self) -> Vec<f64> {
+        if self.rows != self.capacity {
+            for c in 1..COLUMN_COUNT {
+                self.data
+                    .copy_within(c * self.capacity..c * self.capacity + self.rows, c * self.rows);
+            }
         }
-        data
+        self.data.truncate(COLUMN_COUNT * self.rows);
+        let mut data = std::mem::ManuallyDrop::new(self.data);
+        // SAFETY: after the compaction every one of the `COLUMN_COUNT * rows` slots left holds a
+        // written value, and `MaybeUninit<f64>` has the size and alignment of `f64`, so the
+        // allocation is a valid `Vec<f64>` of the same length and capacity.
+        unsafe { Vec::from_raw_parts(data.as_mut_ptr().cast::<f64>(), data.len(), data.capacity()) }
+    }
+}
+
+/// `n` unwritten slots, without touching them.
+fn uninit(n: usize) -> Vec<MaybeUninit<f64>> {
+    Box::new_uninit_slice(n).into_vec()
+}
+
+impl Clone for Trajectory {
+    fn clone(&self) -> Self {
+        let mut data = uninit(self.data.len());
+        for c in 0..COLUMN_COUNT {
+            let written = c * self.capacity..c * self.capacity + self.rows;
+            data[written.clone()].copy_from_slice(&self.data[written]);
+        }
+        Trajectory { data, ..*self }
+    }
+}
+
+impl PartialEq for Trajectory {
+    fn eq(&self, other: &Self) -> bool {
+        self.rows == other.rows
+            && self.indices == other.indices
+            && self.termination == other.termination
+            && COLUMNS.iter().all(|n| self.column(n) == other.column(n))
     }
 }
 
@@ -632,7 +691,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn trajectory_columns_survive_growth() {
+    fn trajectory_columns_survive_growth_and_early_end() {
         let mut traj = Trajectory::with_capacity(3);
         for k in 0..70 {
             traj.push(&Row {
@@ -643,9 +702,12 @@ mod tests {
         }
         assert_eq!(traj.rows(), 70);
         assert_eq!(traj.column("t").unwrap()[69], 69.0);
+        assert_eq!(Trajectory::default().column("t"), Some(&[][..]));
+        assert_eq!(traj.clone(), traj);
         let data = traj.into_column_major();
         assert_eq!(data.len(), 70 * COLUMNS.len());
         let span = COLUMNS.iter().position(|c| *c == "span").unwrap();
         assert_eq!(data[span * 70 + 5], 6.0);
+        assert_eq!(data[70 - 1], 69.0);
     }
 }
