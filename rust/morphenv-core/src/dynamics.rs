@@ -231,22 +231,24 @@ impl Plant {
         let h = dt / substeps as f64;
         let mut x = *s;
         let first = self.rk4_substep(&mut x, h, delta, first_inputs, air, start_air, *trig);
+        if substeps > 1 {
+            self.later_substeps(&mut x, t, h, substeps, delta, inputs);
+        }
+        (x, first)
+    }
+
+    /// Substeps `1..substeps` of a control step, in place.
+    // Out of line: the default is one substep, and a second copy of the RK4 stages inlined in
+    // the hot function doubled its code.
+    #[inline(never)]
+    fn later_substeps(&self, x: &mut State, t: f64, h: f64, substeps: usize, delta: [f64; 3], inputs: impl StageSource) {
         for j in 1..substeps {
             let t0 = t + j as f64 * h;
             let base = us76(x[idx::Y]);
-            let trig = AngleTrig::of(&x);
+            let trig = AngleTrig::of(x);
             let start_air = (base.density, base.speed_of_sound);
-            self.rk4_substep(
-                &mut x,
-                h,
-                delta,
-                &inputs.substep(t0, h),
-                &LocalAtmosphere::new(&base),
-                start_air,
-                trig,
-            );
+            self.rk4_substep(x, h, delta, &inputs.substep(t0, h), &LocalAtmosphere::new(&base), start_air, trig);
         }
-        (x, first)
     }
 
     /// One classic RK4 step of length `h`, in place, given the stage inputs, the air near the
