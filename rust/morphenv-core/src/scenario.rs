@@ -130,6 +130,35 @@ impl MorphingSchedule {
         }
         (from, 0.0)
     }
+
+    /// [`MorphingSchedule::at`] at three ascending times, as the RK4 stages of one step need:
+    /// the same values, bit for bit, with one search for the piece (hold or ramp) they share and
+    /// no division at all while the span is held, which is most of the time.
+    #[inline]
+    pub fn at_ascending(&self, times: [f64; 3]) -> [(f64, f64); 3] {
+        let [first, _, last] = times;
+        let mut from = self.initial;
+        for s in &self.segments {
+            if first < s.onset {
+                if last < s.onset {
+                    return [(from, 0.0); 3];
+                }
+                return times.map(|t| self.at(t));
+            }
+            let end = s.onset + s.duration;
+            if first < end {
+                if last < end {
+                    return times.map(|t| {
+                        let (value, slope) = s.shape.eval((t - s.onset) / s.duration);
+                        (from + (s.target - from) * value, (s.target - from) * slope / s.duration)
+                    });
+                }
+                return times.map(|t| self.at(t));
+            }
+            from = s.target;
+        }
+        [(from, 0.0); 3]
+    }
 }
 
 /// The desired attitude: piecewise constant, a step at each segment's onset; `x2* = 0` between.
@@ -604,14 +633,14 @@ impl Scenario {
     /// angle additions instead of three `sin`s.
     #[inline]
     pub fn substep_inputs(&self, t0: f64, h: f64) -> [StageInputs; 3] {
-        let mut out = [t0, t0 + 0.5 * h, t0 + h].map(|t| {
-            let (span, span_rate) = self.morphing.at(t);
-            StageInputs {
+        let mut out = self
+            .morphing
+            .at_ascending([t0, t0 + 0.5 * h, t0 + h])
+            .map(|(span, span_rate)| StageInputs {
                 span,
                 span_rate,
                 disturbance: [0.0; 3],
-            }
-        });
+            });
         for d in &self.disturbance {
             d.add_over_substep(t0, h, &mut out);
         }
@@ -632,5 +661,37 @@ impl Scenario {
                 applied: [0.0; 3],
             },
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn morphing_at_ascending_times_is_at_each_time_bit_for_bit() {
+        let mut schedule = MorphingSchedule::paper();
+        schedule.segments.push(MorphSegment {
+            onset: 30.0,
+            duration: 0.004,
+            target: 1.2,
+            shape: RampShape::Linear,
+        });
+        let h = 0.01;
+        // Every step of 40 s, so the stage times fall before, inside, across and after ramps
+        // (the last ramp is shorter than a step).
+        for k in 0..4000 {
+            let t0 = k as f64 * h;
+            let times = [t0, t0 + 0.5 * h, t0 + h];
+            let got = schedule.at_ascending(times);
+            for (t, (span, rate)) in times.into_iter().zip(got) {
+                let (span_ref, rate_ref) = schedule.at(t);
+                assert_eq!(
+                    (span.to_bits(), rate.to_bits()),
+                    (span_ref.to_bits(), rate_ref.to_bits()),
+                    "t = {t}"
+                );
+            }
+        }
     }
 }
