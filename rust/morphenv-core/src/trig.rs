@@ -92,16 +92,40 @@ fn kernel(x: f64) -> (f64, f64) {
 }
 
 /// `(sin(a + d), cos(a + d))` from `(sin a, cos a)` for a small increment `d`: angle addition with
-/// `sin d`, `cos d` as Taylor series to `d^9` and `d^10`, whose truncation (below 3e-17 relative
-/// for `|d| <= 1/8`) is under rounding; outside that, a direct evaluation.
+/// `sin d`, `1 - cos d` as Taylor series, to `d^5` and `d^6` for `|d| <= SMALL_SHIFT` (an RK4
+/// stage's usual increment) and to `d^9` and `d^10` up to `1/8`, each truncated below rounding
+/// (first omitted term under 5e-17 relative to `d` and `d^2/2`); beyond, a direct evaluation.
 // Always inlined, with the rare direct evaluation kept out of line: the RK4 stages make 15 calls a
 // step, and a call cost about as much as the series.
 #[inline(always)]
 pub fn shifted((sin_a, cos_a): (f64, f64), a_plus_d: f64, d: f64) -> (f64, f64) {
+    if d.abs() <= SMALL_SHIFT {
+        return short_shift_series(sin_a, cos_a, d);
+    }
     if d.abs() > 0.125 {
         return sin_cos_cold(a_plus_d);
     }
     shift_series(sin_a, cos_a, d)
+}
+
+/// Largest increment [`short_shift_series`] takes: `2^-7` rad.
+pub const SMALL_SHIFT: f64 = 0.007_812_5;
+
+/// [`shift_series`] to `d^5` and `d^6`, for `|d| <= SMALL_SHIFT`: the omitted `d^7 / 7!` is then
+/// below `4.5e-17 |d|` and `d^8 / 8!` below `1.1e-17 d^2 / 2`.
+#[inline(always)]
+fn short_shift_series(sin_a: f64, cos_a: f64, d: f64) -> (f64, f64) {
+    const F3: f64 = 1.0 / 6.0;
+    const F5: f64 = 1.0 / 120.0;
+    const F4: f64 = 1.0 / 24.0;
+    const F6: f64 = 1.0 / 720.0;
+    let d2 = d * d;
+    let sin_d = d - (d * d2) * (F3 - d2 * F5);
+    let one_minus_cos_d = d2 * (0.5 - d2 * (F4 - d2 * F6));
+    (
+        sin_a + (cos_a * sin_d - sin_a * one_minus_cos_d),
+        cos_a - (cos_a * one_minus_cos_d + sin_a * sin_d),
+    )
 }
 
 /// The angle-addition series of [`shifted`], without the range check.
@@ -152,18 +176,24 @@ fn sin_cos_lanes_cold<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
 }
 
 /// [`shifted`] for `N` angles at once: `(sin, cos)` of `a + d` from those of `a`, lane by lane
-/// (bit-identical to `N` calls).
+/// (bit-identical to `N` calls). Lanes that need different series go one by one, out of line.
 #[inline(always)]
 pub fn shifted_lanes<const N: usize>(sin_a: &[f64; N], cos_a: &[f64; N], a_plus_d: &[f64; N], d: &[f64; N]) -> ([f64; N], [f64; N]) {
-    if d.iter().any(|v| !(v.abs() <= 0.125)) {
-        return shifted_lanes_cold(sin_a, cos_a, a_plus_d, d);
-    }
     let mut sin = [0.0; N];
     let mut cos = [0.0; N];
-    for i in 0..N {
-        (sin[i], cos[i]) = shift_series(sin_a[i], cos_a[i], d[i]);
+    if d.iter().all(|v| v.abs() <= SMALL_SHIFT) {
+        for i in 0..N {
+            (sin[i], cos[i]) = short_shift_series(sin_a[i], cos_a[i], d[i]);
+        }
+        return (sin, cos);
     }
-    (sin, cos)
+    if d.iter().all(|v| v.abs() > SMALL_SHIFT && v.abs() <= 0.125) {
+        for i in 0..N {
+            (sin[i], cos[i]) = shift_series(sin_a[i], cos_a[i], d[i]);
+        }
+        return (sin, cos);
+    }
+    shifted_lanes_cold(sin_a, cos_a, a_plus_d, d)
 }
 
 #[cold]
@@ -208,7 +238,21 @@ mod tests {
     #[test]
     fn shifted_agrees_with_direct_evaluation() {
         for a in [-1.2, -0.3, 0.0, 0.05, 0.7, 2.5] {
-            for d in [-0.125, -0.015, -1e-3, -1e-9, 0.0, 1e-6, 4e-3, 0.0156, 0.05, 0.1, 0.3] {
+            for d in [
+                -0.125,
+                -0.015,
+                -SMALL_SHIFT,
+                -1e-3,
+                -1e-9,
+                0.0,
+                1e-6,
+                4e-3,
+                0.0078,
+                0.0156,
+                0.05,
+                0.1,
+                0.3,
+            ] {
                 let (s, c) = shifted(sin_cos(a), a + d, d);
                 let (s_ref, c_ref) = (a + d).sin_cos();
                 assert!(
@@ -267,9 +311,13 @@ mod tests {
     #[test]
     fn lanes_are_bit_identical_to_one_call_per_angle() {
         let angles = [[-0.7, -1e-3, 0.0, 0.2, 0.78], [0.1, 0.9, -2.0, 1e-300, f64::NAN]];
-        for x in angles {
+        let steps = [
+            [0.01, -0.1, 0.3, 1e-9, 0.0],
+            [4e-3, -1e-6, 0.0, SMALL_SHIFT, -7e-3],
+            [0.01, -0.1, 0.125, -0.0079, 0.05],
+        ];
+        for (x, d) in angles.iter().flat_map(|x| steps.iter().map(move |d| (*x, *d))) {
             let (s, c) = sin_cos_lanes(x);
-            let d = [0.01, -0.1, 0.3, 1e-9, 0.0];
             let a_plus_d: [f64; 5] = std::array::from_fn(|i| x[i] + d[i]);
             let (s2, c2) = shifted_lanes(&s, &c, &a_plus_d, &d);
             for i in 0..5 {
