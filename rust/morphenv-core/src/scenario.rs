@@ -237,8 +237,67 @@ pub enum DisturbanceTerm {
 pub struct BandLimitedNoise {
     pub std: [f64; 3],
     pub cutoff: f64,
-    /// `(channel, amplitude, angular frequency rad/s, phase rad)`.
-    tones: Vec<(usize, f64, f64, f64)>,
+    /// The tones, channel by channel, four to a chunk.
+    chunks: Vec<ToneChunk>,
+}
+
+/// Noise tones evaluated together, in SIMD registers.
+const TONE_LANES: usize = 4;
+
+/// The RK4 substep length the tones' angle-addition terms are precomputed for: the default
+/// (any other length computes them each step, with the same result).
+const PRECOMPUTED_SUBSTEP: f64 = PAPER_DT / DEFAULT_SUBSTEPS as f64;
+
+/// Up to [`TONE_LANES`] tones `amplitude sin(w t + phase)`; unused lanes have amplitude 0.
+#[derive(Debug, Clone, PartialEq)]
+struct ToneChunk {
+    len: usize,
+    channel: [usize; TONE_LANES],
+    amplitude: [f64; TONE_LANES],
+    /// Angular frequency, rad/s.
+    w: [f64; TONE_LANES],
+    phase: [f64; TONE_LANES],
+    /// The angle-addition terms to `t + h/2` and `t + h` for `h = PRECOMPUTED_SUBSTEP`, which
+    /// depend on the tone alone.
+    shifts: ToneShifts,
+}
+
+/// `(sin d, 1 - cos d)` of each lane for the offsets `d = w h / 2` and `d = w h`, or `None` where
+/// some lane's offset is too large for the series (those tones then evaluate directly).
+type ToneShifts = Option<[([f64; TONE_LANES], [f64; TONE_LANES]); 2]>;
+
+impl ToneChunk {
+    fn shifts_for(w: &[f64; TONE_LANES], h: f64) -> ToneShifts {
+        let terms = |d: [f64; TONE_LANES]| crate::trig::shift_terms_lanes(&d);
+        Some([
+            terms(std::array::from_fn(|j| w[j] * 0.5 * h))?,
+            terms(std::array::from_fn(|j| w[j] * h))?,
+        ])
+    }
+
+    /// `sin` of each tone's argument at `t0`, `t0 + h/2` and `t0 + h`, `[stage][lane]`.
+    #[inline]
+    fn sines_over_substep(&self, t0: f64, h: f64) -> [[f64; TONE_LANES]; 3] {
+        let at = |t: f64| std::array::from_fn(|j| self.w[j] * t + self.phase[j]);
+        let (sin, cos) = crate::trig::sin_cos_reduced_lanes(&at(t0));
+        let shifts = if h == PRECOMPUTED_SUBSTEP {
+            self.shifts
+        } else {
+            Self::shifts_for(&self.w, h)
+        };
+        match shifts {
+            Some([mid, end]) => [
+                sin,
+                crate::trig::apply_shift_lanes(&sin, &cos, &mid),
+                crate::trig::apply_shift_lanes(&sin, &cos, &end),
+            ],
+            None => [
+                sin,
+                crate::trig::sin_cos_reduced_lanes(&at(t0 + 0.5 * h)).0,
+                crate::trig::sin_cos_reduced_lanes(&at(t0 + h)).0,
+            ],
+        }
+    }
 }
 
 impl BandLimitedNoise {
@@ -259,7 +318,22 @@ impl BandLimitedNoise {
                 list.push((channel, amplitude, TAU * f, phase));
             }
         }
-        Ok(BandLimitedNoise { std, cutoff, tones: list })
+        let chunks = list
+            .chunks(TONE_LANES)
+            .map(|tones| {
+                let lane = |j: usize| tones.get(j).copied().unwrap_or((0, 0.0, 0.0, 0.0));
+                let w = std::array::from_fn(|j| lane(j).2);
+                ToneChunk {
+                    len: tones.len(),
+                    channel: std::array::from_fn(|j| lane(j).0),
+                    amplitude: std::array::from_fn(|j| lane(j).1),
+                    w,
+                    phase: std::array::from_fn(|j| lane(j).3),
+                    shifts: ToneChunk::shifts_for(&w, PRECOMPUTED_SUBSTEP),
+                }
+            })
+            .collect();
+        Ok(BandLimitedNoise { std, cutoff, chunks })
     }
 }
 
@@ -292,17 +366,12 @@ impl DisturbanceTerm {
                 }
             }
             DisturbanceTerm::Noise(n) => {
-                // Four tones at a time share SIMD registers; each channel still sums its tones in order.
-                for chunk in n.tones.chunks(TONE_LANES) {
-                    let mut w = [0.0; TONE_LANES];
-                    let mut p = [0.0; TONE_LANES];
-                    for (j, &(_, _, wj, pj)) in chunk.iter().enumerate() {
-                        (w[j], p[j]) = (wj, pj);
-                    }
-                    let sines = sines_over_substep_lanes(t0, h, &w, &p);
-                    for (j, &(c, a, _, _)) in chunk.iter().enumerate() {
-                        for i in 0..3 {
-                            out[i].disturbance[c] += a * sines[i][j];
+                // Each channel still sums its tones in order.
+                for chunk in &n.chunks {
+                    let sines = chunk.sines_over_substep(t0, h);
+                    for j in 0..chunk.len {
+                        for (stage, sine) in out.iter_mut().zip(&sines) {
+                            stage.disturbance[chunk.channel[j]] += chunk.amplitude[j] * sine[j];
                         }
                     }
                 }
@@ -344,20 +413,6 @@ impl DisturbanceTerm {
         }
         Ok(())
     }
-}
-
-/// Noise tones evaluated together by [`sines_over_substep_lanes`].
-const TONE_LANES: usize = 4;
-
-/// [`sines_over_substep`] of several tones at once, `[stage][tone]` (bit-identical per tone).
-#[inline]
-fn sines_over_substep_lanes<const N: usize>(t0: f64, h: f64, w: &[f64; N], phase: &[f64; N]) -> [[f64; N]; 3] {
-    let at = |t: f64| std::array::from_fn(|j| w[j] * t + phase[j]);
-    let (sin, cos) = crate::trig::sin_cos_reduced_lanes(&at(t0));
-    let shift = |t: f64, d: [f64; N]| crate::trig::shifted_lanes(&sin, &cos, &at(t), &d).0;
-    let mid = shift(t0 + 0.5 * h, std::array::from_fn(|j| w[j] * 0.5 * h));
-    let end = shift(t0 + h, std::array::from_fn(|j| w[j] * h));
-    [sin, mid, end]
 }
 
 /// `sin(w t + phase)` at `t0`, `t0 + h/2` and `t0 + h`: one `sin_cos` and two angle additions.

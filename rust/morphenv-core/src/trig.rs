@@ -122,15 +122,18 @@ fn short_shift_series(sin_a: f64, cos_a: f64, d: f64) -> (f64, f64) {
     let d2 = d * d;
     let sin_d = d - (d * d2) * (F3 - d2 * F5);
     let one_minus_cos_d = d2 * (0.5 - d2 * (F4 - d2 * F6));
-    (
-        sin_a + (cos_a * sin_d - sin_a * one_minus_cos_d),
-        cos_a - (cos_a * one_minus_cos_d + sin_a * sin_d),
-    )
+    apply_shift(sin_a, cos_a, (sin_d, one_minus_cos_d))
 }
 
 /// The angle-addition series of [`shifted`], without the range check.
 #[inline(always)]
 fn shift_series(sin_a: f64, cos_a: f64, d: f64) -> (f64, f64) {
+    apply_shift(sin_a, cos_a, shift_terms(d))
+}
+
+/// `(sin d, 1 - cos d)` as the Taylor series to `d^9` and `d^10` of [`shifted`], for `|d| <= 1/8`.
+#[inline(always)]
+fn shift_terms(d: f64) -> (f64, f64) {
     // Horner in d^2 on the reciprocal factorials: 19 flops for the pair.
     const F3: f64 = 1.0 / 6.0;
     const F5: f64 = 1.0 / 120.0;
@@ -143,10 +146,37 @@ fn shift_series(sin_a: f64, cos_a: f64, d: f64) -> (f64, f64) {
     let d2 = d * d;
     let sin_d = d - (d * d2) * (F3 - d2 * (F5 - d2 * (F7 - d2 * F9)));
     let one_minus_cos_d = d2 * (0.5 - d2 * (F4 - d2 * (F6 - d2 * (F8 - d2 * F10))));
+    (sin_d, one_minus_cos_d)
+}
+
+/// `(sin(a + d), cos(a + d))` from `(sin a, cos a)` and `(sin d, 1 - cos d)`.
+#[inline(always)]
+fn apply_shift(sin_a: f64, cos_a: f64, (sin_d, one_minus_cos_d): (f64, f64)) -> (f64, f64) {
     (
         sin_a + (cos_a * sin_d - sin_a * one_minus_cos_d),
         cos_a - (cos_a * one_minus_cos_d + sin_a * sin_d),
     )
+}
+
+/// [`shift_terms`] of `N` increments, as `(sines, one minus cosines)`; `None` when one of them
+/// is beyond `1/8` (or not finite).
+#[inline]
+pub fn shift_terms_lanes<const N: usize>(d: &[f64; N]) -> Option<([f64; N], [f64; N])> {
+    if d.iter().any(|v| !(v.abs() <= 0.125)) {
+        return None;
+    }
+    let mut sin_d = [0.0; N];
+    let mut one_minus_cos_d = [0.0; N];
+    for i in 0..N {
+        (sin_d[i], one_minus_cos_d[i]) = shift_terms(d[i]);
+    }
+    Some((sin_d, one_minus_cos_d))
+}
+
+/// `sin(a + d)` lane by lane from `(sin a, cos a)` and the terms of [`shift_terms_lanes`].
+#[inline(always)]
+pub fn apply_shift_lanes<const N: usize>(sin_a: &[f64; N], cos_a: &[f64; N], terms: &([f64; N], [f64; N])) -> [f64; N] {
+    std::array::from_fn(|i| apply_shift(sin_a[i], cos_a[i], (terms.0[i], terms.1[i])).0)
 }
 
 /// [`sin_cos`] of `N` angles at once, as `(sines, cosines)`: the same kernel lane by lane, so
@@ -175,8 +205,10 @@ fn sin_cos_lanes_cold<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
     (sin, cos)
 }
 
-/// [`shifted`] for `N` angles at once: `(sin, cos)` of `a + d` from those of `a`, lane by lane
-/// (bit-identical to `N` calls). Lanes that need different series go one by one, out of line.
+/// [`shifted`] for `N` angles at once: `(sin, cos)` of `a + d` from those of `a`. The lanes share
+/// one series, the one their largest increment needs, so when some are within [`SMALL_SHIFT`] and
+/// some not, those within get the longer series: the same values to rounding, not bit for bit.
+/// Beyond `1/8` they go one by one, out of line, bit-identical to [`shifted`].
 #[inline(always)]
 pub fn shifted_lanes<const N: usize>(sin_a: &[f64; N], cos_a: &[f64; N], a_plus_d: &[f64; N], d: &[f64; N]) -> ([f64; N], [f64; N]) {
     let mut sin = [0.0; N];
@@ -187,7 +219,7 @@ pub fn shifted_lanes<const N: usize>(sin_a: &[f64; N], cos_a: &[f64; N], a_plus_
         }
         return (sin, cos);
     }
-    if d.iter().all(|v| v.abs() > SMALL_SHIFT && v.abs() <= 0.125) {
+    if d.iter().all(|v| v.abs() <= 0.125) {
         for i in 0..N {
             (sin[i], cos[i]) = shift_series(sin_a[i], cos_a[i], d[i]);
         }
@@ -309,7 +341,7 @@ mod tests {
     }
 
     #[test]
-    fn lanes_are_bit_identical_to_one_call_per_angle() {
+    fn lanes_agree_with_one_call_per_angle() {
         let angles = [[-0.7, -1e-3, 0.0, 0.2, 0.78], [0.1, 0.9, -2.0, 1e-300, f64::NAN]];
         let steps = [
             [0.01, -0.1, 0.3, 1e-9, 0.0],
@@ -324,11 +356,20 @@ mod tests {
                 assert_eq!(sin_cos(x[i]).0.to_bits(), s[i].to_bits());
                 assert_eq!(sin_cos(x[i]).1.to_bits(), c[i].to_bits());
                 let one = shifted(sin_cos(x[i]), a_plus_d[i], d[i]);
-                assert_eq!(
-                    (one.0.to_bits(), one.1.to_bits()),
-                    (s2[i].to_bits(), c2[i].to_bits()),
-                    "{x:?} + {d:?}"
-                );
+                let small = d.iter().filter(|v| v.abs() <= SMALL_SHIFT).count();
+                if small == 0 || small == d.len() || d.iter().any(|v| v.abs() > 0.125) {
+                    assert_eq!(
+                        (one.0.to_bits(), one.1.to_bits()),
+                        (s2[i].to_bits(), c2[i].to_bits()),
+                        "{x:?} + {d:?}"
+                    );
+                } else if !x[i].is_nan() {
+                    // One series for a mixed group: equal to rounding.
+                    assert!(
+                        (one.0 - s2[i]).abs() <= f64::EPSILON && (one.1 - c2[i]).abs() <= f64::EPSILON,
+                        "{x:?} + {d:?}"
+                    );
+                }
             }
         }
     }
