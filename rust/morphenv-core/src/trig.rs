@@ -49,15 +49,16 @@ fn reduced(x: f64) -> (f64, f64) {
     let shifted = x * FRAC_2_PI + ROUNDING_SHIFT;
     let n = shifted - ROUNDING_SHIFT;
     // The low bits of the shifted sum are n in two's complement.
-    let quadrant = shifted.to_bits() & 3;
+    let quadrant = shifted.to_bits();
     let r = ((x - n * P1) - n * P2) - n * P2T;
     let (s, c) = kernel(r);
-    match quadrant {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
+    // Quadrant q: (s, c), (c, -s), (-s, -c), (-c, s), without branches (so lanes stay in SIMD
+    // registers): odd q swaps, and the sign bits flip by q's bit 1 and (q + 1)'s bit 1.
+    let swap = quadrant & 1 == 1;
+    let (sin, cos) = if swap { (c, s) } else { (s, c) };
+    let sin_sign = (quadrant & 2) << 62;
+    let cos_sign = (quadrant.wrapping_add(1) & 2) << 62;
+    (f64::from_bits(sin.to_bits() ^ sin_sign), f64::from_bits(cos.to_bits() ^ cos_sign))
 }
 
 /// [`sin_cos`] of `N` arguments of any size below [`REDUCTION_LIMIT`], lane by lane.
