@@ -336,6 +336,9 @@ pub struct Env {
     episode_return: f64,
     /// No step is allowed: before the first reset, or the episode ended.
     needs_reset: bool,
+    /// What each raw observation is multiplied by (see [`Env::observe`]): constant over an
+    /// episode, so the observation costs no division.
+    obs_scale: [f64; OBS_DIM],
 }
 
 impl Env {
@@ -365,7 +368,32 @@ impl Env {
             last_row: None,
             episode_return: 0.0,
             needs_reset: true,
-        })
+            obs_scale: [0.0; OBS_DIM],
+        }
+        .with_observation_scale())
+    }
+
+    fn with_observation_scale(mut self) -> Self {
+        self.obs_scale = self.observation_scale();
+        self
+    }
+
+    /// The factors of [`Env::observe`], from this episode's scenario and the config.
+    fn observation_scale(&self) -> [f64; OBS_DIM] {
+        let scenario = self.sim.scenario();
+        let axis = |v: [f64; 3], i: usize| v[2 - i];
+        let mut scale = [0.0; OBS_DIM];
+        for i in 0..3 {
+            scale[i] = 1.0 / ERROR_SCALE;
+            scale[3 + i] = 1.0 / RATE_SCALE;
+            scale[6 + i] = 1.0 / (scenario.dt * REFERENCE_RATE_SCALE);
+            scale[11 + i] = 1.0 / axis(self.torque_limit, i);
+            scale[14 + i] = 1.0 / scenario.actuator.limit;
+        }
+        scale[9] = 1.0 / (scenario.plant.vehicle.span_max - 1.0);
+        scale[10] = 1.0 / MORPH_RATE_SCALE;
+        scale[17] = 1.0 / self.config.episode_steps as f64;
+        scale
     }
 
     /// Takes the next episode seed from `stream`: `(episode seed, noise seed, scenario)`.
@@ -394,6 +422,7 @@ impl Env {
             ScenarioSource::Paper { .. } => self.sim.reset(noise_seed),
             ScenarioSource::Random(_) => {
                 self.sim = Simulation::new(scenario, self.config.controller(), noise_seed).expect("scenario and config validated");
+                self.obs_scale = self.observation_scale();
             }
         }
         self.last_torque = [0.0; 3];
@@ -511,19 +540,21 @@ impl Env {
         let now = sim.reference_at(k);
         let axis = |v: [f64; 3], i: usize| v[2 - i];
         let (span, span_rate) = scenario.morphing.at(sim.time());
-        let span_range = scenario.plant.vehicle.span_max - 1.0;
         let deflection = sim.deflection();
         let mut v = [0.0f64; OBS_DIM];
         for i in 0..3 {
-            v[i] = (next[i] - axis(m.attitude, i)) / ERROR_SCALE;
-            v[3 + i] = axis(m.attitude_rate, i) / RATE_SCALE;
-            v[6 + i] = (next[i] - now[i]) / scenario.dt / REFERENCE_RATE_SCALE;
-            v[11 + i] = axis(self.last_torque, i) / axis(self.torque_limit, i);
-            v[14 + i] = axis(deflection, i) / scenario.actuator.limit;
+            v[i] = next[i] - axis(m.attitude, i);
+            v[3 + i] = axis(m.attitude_rate, i);
+            v[6 + i] = next[i] - now[i];
+            v[11 + i] = axis(self.last_torque, i);
+            v[14 + i] = axis(deflection, i);
         }
-        v[9] = (span - 1.0) / span_range;
-        v[10] = span_rate / MORPH_RATE_SCALE;
-        v[17] = self.steps_left() as f64 / self.config.episode_steps as f64;
+        v[9] = span - 1.0;
+        v[10] = span_rate;
+        v[17] = self.steps_left() as f64;
+        for (x, scale) in v.iter_mut().zip(&self.obs_scale) {
+            *x *= scale;
+        }
         let clip = OBS_CLIP as f64;
         for (o, x) in out.iter_mut().zip(v) {
             *o = if x.is_nan() { 0.0 } else { x.clamp(-clip, clip) as f32 };
