@@ -68,7 +68,7 @@ use crate::indices::Indices;
 use crate::randomize::{Randomization, random_scenario};
 use crate::rng::StableRng;
 use crate::scenario::{Scenario, SensorNoise, Termination};
-use crate::sim::{Actuation, AttitudeLaw, ControllerConfig, Row, Simulation, TorqueInput};
+use crate::sim::{Actuation, AttitudeLaw, ControllerConfig, Simulation, TorqueInput};
 
 /// Number of observation values.
 pub const OBS_DIM: usize = 18;
@@ -332,7 +332,6 @@ pub struct Env {
     torque_limit: [f64; 3],
     /// Torque command of the last control step, axis order, N m.
     last_torque: [f64; 3],
-    last_row: Option<Row>,
     episode_return: f64,
     /// No step is allowed: before the first reset, or the episode ended.
     needs_reset: bool,
@@ -365,7 +364,6 @@ impl Env {
             episode_seed,
             torque_limit,
             last_torque: [0.0; 3],
-            last_row: None,
             episode_return: 0.0,
             needs_reset: true,
             obs_scale: [0.0; OBS_DIM],
@@ -426,7 +424,6 @@ impl Env {
             }
         }
         self.last_torque = [0.0; 3];
-        self.last_row = None;
         self.episode_return = 0.0;
         self.needs_reset = false;
         let mut obs = [0.0; OBS_DIM];
@@ -516,7 +513,6 @@ impl Env {
     fn control_step(&mut self, input: TorqueInput) -> f64 {
         let row = self.sim.step(input).expect("running and the input is finite");
         self.last_torque = row.torque_command;
-        self.last_row = Some(row);
         let (squared_error, _, deflection) = row.contributions;
         -(self.config.reward.ase * squared_error + self.config.reward.tec * deflection)
     }
@@ -610,9 +606,10 @@ impl Env {
         self.episode_return
     }
 
-    /// The trajectory row of the last control step (None right after reset): for rendering.
-    pub fn last_row(&self) -> Option<&Row> {
-        self.last_row.as_ref()
+    /// The torque command of the last control step, axis order, N m (zeros right after reset):
+    /// for rendering. (The env keeps no more of the step's row: copying it cost a tenth of a step.)
+    pub fn last_torque(&self) -> [f64; 3] {
+        self.last_torque
     }
 
     /// Torque limit per channel, axis order, N m.

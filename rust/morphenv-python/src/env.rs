@@ -367,7 +367,7 @@ impl PyEnv {
         d.set_item("reference", (r[0], r[1], r[2]))?;
         let defl = sim.deflection();
         d.set_item("deflection", (defl[0], defl[1], defl[2]))?;
-        let u = self.inner.last_row().map_or([0.0; 3], |row| row.torque_command);
+        let u = self.inner.last_torque();
         d.set_item("torque_command", (u[0], u[1], u[2]))?;
         d.set_item("span", sim.scenario().morphing.at(sim.time()).0)?;
         Ok(d)
