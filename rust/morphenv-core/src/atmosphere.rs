@@ -206,7 +206,7 @@ impl LocalAtmosphere {
         }
     }
 
-    /// The base's [`LocalAtmosphere`] at `h` itself.
+    /// The local atmosphere based at geometric altitude `h` (m).
     pub fn at_altitude(h: f64) -> Self {
         Self::new(&us76(h))
     }
