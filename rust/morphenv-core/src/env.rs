@@ -356,7 +356,7 @@ impl Env {
         // The episode the first `reset(None)` will draw, built from a copy of the stream.
         let (episode_seed, noise_seed, scenario) = Self::draw_episode(&config, &mut stream.clone());
         let sim = Simulation::new(scenario, controller, noise_seed)?;
-        Ok(Env {
+        let mut env = Env {
             config,
             sim,
             episode_stream: stream.clone(),
@@ -367,13 +367,9 @@ impl Env {
             episode_return: 0.0,
             needs_reset: true,
             obs_scale: [0.0; OBS_DIM],
-        }
-        .with_observation_scale())
-    }
-
-    fn with_observation_scale(mut self) -> Self {
-        self.obs_scale = self.observation_scale();
-        self
+        };
+        env.obs_scale = env.observation_scale();
+        Ok(env)
     }
 
     /// The factors of [`Env::observe`], from this episode's scenario and the config.
