@@ -86,6 +86,14 @@ class SingleEnv:
         return f"{self.ended_at / self.episodes:.0f} steps" if self.episodes else f"> {self.i} steps"
 
 
+def _step_vector(env, actions, steps: int) -> float:
+    """Seconds for ``steps`` calls of ``env.step(actions)`` (autoreset inside the env)."""
+    start = time.perf_counter()
+    for _ in range(steps):
+        env.step(actions)
+    return time.perf_counter() - start
+
+
 class MorphVector:
     def __init__(self, num_envs: int, threads: int | None = None) -> None:
         kwargs = {} if threads is None else {"threads": threads}
@@ -97,11 +105,7 @@ class MorphVector:
         self.threads = self.env.unwrapped._batch.threads  # resolved count
 
     def run(self, steps: int) -> float:
-        env, actions = self.env, self.actions
-        start = time.perf_counter()
-        for _ in range(steps):
-            env.step(actions)
-        return time.perf_counter() - start
+        return _step_vector(self.env, self.actions, steps)
 
 
 class EnvpoolVector:
@@ -118,11 +122,7 @@ class EnvpoolVector:
         self.name = "envpool Pendulum-v1"
 
     def run(self, steps: int) -> float:
-        env, actions = self.env, self.actions
-        start = time.perf_counter()
-        for _ in range(steps):
-            env.step(actions)
-        return time.perf_counter() - start
+        return _step_vector(self.env, self.actions, steps)
 
 
 class RustServer:
