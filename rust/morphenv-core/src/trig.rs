@@ -298,7 +298,7 @@ mod tests {
 
     #[test]
     fn reduction_agrees_with_libm_to_two_ulps_of_one() {
-        // Absolute error in units of 2^-53: the result's ulp for values near 1, and the honest
+        // Absolute error in units of 2^-52: about the result's ulp for values near 1, and the honest
         // measure near a zero of sin or cos, where the reduced argument's rounding dominates.
         let mut rng = crate::rng::StableRng::seed_from_u64(7);
         let mut worst: f64 = 0.0;
