@@ -154,27 +154,62 @@ const fn expansion_coefficients() -> [[f64; EXPANSION_DEGREE + 1]; 7] {
 }
 const EXPANSION_COEFFICIENTS: [[f64; EXPANSION_DEGREE + 1]; 7] = expansion_coefficients();
 
-/// The atmosphere near one base altitude, as short series in the height change: the RK4 stages
-/// need the density at three points within metres of a step's start, and the closed loop the
-/// density and speed of sound at each step's start, and `exp`/`powf` there would cost most of a
-/// stage. Built from [`us76`] at the base; within rounding of [`us76`] (the same US76 laws),
-/// falling back to it beyond [`EXPANSION_REACH`] or across a layer boundary. Nothing accumulates:
-/// every value is one series step from a full evaluation at the base.
+/// Density, speed of sound and gravity at one point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Air {
+    /// kg/m^3.
+    pub density: f64,
+    /// m/s.
+    pub speed_of_sound: f64,
+    /// m/s^2.
+    pub gravity: f64,
+}
+
+impl Air {
+    /// The full evaluation at geometric altitude `h` (m): [`us76`] and [`gravity`].
+    pub fn at(h: f64) -> Self {
+        Self::from_us76(&us76(h), h)
+    }
+
+    /// From [`us76`] at `h` (m) already evaluated.
+    #[inline]
+    pub fn from_us76(a: &AtmosphereState, h: f64) -> Self {
+        Air {
+            density: a.density,
+            speed_of_sound: a.speed_of_sound,
+            gravity: gravity(h),
+        }
+    }
+}
+
+/// The atmosphere near one base altitude, as short series in the geometric height change `dy`:
+/// the RK4 stages need the density and gravity at three points within metres of a step's start,
+/// and the closed loop those and the speed of sound at each step's start; `exp`/`powf` there
+/// would cost most of a stage, and the divisions of the geopotential and the inverse square sat
+/// on the stages' dependency chain. Built from [`us76`] at the base; within rounding of [`us76`]
+/// and [`gravity`] (the same laws), falling back to them beyond [`EXPANSION_REACH`] or across a
+/// layer boundary. Nothing accumulates: every value is one series step from a full evaluation
+/// at the base.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LocalAtmosphere {
     altitude: f64,
     density: f64,
     temperature: f64,
     lapse: f64,
-    /// `1 / (R + h_b)`, 1/m.
+    /// Gravity at the base, m/s^2.
+    gravity: f64,
+    /// `1 / (R + h_b)`, 1/m: `x = dy / (R + h_b)` is the relative change of the radius.
     inv_radius: f64,
     /// `(R / (R + h_b))^2`: geopotential metres per geometric metre at the base.
     geopotential_rate: f64,
-    /// Geopotential room from the base down to its layer's floor (<= 0) and up to its ceiling, m.
-    room_below: f64,
-    room_above: f64,
-    /// `s` of the series variable `u = s dH`, 1/m.
+    /// `dy` range `[low, high)` that [`LocalAtmosphere::at`] serves: within [`START_REACH`],
+    /// the layer and the model.
+    start_range: (f64, f64),
+    /// The same for [`LocalAtmosphere::near`], within [`EXPANSION_REACH`].
+    stage_range: (f64, f64),
+    /// `v = scale dy`, the series variable, 1/m.
     scale: f64,
+    /// `rho / rho_b = sum a_j v^j`.
     coefficients: [f64; EXPANSION_DEGREE + 1],
 }
 
@@ -187,22 +222,58 @@ impl LocalAtmosphere {
         } else {
             f64::INFINITY
         };
-        let r = EARTH_RADIUS / (EARTH_RADIUS + base.altitude);
+        let inv_radius = 1.0 / (EARTH_RADIUS + base.altitude);
+        let r = EARTH_RADIUS * inv_radius;
+        let geopotential_rate = r * r;
+        // dH = r^2 dy / (1 + x) inverted: the geometric change that reaches a geopotential change.
+        let geometric = |dhg: f64| dhg / (geopotential_rate - dhg * inv_radius);
+        let floor_dy = geometric(floor - base.geopotential);
+        let ceiling_dy = if ceiling.is_finite() {
+            geometric(ceiling - base.geopotential)
+        } else {
+            f64::INFINITY
+        };
+        // The layer's floor is in it, its ceiling is not; the reach and the model's range are
+        // inclusive at both ends.
+        let range = |reach: f64| {
+            let low = (-reach).max(floor_dy).max(MIN_ALTITUDE - base.altitude);
+            let high = reach.next_up().min(ceiling_dy).min((MAX_ALTITUDE - base.altitude).next_up());
+            (low, high)
+        };
+        // In `u = s dH` the US76 series is `sum c_j u^j`; with `v = s r^2 dy` and `x = kappa v`,
+        // `u = v / (1 + kappa v)`, composed here once so that a stage needs no division.
+        let s = if lapse == 0.0 {
+            -HYDROSTATIC / base.temperature
+        } else {
+            lapse / base.temperature
+        };
+        let scale = s * geopotential_rate;
+        let kappa = inv_radius / scale;
+        let mut u = [0.0; EXPANSION_DEGREE + 1];
+        let mut term = 1.0;
+        for coefficient in u.iter_mut().skip(1) {
+            *coefficient = term;
+            term *= -kappa;
+        }
+        let c = &EXPANSION_COEFFICIENTS[layer];
+        let mut coefficients = [0.0; EXPANSION_DEGREE + 1];
+        coefficients[0] = c[EXPANSION_DEGREE];
+        for j in (0..EXPANSION_DEGREE).rev() {
+            coefficients = truncated_product(&coefficients, &u);
+            coefficients[0] += c[j];
+        }
         LocalAtmosphere {
             altitude: base.altitude,
             density: base.density,
             temperature: base.temperature,
             lapse,
-            inv_radius: 1.0 / (EARTH_RADIUS + base.altitude),
-            geopotential_rate: r * r,
-            room_below: floor - base.geopotential,
-            room_above: ceiling - base.geopotential,
-            scale: if lapse == 0.0 {
-                -HYDROSTATIC / base.temperature
-            } else {
-                lapse / base.temperature
-            },
-            coefficients: EXPANSION_COEFFICIENTS[layer],
+            gravity: gravity(base.altitude),
+            inv_radius,
+            geopotential_rate,
+            start_range: range(START_REACH),
+            stage_range: range(EXPANSION_REACH),
+            scale,
+            coefficients,
         }
     }
 
@@ -211,47 +282,74 @@ impl LocalAtmosphere {
         Self::new(&us76(h))
     }
 
-    /// The geopotential change from the base to `h`, if `h` is within `reach` of the base and in
-    /// its layer.
     #[inline(always)]
-    fn geopotential_change(&self, h: f64, reach: f64) -> Option<f64> {
-        let dy = h - self.altitude;
-        // R^2 dy / ((R + h_b)(R + h_b + dy)): the geopotential change without cancellation.
-        let dhg = self.geopotential_rate * dy / (1.0 + dy * self.inv_radius);
-        let in_reach = dy.abs() <= reach && (MIN_ALTITUDE..=MAX_ALTITUDE).contains(&h);
-        (in_reach && dhg >= self.room_below && dhg < self.room_above).then_some(dhg)
-    }
-
-    #[inline(always)]
-    fn density_ratio(&self, dhg: f64) -> f64 {
-        let u = self.scale * dhg;
+    fn density_ratio(&self, dy: f64) -> f64 {
+        let v = self.scale * dy;
         // Estrin's scheme: the same terms as Horner's, in a third of the dependent steps.
         let c = &self.coefficients;
-        let u2 = u * u;
-        let u4 = u2 * u2;
-        let low = (c[0] + c[1] * u) + u2 * (c[2] + c[3] * u);
-        let high = (c[4] + c[5] * u) + u2 * (c[6] + c[7] * u);
-        low + u4 * high
+        let v2 = v * v;
+        let v4 = v2 * v2;
+        let low = (c[0] + c[1] * v) + v2 * (c[2] + c[3] * v);
+        let high = (c[4] + c[5] * v) + v2 * (c[6] + c[7] * v);
+        low + v4 * high
     }
 
-    /// `(density kg/m^3, speed of sound m/s)` at `h` when it is within [`START_REACH`] of the
-    /// base and in its layer; `None` means: build a new one at `h`.
+    /// `g / g_b = (1 + x)^-2`; the first omitted term, `5 x^4`, is below 3e-20 over the reach.
+    #[inline(always)]
+    fn gravity_at(&self, dy: f64) -> f64 {
+        let x = self.inv_radius * dy;
+        let x2 = x * x;
+        self.gravity * ((1.0 - 2.0 * x) + x2 * (3.0 - 4.0 * x))
+    }
+
+    /// The air at `h` (m) when it is within [`START_REACH`] of the base and in its layer;
+    /// `None` means: build a new one at `h`.
     #[inline]
-    pub fn at(&self, h: f64) -> Option<(f64, f64)> {
-        let dhg = self.geopotential_change(h, START_REACH)?;
-        let temperature = self.temperature + self.lapse * dhg;
-        Some((self.density * self.density_ratio(dhg), speed_of_sound(temperature)))
+    pub fn at(&self, h: f64) -> Option<Air> {
+        let dy = h - self.altitude;
+        let (low, high) = self.start_range;
+        if !(low <= dy && dy < high) {
+            return None;
+        }
+        // dH = r^2 dy / (1 + x), to the x^3 term (x^4 < 1e-22 here).
+        let x = self.inv_radius * dy;
+        let dhg = self.geopotential_rate * dy * ((1.0 - x) + x * x * (1.0 - x));
+        Some(Air {
+            density: self.density * self.density_ratio(dy),
+            speed_of_sound: speed_of_sound(self.temperature + self.lapse * dhg),
+            gravity: self.gravity_at(dy),
+        })
+    }
+
+    /// `(density kg/m^3, gravity m/s^2)` at geometric altitude `h`.
+    // Always inlined: the RK4 stages call it three times a step, and the call cost a tenth of it.
+    #[inline(always)]
+    pub fn near(&self, h: f64) -> (f64, f64) {
+        let dy = h - self.altitude;
+        let (low, high) = self.stage_range;
+        if low <= dy && dy < high {
+            (self.density * self.density_ratio(dy), self.gravity_at(dy))
+        } else {
+            (us76(h).density, gravity(h))
+        }
     }
 
     /// Density at geometric altitude `h`, kg/m^3.
-    // Always inlined: the RK4 stages call it three times a step, and the call cost a tenth of it.
-    #[inline(always)]
+    #[inline]
     pub fn density(&self, h: f64) -> f64 {
-        match self.geopotential_change(h, EXPANSION_REACH) {
-            Some(dhg) => self.density * self.density_ratio(dhg),
-            None => us76(h).density,
+        self.near(h).0
+    }
+}
+
+/// `a b` truncated to the series' degree.
+fn truncated_product(a: &[f64; EXPANSION_DEGREE + 1], b: &[f64; EXPANSION_DEGREE + 1]) -> [f64; EXPANSION_DEGREE + 1] {
+    let mut out = [0.0; EXPANSION_DEGREE + 1];
+    for (i, ai) in a.iter().enumerate() {
+        for (j, bj) in b.iter().enumerate().take(EXPANSION_DEGREE + 1 - i) {
+            out[i + j] += ai * bj;
         }
     }
+    out
 }
 
 /// Speed of sound at kinetic temperature `temperature` (K), m/s.
@@ -281,7 +379,7 @@ mod tests {
     }
 
     #[test]
-    fn density_expansion_agrees_with_us76_to_rounding() {
+    fn local_atmosphere_agrees_with_us76_and_gravity_to_rounding() {
         for base_h in [
             -4_990.0, 0.0, 5_000.0, 11_010.0, 25_000.0, 45_000.0, 48_000.0, 60_000.0, 80_000.0, 85_990.0,
         ] {
@@ -290,11 +388,16 @@ mod tests {
                 let full = us76(base_h + dh);
                 let exact = full.density;
                 let near = local.density(base_h + dh);
-                if let Some((density, speed_of_sound)) = local.at(base_h + dh) {
+                let (_, near_gravity) = local.near(base_h + dh);
+                assert!(
+                    (near_gravity / gravity(base_h + dh) - 1.0).abs() < 4.0 * f64::EPSILON,
+                    "{base_h} + {dh}"
+                );
+                if let Some(air) = local.at(base_h + dh) {
                     assert!(dh.abs() <= START_REACH);
-                    assert_eq!(density, near);
+                    assert_eq!((air.density, air.gravity), local.near(base_h + dh));
                     assert!(
-                        (speed_of_sound / full.speed_of_sound - 1.0).abs() < 4.0 * f64::EPSILON,
+                        (air.speed_of_sound / full.speed_of_sound - 1.0).abs() < 4.0 * f64::EPSILON,
                         "{base_h} + {dh}"
                     );
                 }

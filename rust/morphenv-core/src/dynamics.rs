@@ -5,7 +5,7 @@
 //! (m/s, rad, rad, m, m, m, rad/s x3, rad x3). `X, Y, Z` are launch-frame coordinates with `Y` up,
 //! so the altitude is `Y`. Euler angles follow the z-y-x order pitch `phi`, yaw `psi`, roll `gamma`.
 
-use crate::atmosphere::{LocalAtmosphere, gravity, us76};
+use crate::atmosphere::{Air, LocalAtmosphere, us76};
 use crate::trig::{shifted_lanes, sin_cos, sin_cos_lanes};
 use crate::vehicle::Vehicle;
 
@@ -106,13 +106,17 @@ impl Plant {
     /// The right-hand side at state `s` with deflections `delta` (rad) held.
     #[inline]
     pub fn evaluate(&self, s: &State, stage: &StageInputs, delta: [f64; 3]) -> Evaluation {
-        let atmosphere = us76(s[idx::Y]);
-        self.rhs(s, &AngleTrig::of(s), atmosphere.density, atmosphere.speed_of_sound, stage, delta)
+        self.rhs(s, &AngleTrig::of(s), Air::at(s[idx::Y]), stage, delta)
     }
 
-    /// The right-hand side given the angles' sines and cosines and the air's density and speed of sound.
+    /// The right-hand side given the angles' sines and cosines and the air at `s`.
     #[inline(always)]
-    fn rhs(&self, s: &State, trig: &AngleTrig, density: f64, speed_of_sound: f64, stage: &StageInputs, delta: [f64; 3]) -> Evaluation {
+    fn rhs(&self, s: &State, trig: &AngleTrig, air: Air, stage: &StageInputs, delta: [f64; 3]) -> Evaluation {
+        let Air {
+            density,
+            speed_of_sound,
+            gravity,
+        } = air;
         let v = &self.vehicle;
         let speed = s[idx::V];
         let AngleTrig {
@@ -147,7 +151,7 @@ impl Plant {
         }
         if self.options.gravity {
             // Weight (0, -m g, 0) in body axes: minus m g times the launch-y column of the DCM.
-            let w = v.mass * gravity(s[idx::Y]);
+            let w = v.mass * gravity;
             force[0] -= w * x1[1];
             force[1] -= w * y1[1];
             force[2] -= w * z1[1];
@@ -203,16 +207,25 @@ impl Plant {
     pub fn rk4_step(&self, s: &State, t: f64, dt: f64, substeps: usize, delta: [f64; 3], inputs: impl StageSource) -> State {
         let first = inputs.substep(t, dt / substeps as f64);
         let base = us76(s[idx::Y]);
-        let start_air = (base.density, base.speed_of_sound);
-        let air = LocalAtmosphere::new(&base);
-        self.rk4_step_with_trig(s, t, dt, substeps, delta, &first, &air, start_air, &AngleTrig::of(s), inputs)
-            .0
+        let local = LocalAtmosphere::new(&base);
+        self.rk4_step_with_trig(
+            s,
+            t,
+            dt,
+            substeps,
+            delta,
+            &first,
+            &local,
+            Air::from_us76(&base, s[idx::Y]),
+            &AngleTrig::of(s),
+            inputs,
+        )
+        .0
     }
 
     /// [`Plant::rk4_step`] for a step whose first substep's inputs, atmosphere and angle
     /// trigonometry the caller already has (the closed loop needs them to measure the moment and
-    /// the Euler rates): `air` near the start, and `start_air` the density and speed of sound at
-    /// the start itself. Also returns the evaluation at the start, which the trajectory records.
+    /// the Euler rates): `local` near the start, and `start_air` the air at the start itself. Also returns the evaluation at the start, which the trajectory records.
     #[inline]
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn rk4_step_with_trig(
@@ -223,14 +236,14 @@ impl Plant {
         substeps: usize,
         delta: [f64; 3],
         first_inputs: &[StageInputs; 3],
-        air: &LocalAtmosphere,
-        start_air: (f64, f64),
+        local: &LocalAtmosphere,
+        start_air: Air,
         trig: &AngleTrig,
         inputs: impl StageSource,
     ) -> (State, Evaluation) {
         let h = dt / substeps as f64;
         let mut x = *s;
-        let first = self.rk4_substep(&mut x, h, delta, first_inputs, air, start_air, *trig);
+        let first = self.rk4_substep(&mut x, h, delta, first_inputs, local, start_air, *trig);
         if substeps > 1 {
             self.later_substeps(&mut x, t, h, substeps, delta, inputs);
         }
@@ -244,15 +257,15 @@ impl Plant {
     fn later_substeps(&self, x: &mut State, t: f64, h: f64, substeps: usize, delta: [f64; 3], inputs: impl StageSource) {
         for j in 1..substeps {
             let t0 = t + j as f64 * h;
-            let base = us76(x[idx::Y]);
             let trig = AngleTrig::of(x);
-            let start_air = (base.density, base.speed_of_sound);
-            self.rk4_substep(x, h, delta, &inputs.substep(t0, h), &LocalAtmosphere::new(&base), start_air, trig);
+            let base = us76(x[idx::Y]);
+            let air = Air::from_us76(&base, x[idx::Y]);
+            self.rk4_substep(x, h, delta, &inputs.substep(t0, h), &LocalAtmosphere::new(&base), air, trig);
         }
     }
 
     /// One classic RK4 step of length `h`, in place, given the stage inputs, the air near the
-    /// start and `(density, speed of sound)` at it. The later stages reuse the start's
+    /// start and at it. The later stages reuse the start's
     /// trigonometry and air (angle addition and a density series, exact to rounding), which is
     /// most of a step's cost.
     #[inline(always)]
@@ -263,16 +276,16 @@ impl Plant {
         h: f64,
         delta: [f64; 3],
         inputs: &[StageInputs; 3],
-        air: &LocalAtmosphere,
-        (density, speed_of_sound): (f64, f64),
+        local: &LocalAtmosphere,
+        start_air: Air,
         trig1: AngleTrig,
     ) -> Evaluation {
         let [start, mid, end] = inputs;
-        let e1 = self.rhs(x, &trig1, density, speed_of_sound, start, delta);
+        let e1 = self.rhs(x, &trig1, start_air, start, delta);
         let k1 = e1.derivative;
-        let k2 = self.later_stage(x, &trig1, air, 0.5 * h, &k1, mid, delta);
-        let k3 = self.later_stage(x, &trig1, air, 0.5 * h, &k2, mid, delta);
-        let k4 = self.later_stage(x, &trig1, air, h, &k3, end, delta);
+        let k2 = self.later_stage(x, &trig1, local, 0.5 * h, &k1, mid, delta);
+        let k3 = self.later_stage(x, &trig1, local, 0.5 * h, &k2, mid, delta);
+        let k4 = self.later_stage(x, &trig1, local, h, &k3, end, delta);
         for i in 0..12 {
             x[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
         }
@@ -287,7 +300,7 @@ impl Plant {
         &self,
         x: &State,
         trig: &AngleTrig,
-        air: &LocalAtmosphere,
+        local: &LocalAtmosphere,
         a: f64,
         k: &State,
         inputs: &StageInputs,
@@ -295,9 +308,14 @@ impl Plant {
     ) -> State {
         let xs = axpy(x, a, k);
         let trig = trig.advanced(&xs, a, k);
-        let density = air.density(xs[idx::Y]);
+        let (density, gravity) = local.near(xs[idx::Y]);
         // The speed of sound only sets the Mach number, which the later stages do not report.
-        self.rhs(&xs, &trig, density, f64::NAN, inputs, delta).derivative
+        let air = Air {
+            density,
+            speed_of_sound: f64::NAN,
+            gravity,
+        };
+        self.rhs(&xs, &trig, air, inputs, delta).derivative
     }
 
     /// The total moment `(M_x, M_y, M_z)` at `s` with deflections `delta`: what a moment sensor reads.

@@ -14,7 +14,7 @@
 use std::collections::VecDeque;
 use std::mem::MaybeUninit;
 
-use crate::atmosphere::{LocalAtmosphere, us76};
+use crate::atmosphere::{Air, LocalAtmosphere, us76};
 use crate::control::{Channel, Mmfac, MmfacParams, PdMfac, PdMfacParams, RudderMfac, RudderParams};
 use crate::dynamics::{AngleTrig, StageSource, State, euler_rates, idx};
 use crate::error::{Error, Result, check};
@@ -560,11 +560,14 @@ impl Simulation {
         let start_air = self.air.at(altitude).unwrap_or_else(|| {
             let base = us76(altitude);
             self.air = LocalAtmosphere::new(&base);
-            (base.density, base.speed_of_sound)
+            Air::from_us76(&base, altitude)
         });
         let (deflection, applied) = match self.config.actuation {
             Actuation::RudderMfac => {
-                let measured = self.scenario.plant.moment_in(&self.state, &stage, self.deflection, start_air.0);
+                let measured = self
+                    .scenario
+                    .plant
+                    .moment_in(&self.state, &stage, self.deflection, start_air.density);
                 let dt = self.scenario.dt;
                 let actuator = self.scenario.actuator;
                 let finite = measured.iter().chain(&torque_command).all(|v| v.is_finite());
