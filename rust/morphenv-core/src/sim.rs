@@ -245,9 +245,14 @@ impl Trajectory {
         if self.rows == self.capacity {
             self.grow();
         }
-        let rows = self.rows;
-        for (column, v) in self.data.chunks_exact_mut(self.capacity).zip(row.values()) {
-            column[rows].write(v);
+        let (rows, capacity) = (self.rows, self.capacity);
+        assert!(rows < capacity && self.data.len() == COLUMN_COUNT * capacity);
+        let slots = self.data.as_mut_ptr();
+        for (c, v) in row.values().into_iter().enumerate() {
+            // SAFETY: `c < COLUMN_COUNT` and `rows < capacity`, so the slot is inside `data`
+            // (asserted above). A plain index re-checked its bound and walked a chunk iterator
+            // for each of the columns, a twentieth of a recorded step.
+            unsafe { (*slots.add(c * capacity + rows)).write(v) };
         }
         self.rows += 1;
     }
@@ -640,8 +645,9 @@ impl Simulation {
     pub fn run(&mut self) -> Trajectory {
         let mut traj = Trajectory::with_capacity(self.scenario.steps - self.step.min(self.scenario.steps));
         while !self.is_done() {
-            let row = self.step(TorqueInput::Controller).expect("not done");
-            traj.push(&row);
+            // Recorded from inside the result: moving the row out of it cost a copy a step.
+            let row = self.step(TorqueInput::Controller);
+            traj.push(row.as_ref().expect("not done"));
         }
         traj.indices = self.indices();
         traj.termination = self.termination;
