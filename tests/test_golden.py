@@ -7,6 +7,8 @@ regenerate with ``MORPHENV_UPDATE_GOLDEN=1 pytest tests/test_golden.py`` and say
 import csv
 import os
 import pathlib
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -58,3 +60,30 @@ def test_paper_trajectory_matches_golden(case, controller):
     err = np.max(np.abs(now - golden), axis=0) / scale
     moved = {n: float(e) for n, e in zip(morphenv.COLUMNS, err) if e > 1e-9}
     assert not moved, f"golden trajectory moved (relative to each column's range): {moved}"
+
+
+PAPER_RUNS_AS_ONE_ARRAY = """
+import sys
+import numpy as np
+import morphenv
+runs = [(1, "mmfac"), (1, "pd-mfac"), (2, "mmfac"), (2, "pd-mfac")]
+np.save(sys.argv[1], np.stack([
+    np.stack([morphenv.simulate(case=c, controller=k, seed=0)[n] for n in morphenv.COLUMNS]) for c, k in runs
+]))
+"""
+
+
+def test_portable_copy_of_the_step_gives_the_same_bits(tmp_path):
+    """On x86-64 the core steps with a copy compiled for AVX2 and FMA when the CPU has them (one
+    rounding per fused multiply-add, the same on every machine); ``MORPHENV_PORTABLE=1`` forces
+    the baseline copy, where the same operations are libm calls. Both must agree bit for bit."""
+    runs = {}
+    for name, portable in [("dispatched", False), ("portable", True)]:
+        env = {k: v for k, v in os.environ.items() if k != "MORPHENV_PORTABLE"}
+        if portable:
+            env["MORPHENV_PORTABLE"] = "1"
+        out = tmp_path / f"{name}.npy"
+        subprocess.run([sys.executable, "-c", PAPER_RUNS_AS_ONE_ARRAY, str(out)], env=env, check=True)
+        runs[name] = np.load(out)
+    assert runs["dispatched"].shape == runs["portable"].shape == (len(RUNS), len(morphenv.COLUMNS), 3600)
+    assert np.array_equal(runs["dispatched"].view(np.uint64), runs["portable"].view(np.uint64))

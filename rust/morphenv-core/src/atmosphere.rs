@@ -289,9 +289,9 @@ impl LocalAtmosphere {
         let c = &self.coefficients;
         let v2 = v * v;
         let v4 = v2 * v2;
-        let low = (c[0] + c[1] * v) + v2 * (c[2] + c[3] * v);
-        let high = (c[4] + c[5] * v) + v2 * (c[6] + c[7] * v);
-        low + v4 * high
+        let low = v2.mul_add(c[3].mul_add(v, c[2]), c[1].mul_add(v, c[0]));
+        let high = v2.mul_add(c[7].mul_add(v, c[6]), c[5].mul_add(v, c[4]));
+        v4.mul_add(high, low)
     }
 
     /// `g / g_b = (1 + x)^-2`; the first omitted term, `5 x^4`, is below 3e-20 over the reach.
@@ -299,12 +299,12 @@ impl LocalAtmosphere {
     fn gravity_at(&self, dy: f64) -> f64 {
         let x = self.inv_radius * dy;
         let x2 = x * x;
-        self.gravity * ((1.0 - 2.0 * x) + x2 * (3.0 - 4.0 * x))
+        self.gravity * x2.mul_add((-4.0f64).mul_add(x, 3.0), (-2.0f64).mul_add(x, 1.0))
     }
 
     /// The air at `h` (m) when it is within [`START_REACH`] of the base and in its layer;
     /// `None` means: build a new one at `h`.
-    #[inline]
+    #[inline(always)]
     pub fn at(&self, h: f64) -> Option<Air> {
         let dy = h - self.altitude;
         let (low, high) = self.start_range;

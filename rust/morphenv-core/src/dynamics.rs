@@ -128,8 +128,9 @@ impl Plant {
 
         // Launch-to-body direction cosines: rows are the body axes in launch components.
         let x1 = [cf * cp, sf * cp, -sp];
-        let y1 = [cf * sp * sg - sf * cg, sf * sp * sg + cf * cg, cp * sg];
-        let z1 = [cf * sp * cg + sf * sg, sf * sp * cg - cf * sg, cp * cg];
+        let (cf_sp, sf_sp) = (cf * sp, sf * sp);
+        let y1 = [cf_sp.mul_add(sg, -(sf * cg)), sf_sp.mul_add(sg, cf * cg), cp * sg];
+        let z1 = [cf_sp.mul_add(cg, sf * sg), sf_sp.mul_add(cg, -(cf * sg)), cp * cg];
 
         // Reciprocals once: a division costs several multiplications, and each is used twice or more.
         let inv_speed = 1.0 / speed;
@@ -145,37 +146,39 @@ impl Plant {
             let rate_scale = 0.5 * v.reference_length * inv_speed;
             let c = v.coefficients_at_rate_scale(s[idx::ALPHA], s[idx::BETA], omega, rate_scale, stage.span, delta);
             force = [-c.axial * qs, c.normal * qs, c.lateral * qs];
-            moment[0] += c.roll * qsl;
-            moment[1] += c.yaw * qsl;
-            moment[2] += c.pitch * qsl;
+            moment[0] = c.roll.mul_add(qsl, moment[0]);
+            moment[1] = c.yaw.mul_add(qsl, moment[1]);
+            moment[2] = c.pitch.mul_add(qsl, moment[2]);
         }
         if self.options.gravity {
             // Weight (0, -m g, 0) in body axes: minus m g times the launch-y column of the DCM.
             let w = v.mass * gravity;
-            force[0] -= w * x1[1];
-            force[1] -= w * y1[1];
-            force[2] -= w * z1[1];
+            force[0] = (-w).mul_add(x1[1], force[0]);
+            force[1] = (-w).mul_add(y1[1], force[1]);
+            force[2] = (-w).mul_add(z1[1], force[2]);
         }
         let [fx, fy, fz] = force;
         let inv_cb = 1.0 / cb;
         let inv_mass_speed = inv_mass * inv_speed;
 
         let mut d = [0.0; 12];
-        d[idx::V] = (fx * ca * cb - fy * sa * cb + fz * sb) * inv_mass;
-        d[idx::ALPHA] = wz + sb * inv_cb * (wy * sa - wx * ca) - (fy * ca + fx * sa) * (inv_mass_speed * inv_cb);
-        d[idx::BETA] = wx * sa + wy * ca + (fz * cb - sb * (fx * ca - fy * sa)) * inv_mass_speed;
+        // The force along the wind axes' x, in the body's symmetry plane.
+        let f_plane = fx.mul_add(ca, -(fy * sa));
+        d[idx::V] = fz.mul_add(sb, f_plane * cb) * inv_mass;
+        d[idx::ALPHA] = (sb * inv_cb).mul_add(wy.mul_add(sa, -(wx * ca)), wz) - fy.mul_add(ca, fx * sa) * (inv_mass_speed * inv_cb);
+        d[idx::BETA] = wx.mul_add(sa, wy * ca) + fz.mul_add(cb, -(sb * f_plane)) * inv_mass_speed;
 
         // Launch-frame velocity = DCM^T V_b with V_b = V (ca cb, -sa cb, sb).
         let vb = [speed * ca * cb, -speed * sa * cb, speed * sb];
         for i in 0..3 {
-            d[idx::X + i] = x1[i] * vb[0] + y1[i] * vb[1] + z1[i] * vb[2];
+            d[idx::X + i] = z1[i].mul_add(vb[2], x1[i].mul_add(vb[0], y1[i] * vb[1]));
         }
 
         let [jx, jy, jz] = v.inertia(stage.span);
         let mut torque = [
-            moment[0] - (jz - jy) * wz * wy,
-            moment[1] - (jx - jz) * wx * wz,
-            moment[2] - (jy - jx) * wx * wy,
+            (-(jz - jy) * wz).mul_add(wy, moment[0]),
+            (-(jx - jz) * wx).mul_add(wz, moment[1]),
+            (-(jy - jx) * wx).mul_add(wy, moment[2]),
         ];
         if self.options.inertia_rate_term {
             let jd = v.inertia_rate(stage.span, stage.span_rate);
@@ -205,6 +208,23 @@ impl Plant {
     /// `inputs` gives the time-varying inputs at each stage time.
     #[inline]
     pub fn rk4_step(&self, s: &State, t: f64, dt: f64, substeps: usize, delta: [f64; 3], inputs: impl StageSource) -> State {
+        #[cfg(target_arch = "x86_64")]
+        if crate::cpu::has_x86_64_v3() {
+            // SAFETY: the CPU has every feature `rk4_step_v3` is compiled for.
+            return unsafe { self.rk4_step_v3(s, t, dt, substeps, delta, inputs) };
+        }
+        self.rk4_step_body(s, t, dt, substeps, delta, inputs)
+    }
+
+    /// [`Plant::rk4_step`] compiled for x86-64-v3 (see [`crate::cpu`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+    fn rk4_step_v3(&self, s: &State, t: f64, dt: f64, substeps: usize, delta: [f64; 3], inputs: impl StageSource) -> State {
+        self.rk4_step_body(s, t, dt, substeps, delta, inputs)
+    }
+
+    #[inline(always)]
+    fn rk4_step_body(&self, s: &State, t: f64, dt: f64, substeps: usize, delta: [f64; 3], inputs: impl StageSource) -> State {
         let first = inputs.substep(t, dt / substeps as f64);
         let base = us76(s[idx::Y]);
         let local = LocalAtmosphere::new(&base);
@@ -226,7 +246,7 @@ impl Plant {
     /// [`Plant::rk4_step`] for a step whose first substep's inputs, atmosphere and angle
     /// trigonometry the caller already has (the closed loop needs them to measure the moment and
     /// the Euler rates): `local` near the start, and `start_air` the air at the start itself. Also returns the evaluation at the start, which the trajectory records.
-    #[inline]
+    #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn rk4_step_with_trig(
         &self,
@@ -255,6 +275,23 @@ impl Plant {
     // the hot function doubled its code.
     #[inline(never)]
     fn later_substeps(&self, x: &mut State, t: f64, h: f64, substeps: usize, delta: [f64; 3], inputs: impl StageSource) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::cpu::has_x86_64_v3() {
+            // SAFETY: the CPU has every feature `later_substeps_v3` is compiled for.
+            return unsafe { self.later_substeps_v3(x, t, h, substeps, delta, inputs) };
+        }
+        self.later_substeps_body(x, t, h, substeps, delta, inputs)
+    }
+
+    /// [`Plant::later_substeps`] compiled for x86-64-v3 (see [`crate::cpu`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+    fn later_substeps_v3(&self, x: &mut State, t: f64, h: f64, substeps: usize, delta: [f64; 3], inputs: impl StageSource) {
+        self.later_substeps_body(x, t, h, substeps, delta, inputs)
+    }
+
+    #[inline(always)]
+    fn later_substeps_body(&self, x: &mut State, t: f64, h: f64, substeps: usize, delta: [f64; 3], inputs: impl StageSource) {
         for j in 1..substeps {
             let t0 = t + j as f64 * h;
             let trig = AngleTrig::of(x);
@@ -287,7 +324,7 @@ impl Plant {
         let k3 = self.later_stage(x, &trig1, local, 0.5 * h, &k2, mid, delta);
         let k4 = self.later_stage(x, &trig1, local, h, &k3, end, delta);
         for i in 0..12 {
-            x[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+            x[i] = (h / 6.0).mul_add(2.0f64.mul_add(k2[i] + k3[i], k1[i]) + k4[i], x[i]);
         }
         e1
     }
@@ -325,7 +362,7 @@ impl Plant {
     }
 
     /// [`Plant::moment`] with the air density at `s` given.
-    #[inline]
+    #[inline(always)]
     pub fn moment_in(&self, s: &State, stage: &StageInputs, delta: [f64; 3], density: f64) -> [f64; 3] {
         let mut moment = stage.disturbance;
         if self.options.aerodynamics {
@@ -374,7 +411,7 @@ impl AngleTrig {
 
     /// [`euler_rates`] at the state these are of, with body rates `omega`: the same values
     /// without the two `sin_cos`.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn euler_rates(&self, omega: [f64; 3]) -> [f64; 3] {
         euler_rates_trig(self.sin[2], self.cos[2], self.sin[3], self.cos[3], omega)
     }
@@ -388,28 +425,28 @@ impl AngleTrig {
     }
 }
 
-#[inline]
+#[inline(always)]
 fn axpy(x: &State, a: f64, d: &State) -> State {
     let mut out = *x;
     for i in 0..12 {
-        out[i] += a * d[i];
+        out[i] = a.mul_add(d[i], out[i]);
     }
     out
 }
 
 /// Euler-angle rates `(dphi/dt, dpsi/dt, dgamma/dt)` from body rates `omega` and the roll and yaw
 /// angles: the kinematics of equations.md section 4, which the controllers use as `x2`.
-#[inline]
+#[inline(always)]
 pub fn euler_rates(gamma: f64, psi: f64, omega: [f64; 3]) -> [f64; 3] {
     let (sg, cg) = sin_cos(gamma);
     let (sp, cp) = sin_cos(psi);
     euler_rates_trig(sg, cg, sp, cp, omega)
 }
 
-#[inline]
+#[inline(always)]
 fn euler_rates_trig(sg: f64, cg: f64, sp: f64, cp: f64, omega: [f64; 3]) -> [f64; 3] {
     let [wx, wy, wz] = omega;
-    let lateral = wy * sg + wz * cg;
+    let lateral = wy.mul_add(sg, wz * cg);
     let inv_cp = 1.0 / cp;
-    [lateral * inv_cp, wy * cg - wz * sg, wx + sp * inv_cp * lateral]
+    [lateral * inv_cp, wy.mul_add(cg, -(wz * sg)), (sp * inv_cp).mul_add(lateral, wx)]
 }

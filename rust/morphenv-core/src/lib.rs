@@ -7,6 +7,9 @@
 //! actuators, presets), [`control`] (CFDL-MFAC, PD-MFAC, MMFAC, rudder loop), [`sim`] (the closed
 //! loop and its trajectory), [`indices`] (ASE, ATAE, TEC), [`rng`] (a version-stable stream).
 
+#[macro_use]
+mod cpu;
+
 pub mod atmosphere;
 pub mod batch;
 pub mod control;

@@ -267,6 +267,7 @@ struct ToneChunk {
 type ToneShifts = Option<[([f64; TONE_LANES], [f64; TONE_LANES]); 2]>;
 
 impl ToneChunk {
+    #[inline(always)]
     fn shifts_for(w: &[f64; TONE_LANES], h: f64) -> ToneShifts {
         let terms = |d: [f64; TONE_LANES]| crate::trig::shift_terms_lanes(&d);
         Some([
@@ -276,7 +277,7 @@ impl ToneChunk {
     }
 
     /// `sin` of each tone's argument at `t0`, `t0 + h/2` and `t0 + h`, `[stage][lane]`.
-    #[inline]
+    #[inline(always)]
     fn sines_over_substep(&self, t0: f64, h: f64) -> [[f64; TONE_LANES]; 3] {
         let at = |t: f64| std::array::from_fn(|j| self.w[j] * t + self.phase[j]);
         let (sin, cos) = crate::trig::sin_cos_reduced_lanes(&at(t0));
@@ -350,7 +351,7 @@ impl DisturbanceTerm {
     }
 
     /// Adds the term at `t0`, `t0 + h/2`, `t0 + h` (see [`Scenario::substep_inputs`]).
-    #[inline]
+    #[inline(always)]
     fn add_over_substep(&self, t0: f64, h: f64, out: &mut [StageInputs; 3]) {
         match self {
             DisturbanceTerm::Sinusoid {
@@ -416,7 +417,7 @@ impl DisturbanceTerm {
 }
 
 /// `sin(w t + phase)` at `t0`, `t0 + h/2` and `t0 + h`: one `sin_cos` and two angle additions.
-#[inline]
+#[inline(always)]
 fn sines_over_substep(t0: f64, h: f64, w: f64, phase: f64) -> [f64; 3] {
     let first = crate::trig::sin_cos(w * t0 + phase);
     let mid = crate::trig::shifted(first, w * (t0 + 0.5 * h) + phase, w * 0.5 * h);
@@ -565,7 +566,7 @@ pub struct ScenarioStages<'a> {
 }
 
 impl StageSource for ScenarioStages<'_> {
-    #[inline]
+    #[inline(always)]
     fn substep(&self, t0: f64, h: f64) -> [StageInputs; 3] {
         let mut out = self.scenario.substep_inputs(t0, h);
         if self.applied != [0.0; 3] {
@@ -686,7 +687,7 @@ impl Scenario {
     /// The inputs at `t0`, `t0 + h/2` and `t0 + h` of one RK4 step. Same values as three calls of
     /// [`Scenario::stage_inputs`] to rounding, but each sinusoid costs one `sin_cos` and two
     /// angle additions instead of three `sin`s.
-    #[inline]
+    #[inline(always)]
     pub fn substep_inputs(&self, t0: f64, h: f64) -> [StageInputs; 3] {
         let mut out = self
             .morphing

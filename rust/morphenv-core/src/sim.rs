@@ -468,6 +468,7 @@ impl Simulation {
         }
     }
 
+    #[inline(always)]
     fn sense(&mut self) -> Measurement {
         let s = &self.state;
         let mut attitude = [s[idx::GAMMA], s[idx::PSI], s[idx::PHI]];
@@ -494,6 +495,7 @@ impl Simulation {
     }
 
     /// The attitude controller's torque commands for the current measurement, axis order.
+    #[inline(always)]
     fn attitude_command(&mut self) -> [f64; 3] {
         let m = *self.measurement();
         let [phi_r, psi_r, gamma_r] = self.reference_at(self.step + 1);
@@ -536,7 +538,33 @@ impl Simulation {
     }
 
     /// Runs one control step. Refused (state unchanged) when the run is over or the torque is not finite.
+    #[inline]
     pub fn step(&mut self, input: TorqueInput) -> Result<Row> {
+        #[cfg(target_arch = "x86_64")]
+        if crate::cpu::has_x86_64_v3() {
+            // SAFETY: the CPU has every feature `step_v3` is compiled for.
+            return unsafe { self.step_v3(input) };
+        }
+        self.step_body(input)
+    }
+
+    /// [`Simulation::step`] compiled for x86-64-v3, where `mul_add` is one instruction (see
+    /// [`crate::cpu`]). Everything the step calls on its hot path is inlined into it, so that none
+    /// of it runs the baseline copy's libm `fma` calls.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+    fn step_v3(&mut self, input: TorqueInput) -> Result<Row> {
+        self.step_body(input)
+    }
+
+    /// The portable copy of [`Simulation::step`], whatever the CPU (tests compare the two).
+    #[cfg(test)]
+    pub(crate) fn step_portable(&mut self, input: TorqueInput) -> Result<Row> {
+        self.step_body(input)
+    }
+
+    #[inline(always)]
+    fn step_body(&mut self, input: TorqueInput) -> Result<Row> {
         if self.is_done() {
             return Err(Error::invalid_value("step", "the run has ended: reset it first"));
         }
@@ -698,6 +726,47 @@ impl ControllerConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use crate::scenario::{BandLimitedNoise, DisturbanceTerm, SensorNoise};
+
+    /// Runs the simulation `make` builds to its end with `input(k)` twice, once through the
+    /// dispatching `step` and once through the portable copy; every row must agree bit for bit.
+    fn assert_copies_agree(make: impl Fn() -> Simulation, input: impl Fn(usize) -> TorqueInput) {
+        let mut dispatched = make();
+        let mut portable = make();
+        while !dispatched.is_done() {
+            let k = dispatched.step_index();
+            let a = dispatched.step(input(k)).unwrap();
+            let b = portable.step_portable(input(k)).unwrap();
+            let bits = |r: &Row| r.values().map(f64::to_bits);
+            assert_eq!(bits(&a), bits(&b), "step {k}");
+        }
+        assert!(portable.is_done());
+    }
+
+    #[test]
+    fn the_cpu_specific_step_matches_the_portable_one_bit_for_bit() {
+        for law in [AttitudeLaw::Mmfac, AttitudeLaw::PdMfac] {
+            let make = || Simulation::new(Scenario::paper(2).unwrap(), ControllerConfig::paper(law), 0).unwrap();
+            assert_copies_agree(make, |_| TorqueInput::Controller);
+        }
+        // The slower paths too: two substeps, sensor noise, band-limited disturbance tones and a
+        // roll past 45 deg (the range-reduced sines), under direct torques.
+        let mut rng = crate::rng::StableRng::seed_from_u64(5);
+        let mut scenario = Scenario::paper(2).unwrap();
+        scenario.steps = 400;
+        scenario.substeps = 2;
+        scenario.sensor_noise = SensorNoise {
+            angle_std: 1e-4,
+            rate_std: 1e-4,
+        };
+        scenario.initial_state[idx::GAMMA] = 50f64.to_radians();
+        scenario
+            .disturbance
+            .push(DisturbanceTerm::Noise(BandLimitedNoise::new([5.0; 3], 2.0, 6, &mut rng).unwrap()));
+        let make = || Simulation::new(scenario.clone(), ControllerConfig::paper(AttitudeLaw::Mmfac), 3).unwrap();
+        assert_copies_agree(make, |k| TorqueInput::Direct([40.0 * (k as f64 * 0.05).sin(), -20.0, 10.0]));
+    }
 
     #[test]
     fn trajectory_columns_survive_growth_and_early_end() {

@@ -83,9 +83,9 @@ pub fn sin_cos_reduced_lanes<const N: usize>(x: &[f64; N]) -> ([f64; N], [f64; N
 fn kernel(x: f64) -> (f64, f64) {
     let z = x * x;
     let w = z * z;
-    let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
-    let sin = x + z * x * (S1 + z * r);
-    let rc = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let r = (z * w).mul_add(z.mul_add(S6, S5), z.mul_add(z.mul_add(S4, S3), S2));
+    let sin = (z * x).mul_add(z.mul_add(r, S1), x);
+    let rc = (w * w).mul_add(z.mul_add(z.mul_add(C6, C5), C4), z * z.mul_add(z.mul_add(C3, C2), C1));
     let hz = 0.5 * z;
     let one_minus_hz = 1.0 - hz;
     let cos = one_minus_hz + (((1.0 - one_minus_hz) - hz) + z * rc);
@@ -121,8 +121,8 @@ fn short_shift_series(sin_a: f64, cos_a: f64, d: f64) -> (f64, f64) {
     const F4: f64 = 1.0 / 24.0;
     const F6: f64 = 1.0 / 720.0;
     let d2 = d * d;
-    let sin_d = d - (d * d2) * (F3 - d2 * F5);
-    let one_minus_cos_d = d2 * (0.5 - d2 * (F4 - d2 * F6));
+    let sin_d = (-(d * d2)).mul_add((-d2).mul_add(F5, F3), d);
+    let one_minus_cos_d = d2 * (-d2).mul_add((-d2).mul_add(F6, F4), 0.5);
     apply_shift(sin_a, cos_a, (sin_d, one_minus_cos_d))
 }
 
@@ -145,8 +145,8 @@ fn shift_terms(d: f64) -> (f64, f64) {
     const F8: f64 = 1.0 / 40_320.0;
     const F10: f64 = 1.0 / 3_628_800.0;
     let d2 = d * d;
-    let sin_d = d - (d * d2) * (F3 - d2 * (F5 - d2 * (F7 - d2 * F9)));
-    let one_minus_cos_d = d2 * (0.5 - d2 * (F4 - d2 * (F6 - d2 * (F8 - d2 * F10))));
+    let sin_d = (-(d * d2)).mul_add((-d2).mul_add((-d2).mul_add((-d2).mul_add(F9, F7), F5), F3), d);
+    let one_minus_cos_d = d2 * (-d2).mul_add((-d2).mul_add((-d2).mul_add((-d2).mul_add(F10, F8), F6), F4), 0.5);
     (sin_d, one_minus_cos_d)
 }
 
@@ -154,8 +154,8 @@ fn shift_terms(d: f64) -> (f64, f64) {
 #[inline(always)]
 fn apply_shift(sin_a: f64, cos_a: f64, (sin_d, one_minus_cos_d): (f64, f64)) -> (f64, f64) {
     (
-        sin_a + (cos_a * sin_d - sin_a * one_minus_cos_d),
-        cos_a - (cos_a * one_minus_cos_d + sin_a * sin_d),
+        sin_a + cos_a.mul_add(sin_d, -(sin_a * one_minus_cos_d)),
+        cos_a - cos_a.mul_add(one_minus_cos_d, sin_a * sin_d),
     )
 }
 
@@ -195,15 +195,17 @@ pub fn sin_cos_lanes<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
     (sin, cos)
 }
 
-#[cold]
-#[inline(never)]
-fn sin_cos_lanes_cold<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
-    let mut sin = [0.0; N];
-    let mut cos = [0.0; N];
-    for i in 0..N {
-        (sin[i], cos[i]) = sin_cos(x[i]);
+with_x86_64_v3! {
+    #[cold]
+    #[inline(never)]
+    fn sin_cos_lanes_cold<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
+        let mut sin = [0.0; N];
+        let mut cos = [0.0; N];
+        for i in 0..N {
+            (sin[i], cos[i]) = sin_cos(x[i]);
+        }
+        (sin, cos)
     }
-    (sin, cos)
 }
 
 /// [`shifted`] for `N` angles at once: `(sin, cos)` of `a + d` from those of `a`. The lanes share
@@ -229,21 +231,25 @@ pub fn shifted_lanes<const N: usize>(sin_a: &[f64; N], cos_a: &[f64; N], a_plus_
     shifted_lanes_cold(sin_a, cos_a, a_plus_d, d)
 }
 
-#[cold]
-#[inline(never)]
-fn shifted_lanes_cold<const N: usize>(sin_a: &[f64; N], cos_a: &[f64; N], a_plus_d: &[f64; N], d: &[f64; N]) -> ([f64; N], [f64; N]) {
-    let mut sin = [0.0; N];
-    let mut cos = [0.0; N];
-    for i in 0..N {
-        (sin[i], cos[i]) = shifted((sin_a[i], cos_a[i]), a_plus_d[i], d[i]);
+with_x86_64_v3! {
+    #[cold]
+    #[inline(never)]
+    fn shifted_lanes_cold<const N: usize>(sin_a: &[f64; N], cos_a: &[f64; N], a_plus_d: &[f64; N], d: &[f64; N]) -> ([f64; N], [f64; N]) {
+        let mut sin = [0.0; N];
+        let mut cos = [0.0; N];
+        for i in 0..N {
+            (sin[i], cos[i]) = shifted((sin_a[i], cos_a[i]), a_plus_d[i], d[i]);
+        }
+        (sin, cos)
     }
-    (sin, cos)
 }
 
-#[cold]
-#[inline(never)]
-fn sin_cos_cold(x: f64) -> (f64, f64) {
-    sin_cos(x)
+with_x86_64_v3! {
+    #[cold]
+    #[inline(never)]
+    fn sin_cos_cold(x: f64) -> (f64, f64) {
+        sin_cos(x)
+    }
 }
 
 #[cfg(test)]

@@ -157,14 +157,14 @@ impl Vehicle {
 
     /// Coefficients at angle of attack `alpha`, sideslip `beta` (rad), body rates `omega` (rad/s),
     /// airspeed `speed` (m/s), span ratio `xi` and deflections `delta` (rad, x/y/z channels).
-    #[inline]
+    #[inline(always)]
     pub fn coefficients(&self, alpha: f64, beta: f64, omega: [f64; 3], speed: f64, xi: f64, delta: [f64; 3]) -> AeroCoefficients {
         self.coefficients_at_rate_scale(alpha, beta, omega, self.reference_length / (2.0 * speed), xi, delta)
     }
 
     /// [`Vehicle::coefficients`] given `rate_scale = L / (2 V)`, s, which turns body rates into
     /// the non-dimensional `w L / (2 V)`.
-    #[inline]
+    #[inline(always)]
     pub fn coefficients_at_rate_scale(
         &self,
         alpha: f64,
@@ -177,15 +177,22 @@ impl Vehicle {
         let e = (xi - 1.0) / (self.span_max - 1.0);
         let [p, r, q] = [omega[0] * rate_scale, omega[1] * rate_scale, omega[2] * rate_scale];
         AeroCoefficients {
-            axial: self.ca0 + self.ca_alpha2 * alpha * alpha + self.ca_e * e,
-            normal: self.cn_alpha * (1.0 + self.cn_alpha_e * e) * alpha,
+            axial: self.ca_e.mul_add(e, (self.ca_alpha2 * alpha).mul_add(alpha, self.ca0)),
+            normal: self.cn_alpha * self.cn_alpha_e.mul_add(e, 1.0) * alpha,
             lateral: self.cz_beta * beta,
-            roll: (self.cl_beta + self.cl_beta_e * e) * beta + self.cl_p * xi * xi * p + self.cl_delta * delta[0],
-            yaw: (self.cn_beta + self.cn_beta_e * e) * beta + self.cn_r * r + self.cn_delta * delta[1],
-            pitch: self.cm_e * e
-                + (self.cm_alpha + self.cm_alpha_e * e) * alpha
-                + self.cm_q * (1.0 + self.cm_q_e * e) * q
-                + self.cm_delta * delta[2],
+            roll: self.cl_delta.mul_add(
+                delta[0],
+                self.cl_beta_e.mul_add(e, self.cl_beta).mul_add(beta, self.cl_p * xi * xi * p),
+            ),
+            yaw: self
+                .cn_delta
+                .mul_add(delta[1], self.cn_beta_e.mul_add(e, self.cn_beta).mul_add(beta, self.cn_r * r)),
+            pitch: self.cm_delta.mul_add(
+                delta[2],
+                self.cm_alpha_e
+                    .mul_add(e, self.cm_alpha)
+                    .mul_add(alpha, (self.cm_q * self.cm_q_e.mul_add(e, 1.0)).mul_add(q, self.cm_e * e)),
+            ),
         }
     }
 }

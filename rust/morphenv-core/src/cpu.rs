@@ -1,0 +1,54 @@
+//! Which instruction-set extensions the running CPU has, for the one hot loop compiled twice.
+//!
+//! The plant's arithmetic is written with `mul_add`: a fused multiply-add rounds once, so its
+//! result is the same on every machine, but only a CPU with FMA units computes it in one
+//! instruction; elsewhere (and in code compiled for baseline x86-64) it is a libm call, exact and
+//! slower. [`Simulation::step`](crate::sim::Simulation::step) therefore runs a copy compiled for
+//! x86-64-v3 (AVX2 and FMA) when the CPU has it, and the baseline copy otherwise: the same
+//! operations, so the same results bit for bit. aarch64 has FMA in its baseline.
+
+/// True when the x86-64-v3 copies may run: AVX2, FMA and the scalar extensions of that level
+/// (each copy enables exactly these, `"avx2,fma,bmi1,bmi2,lzcnt,popcnt"`), and
+/// `MORPHENV_PORTABLE` is not set (it forces the baseline copies, to compare the two).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub(crate) fn has_x86_64_v3() -> bool {
+    use std::sync::OnceLock;
+    static V3: OnceLock<bool> = OnceLock::new();
+    *V3.get_or_init(|| {
+        std::env::var_os("MORPHENV_PORTABLE").is_none()
+            && is_x86_feature_detected!("avx2")
+            && is_x86_feature_detected!("fma")
+            && is_x86_feature_detected!("bmi1")
+            && is_x86_feature_detected!("bmi2")
+            && is_x86_feature_detected!("lzcnt")
+            && is_x86_feature_detected!("popcnt")
+    })
+}
+
+/// A free function whose body runs compiled for x86-64-v3 when the CPU has it (see the module
+/// docs), for the cold paths the hot step calls out of line: inlined there, they would double its
+/// code; compiled only for the baseline, their `mul_add`s would be libm calls.
+macro_rules! with_x86_64_v3 {
+    (
+        $(#[$attr:meta])*
+        $vis:vis fn $name:ident $(<$(const $generic:ident: $generic_ty:ty),*>)? ($($arg:ident: $arg_ty:ty),* $(,)?) -> $ret:ty $body:block
+    ) => {
+        $(#[$attr])*
+        $vis fn $name $(<$(const $generic: $generic_ty),*>)? ($($arg: $arg_ty),*) -> $ret {
+            #[inline(always)]
+            fn body $(<$(const $generic: $generic_ty),*>)? ($($arg: $arg_ty),*) -> $ret $body
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+            fn v3 $(<$(const $generic: $generic_ty),*>)? ($($arg: $arg_ty),*) -> $ret {
+                body $(::<$($generic),*>)? ($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            if $crate::cpu::has_x86_64_v3() {
+                // SAFETY: the CPU has every feature `v3` is compiled for.
+                return unsafe { v3 $(::<$($generic),*>)? ($($arg),*) };
+            }
+            body $(::<$($generic),*>)? ($($arg),*)
+        }
+    };
+}
