@@ -121,11 +121,11 @@ pub fn us76(h: f64) -> AtmosphereState {
 }
 
 /// Farthest height change, m, that [`LocalAtmosphere::density`] covers by its series.
-const EXPANSION_REACH: f64 = 50.0;
+const EXPANSION_REACH: f64 = 100.0;
 /// Farthest height change, m, at which [`LocalAtmosphere::at`] still serves a step's start: half
 /// the reach, so the step's own stages stay inside it.
-const START_REACH: f64 = 25.0;
-/// Degree of the density series: the first omitted term is below 3e-21 relative over the reach.
+const START_REACH: f64 = 50.0;
+/// Degree of the density series: the first omitted term is below 1e-18 relative over the reach.
 const EXPANSION_DEGREE: usize = 7;
 
 /// `c_j` of `rho / rho_b = sum c_j u^j` in each layer, `u = s dH` for a geopotential change `dH`
@@ -294,7 +294,7 @@ impl LocalAtmosphere {
         v4.mul_add(high, low)
     }
 
-    /// `g / g_b = (1 + x)^-2`; the first omitted term, `5 x^4`, is below 3e-20 over the reach.
+    /// `g / g_b = (1 + x)^-2`; the first omitted term, `5 x^4`, is below 3e-19 over the reach.
     #[inline(always)]
     fn gravity_at(&self, dy: f64) -> f64 {
         let x = self.inv_radius * dy;
@@ -311,7 +311,7 @@ impl LocalAtmosphere {
         if !(low <= dy && dy < high) {
             return None;
         }
-        // dH = r^2 dy / (1 + x), to the x^3 term (x^4 < 1e-22 here).
+        // dH = r^2 dy / (1 + x), to the x^3 term (x^4 < 4e-21 here).
         let x = self.inv_radius * dy;
         let dhg = self.geopotential_rate * dy * ((1.0 - x) + x * x * (1.0 - x));
         Some(Air {
@@ -384,7 +384,7 @@ mod tests {
             -4_990.0, 0.0, 5_000.0, 11_010.0, 25_000.0, 45_000.0, 48_000.0, 60_000.0, 80_000.0, 85_990.0,
         ] {
             let local = LocalAtmosphere::at_altitude(base_h);
-            for dh in [-60.0, -50.0, -20.0, -1.0, -1e-3, 0.0, 1e-3, 0.5, 7.0, 30.0, 49.9, 60.0] {
+            for dh in [-120.0, -100.0, -60.0, -50.0, -20.0, -1.0, -1e-3, 0.0, 1e-3, 0.5, 7.0, 30.0, 49.9, 60.0, 99.9, 120.0] {
                 let full = us76(base_h + dh);
                 let exact = full.density;
                 let near = local.density(base_h + dh);
