@@ -45,17 +45,23 @@ def main():
         return ref.simulate_paper(case=2, controller="mmfac", substeps=substeps)
 
     rust(), numpy()  # warm-up (imports, caches)
-    rust_times, numpy_times = [], []
+    rust_times, numpy_times, ratios = [], [], []
     for _ in range(args.repeats):
+        # Each NumPy run between ten Rust runs on either side: the ratio of the pair is what the
+        # machine's drift (20 % or more within minutes here) cancels out of.
+        around = [timed(rust) for _ in range(10)]
         numpy_times.append(timed(numpy))
-        rust_times.extend(timed(rust) for _ in range(20))
+        around += [timed(rust) for _ in range(10)]
+        rust_times += around
+        ratios.append(numpy_times[-1] / statistics.median(around))
     r, n = statistics.median(rust_times), statistics.median(numpy_times)
     steps = 3600
     print(f"paper episode, case 2, MMFAC + rudder loop, {steps} steps, RK4 substeps {substeps}; {platform.processor() or platform.machine()}")
-    print("| implementation | median episode | steps/s | speed-up |")
+    print("| implementation | median episode | steps/s | speed-up (median of repeats) |")
     print("|---|---|---|---|")
-    print(f"| morphenv.simulate (Rust) | {r * 1e3:.2f} ms | {steps / r / 1e6:.2f} M | {n / r:.0f}x |")
+    print(f"| morphenv.simulate (Rust) | {r * 1e3:.2f} ms | {steps / r / 1e6:.2f} M | {statistics.median(ratios):.0f}x |")
     print(f"| tests/numpy_reference.py | {n * 1e3:.1f} ms | {steps / n / 1e3:.1f} k | 1x |")
+    print(f"speed-up of each of the {len(ratios)} repeats: {', '.join(f'{x:.0f}x' for x in sorted(ratios))}")
 
 
 if __name__ == "__main__":
