@@ -7,7 +7,7 @@
 
 use crate::atmosphere::{Air, LocalAtmosphere, us76};
 use crate::trig::{shifted_lanes, sin_cos, sin_cos_lanes};
-use crate::vehicle::Vehicle;
+use crate::vehicle::{SpanTerms, Vehicle};
 
 /// The 12-element state vector; see the module docs for the order and units.
 pub type State = [f64; 12];
@@ -106,12 +106,20 @@ impl Plant {
     /// The right-hand side at state `s` with deflections `delta` (rad) held.
     #[inline]
     pub fn evaluate(&self, s: &State, stage: &StageInputs, delta: [f64; 3]) -> Evaluation {
-        self.rhs(s, &AngleTrig::of(s), Air::at(s[idx::Y]), stage, delta)
+        self.rhs(
+            s,
+            &AngleTrig::of(s),
+            Air::at(s[idx::Y]),
+            &self.vehicle.span_terms(stage.span),
+            stage,
+            delta,
+        )
     }
 
-    /// The right-hand side given the angles' sines and cosines and the air at `s`.
+    /// The right-hand side given the angles' sines and cosines, the air at `s` and the vehicle's
+    /// terms at the stage's span ratio.
     #[inline(always)]
-    fn rhs(&self, s: &State, trig: &AngleTrig, air: Air, stage: &StageInputs, delta: [f64; 3]) -> Evaluation {
+    fn rhs(&self, s: &State, trig: &AngleTrig, air: Air, span: &SpanTerms, stage: &StageInputs, delta: [f64; 3]) -> Evaluation {
         let Air {
             density,
             speed_of_sound,
@@ -144,7 +152,7 @@ impl Plant {
         let mut moment = stage.disturbance;
         if self.options.aerodynamics {
             let rate_scale = 0.5 * v.reference_length * inv_speed;
-            let c = v.coefficients_at_rate_scale(s[idx::ALPHA], s[idx::BETA], omega, rate_scale, stage.span, delta);
+            let c = v.coefficients_with(span, s[idx::ALPHA], s[idx::BETA], omega, rate_scale, delta);
             force = [-c.axial * qs, c.normal * qs, c.lateral * qs];
             moment[0] = c.roll.mul_add(qsl, moment[0]);
             moment[1] = c.yaw.mul_add(qsl, moment[1]);
@@ -174,7 +182,7 @@ impl Plant {
             d[idx::X + i] = z1[i].mul_add(vb[2], x1[i].mul_add(vb[0], y1[i] * vb[1]));
         }
 
-        let [jx, jy, jz] = v.inertia(stage.span);
+        let [jx, jy, jz] = span.inertia;
         let mut torque = [
             (-(jz - jy) * wz).mul_add(wy, moment[0]),
             (-(jx - jz) * wx).mul_add(wz, moment[1]),
@@ -226,6 +234,7 @@ impl Plant {
     #[inline(always)]
     fn rk4_step_body(&self, s: &State, t: f64, dt: f64, substeps: usize, delta: [f64; 3], inputs: impl StageSource) -> State {
         let first = inputs.substep(t, dt / substeps as f64);
+        let spans = first.map(|stage| self.vehicle.span_terms(stage.span));
         let base = us76(s[idx::Y]);
         let local = LocalAtmosphere::new(&base);
         self.rk4_step_with_trig(
@@ -235,6 +244,7 @@ impl Plant {
             substeps,
             delta,
             &first,
+            [&spans[0], &spans[1], &spans[2]],
             &local,
             Air::from_us76(&base, s[idx::Y]),
             &AngleTrig::of(s),
@@ -245,7 +255,9 @@ impl Plant {
 
     /// [`Plant::rk4_step`] for a step whose first substep's inputs, atmosphere and angle
     /// trigonometry the caller already has (the closed loop needs them to measure the moment and
-    /// the Euler rates): `local` near the start, and `start_air` the air at the start itself. Also returns the evaluation at the start, which the trajectory records.
+    /// the Euler rates): the vehicle's terms at the first substep's three stage spans, `local`
+    /// near the start, and `start_air` the air at the start itself. Also returns the evaluation
+    /// at the start, which the trajectory records.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn rk4_step_with_trig(
@@ -256,6 +268,7 @@ impl Plant {
         substeps: usize,
         delta: [f64; 3],
         first_inputs: &[StageInputs; 3],
+        first_spans: [&SpanTerms; 3],
         local: &LocalAtmosphere,
         start_air: Air,
         trig: &AngleTrig,
@@ -263,7 +276,7 @@ impl Plant {
     ) -> (State, Evaluation) {
         let h = dt / substeps as f64;
         let mut x = *s;
-        let first = self.rk4_substep(&mut x, h, delta, first_inputs, local, start_air, *trig);
+        let first = self.rk4_substep(&mut x, h, delta, first_inputs, first_spans, local, start_air, *trig);
         if substeps > 1 {
             self.later_substeps(&mut x, t, h, substeps, delta, inputs);
         }
@@ -297,7 +310,10 @@ impl Plant {
             let trig = AngleTrig::of(x);
             let base = us76(x[idx::Y]);
             let air = Air::from_us76(&base, x[idx::Y]);
-            self.rk4_substep(x, h, delta, &inputs.substep(t0, h), &LocalAtmosphere::new(&base), air, trig);
+            let stages = inputs.substep(t0, h);
+            let spans = stages.map(|stage| self.vehicle.span_terms(stage.span));
+            let spans = [&spans[0], &spans[1], &spans[2]];
+            self.rk4_substep(x, h, delta, &stages, spans, &LocalAtmosphere::new(&base), air, trig);
         }
     }
 
@@ -313,16 +329,17 @@ impl Plant {
         h: f64,
         delta: [f64; 3],
         inputs: &[StageInputs; 3],
+        [start_span, mid_span, end_span]: [&SpanTerms; 3],
         local: &LocalAtmosphere,
         start_air: Air,
         trig1: AngleTrig,
     ) -> Evaluation {
         let [start, mid, end] = inputs;
-        let e1 = self.rhs(x, &trig1, start_air, start, delta);
+        let e1 = self.rhs(x, &trig1, start_air, start_span, start, delta);
         let k1 = e1.derivative;
-        let k2 = self.later_stage(x, &trig1, local, 0.5 * h, &k1, mid, delta);
-        let k3 = self.later_stage(x, &trig1, local, 0.5 * h, &k2, mid, delta);
-        let k4 = self.later_stage(x, &trig1, local, h, &k3, end, delta);
+        let k2 = self.later_stage(x, &trig1, local, 0.5 * h, &k1, mid_span, mid, delta);
+        let k3 = self.later_stage(x, &trig1, local, 0.5 * h, &k2, mid_span, mid, delta);
+        let k4 = self.later_stage(x, &trig1, local, h, &k3, end_span, end, delta);
         for i in 0..12 {
             x[i] = (h / 6.0).mul_add(2.0f64.mul_add(k2[i] + k3[i], k1[i]) + k4[i], x[i]);
         }
@@ -340,6 +357,7 @@ impl Plant {
         local: &LocalAtmosphere,
         a: f64,
         k: &State,
+        span: &SpanTerms,
         inputs: &StageInputs,
         delta: [f64; 3],
     ) -> State {
@@ -352,7 +370,7 @@ impl Plant {
             speed_of_sound: f64::NAN,
             gravity,
         };
-        self.rhs(&xs, &trig, air, inputs, delta).derivative
+        self.rhs(&xs, &trig, air, span, inputs, delta).derivative
     }
 
     /// The total moment `(M_x, M_y, M_z)` at `s` with deflections `delta`: what a moment sensor reads.
@@ -364,20 +382,21 @@ impl Plant {
     /// [`Plant::moment`] with the air density at `s` given.
     #[inline(always)]
     pub fn moment_in(&self, s: &State, stage: &StageInputs, delta: [f64; 3], density: f64) -> [f64; 3] {
+        self.moment_with(s, &self.vehicle.span_terms(stage.span), stage, delta, density)
+    }
+
+    /// [`Plant::moment_in`] with the vehicle's terms at the stage's span ratio given.
+    #[inline(always)]
+    pub(crate) fn moment_with(&self, s: &State, span: &SpanTerms, stage: &StageInputs, delta: [f64; 3], density: f64) -> [f64; 3] {
         let mut moment = stage.disturbance;
         if self.options.aerodynamics {
             let v = &self.vehicle;
             let speed = s[idx::V];
             let q = 0.5 * density * speed * speed;
             let qsl = q * v.reference_area * v.reference_length;
-            let c = v.coefficients(
-                s[idx::ALPHA],
-                s[idx::BETA],
-                [s[idx::OMEGA_X], s[idx::OMEGA_Y], s[idx::OMEGA_Z]],
-                speed,
-                stage.span,
-                delta,
-            );
+            let rate_scale = v.reference_length / (2.0 * speed);
+            let omega = [s[idx::OMEGA_X], s[idx::OMEGA_Y], s[idx::OMEGA_Z]];
+            let c = v.coefficients_with(span, s[idx::ALPHA], s[idx::BETA], omega, rate_scale, delta);
             moment[0] += c.roll * qsl;
             moment[1] += c.yaw * qsl;
             moment[2] += c.pitch * qsl;

@@ -21,6 +21,7 @@ use crate::error::{Error, Result, check};
 use crate::indices::{IndexAccumulator, Indices};
 use crate::rng::StableRng;
 use crate::scenario::{Scenario, ScenarioStages, Termination};
+use crate::vehicle::SpanTerms;
 
 /// Which attitude controller flies the vehicle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -339,6 +340,8 @@ pub struct Simulation {
     /// The atmosphere near `state`'s altitude; rebuilt when the vehicle leaves its reach, so a
     /// step costs a short series instead of a full US76 evaluation.
     air: LocalAtmosphere,
+    /// The vehicle's span-dependent terms at the last span held over a whole step.
+    held_span: SpanTerms,
     step: usize,
     /// Deflections applied over the previous step (`delta(k-1)`).
     deflection: [f64; 3],
@@ -360,6 +363,7 @@ impl Simulation {
             state: scenario.initial_state,
             trig: AngleTrig::of(&scenario.initial_state),
             air: LocalAtmosphere::at_altitude(scenario.initial_state[idx::Y]),
+            held_span: scenario.plant.vehicle.span_terms(scenario.stage_inputs(0.0).span),
             scenario,
             config,
             loops,
@@ -589,6 +593,17 @@ impl Simulation {
         let h = self.scenario.dt / self.scenario.substeps as f64;
         let plain = self.scenario.substep_inputs(t, h);
         let stage = plain[0];
+        let [s0, s1, s2] = plain.map(|stage| stage.span);
+        let moving_span;
+        let spans = if s0 == s1 && s1 == s2 {
+            if self.held_span.span != s0 {
+                self.held_span = self.scenario.plant.vehicle.span_terms(s0);
+            }
+            [&self.held_span; 3]
+        } else {
+            moving_span = [s0, s1, s2].map(|s| self.scenario.plant.vehicle.span_terms(s));
+            [&moving_span[0], &moving_span[1], &moving_span[2]]
+        };
         let altitude = self.state[idx::Y];
         let start_air = self.air.at(altitude).unwrap_or_else(|| {
             let base = us76(altitude);
@@ -600,7 +615,7 @@ impl Simulation {
                 let measured = self
                     .scenario
                     .plant
-                    .moment_in(&self.state, &stage, self.deflection, start_air.density);
+                    .moment_with(&self.state, spans[0], &stage, self.deflection, start_air.density);
                 let dt = self.scenario.dt;
                 let actuator = self.scenario.actuator;
                 let finite = measured.iter().chain(&torque_command).all(|v| v.is_finite());
@@ -628,6 +643,7 @@ impl Simulation {
             scenario.substeps,
             deflection,
             &first_inputs,
+            spans,
             &self.air,
             start_air,
             &self.trig,

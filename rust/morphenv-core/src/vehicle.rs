@@ -22,6 +22,32 @@ pub struct AeroCoefficients {
     pub pitch: f64,
 }
 
+/// The part of a [`Vehicle`]'s model that depends on the span ratio alone: the RK4 stages and the
+/// moment sensor share it, and while the span is held (most of a paper run) it is computed once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpanTerms {
+    /// Span ratio `xi` these are for.
+    pub span: f64,
+    /// Morphing fraction `e = (xi - 1) / (span_max - 1)`.
+    pub e: f64,
+    /// `cn_alpha (1 + cn_alpha_e e)`.
+    pub normal_slope: f64,
+    /// `cl_beta + cl_beta_e e`.
+    pub roll_beta: f64,
+    /// `cl_p xi^2`.
+    pub roll_damping: f64,
+    /// `cn_beta + cn_beta_e e`.
+    pub yaw_beta: f64,
+    /// `cm_alpha + cm_alpha_e e`.
+    pub pitch_alpha: f64,
+    /// `cm_q (1 + cm_q_e e)`.
+    pub pitch_damping: f64,
+    /// `cm_e e`.
+    pub pitch_trim: f64,
+    /// Principal inertias, kg m^2.
+    pub inertia: [f64; 3],
+}
+
 /// Mass, geometry and the coefficient model of a span-morphing vehicle.
 ///
 /// Coefficients are polynomials in `alpha`, `beta` (rad), the morphing fraction
@@ -174,24 +200,49 @@ impl Vehicle {
         xi: f64,
         delta: [f64; 3],
     ) -> AeroCoefficients {
+        self.coefficients_with(&self.span_terms(xi), alpha, beta, omega, rate_scale, delta)
+    }
+
+    /// What of the model depends on the span ratio `xi` alone, for [`Vehicle::coefficients_with`].
+    #[inline(always)]
+    pub fn span_terms(&self, xi: f64) -> SpanTerms {
         let e = (xi - 1.0) / (self.span_max - 1.0);
+        SpanTerms {
+            span: xi,
+            e,
+            normal_slope: self.cn_alpha * self.cn_alpha_e.mul_add(e, 1.0),
+            roll_beta: self.cl_beta_e.mul_add(e, self.cl_beta),
+            roll_damping: self.cl_p * xi * xi,
+            yaw_beta: self.cn_beta_e.mul_add(e, self.cn_beta),
+            pitch_alpha: self.cm_alpha_e.mul_add(e, self.cm_alpha),
+            pitch_damping: self.cm_q * self.cm_q_e.mul_add(e, 1.0),
+            pitch_trim: self.cm_e * e,
+            inertia: self.inertia(xi),
+        }
+    }
+
+    /// [`Vehicle::coefficients_at_rate_scale`] with the span ratio's terms given: the same values,
+    /// bit for bit.
+    #[inline(always)]
+    pub fn coefficients_with(
+        &self,
+        span: &SpanTerms,
+        alpha: f64,
+        beta: f64,
+        omega: [f64; 3],
+        rate_scale: f64,
+        delta: [f64; 3],
+    ) -> AeroCoefficients {
         let [p, r, q] = [omega[0] * rate_scale, omega[1] * rate_scale, omega[2] * rate_scale];
         AeroCoefficients {
-            axial: self.ca_e.mul_add(e, (self.ca_alpha2 * alpha).mul_add(alpha, self.ca0)),
-            normal: self.cn_alpha * self.cn_alpha_e.mul_add(e, 1.0) * alpha,
+            axial: self.ca_e.mul_add(span.e, (self.ca_alpha2 * alpha).mul_add(alpha, self.ca0)),
+            normal: span.normal_slope * alpha,
             lateral: self.cz_beta * beta,
-            roll: self.cl_delta.mul_add(
-                delta[0],
-                self.cl_beta_e.mul_add(e, self.cl_beta).mul_add(beta, self.cl_p * xi * xi * p),
-            ),
-            yaw: self
-                .cn_delta
-                .mul_add(delta[1], self.cn_beta_e.mul_add(e, self.cn_beta).mul_add(beta, self.cn_r * r)),
+            roll: self.cl_delta.mul_add(delta[0], span.roll_beta.mul_add(beta, span.roll_damping * p)),
+            yaw: self.cn_delta.mul_add(delta[1], span.yaw_beta.mul_add(beta, self.cn_r * r)),
             pitch: self.cm_delta.mul_add(
                 delta[2],
-                self.cm_alpha_e
-                    .mul_add(e, self.cm_alpha)
-                    .mul_add(alpha, (self.cm_q * self.cm_q_e.mul_add(e, 1.0)).mul_add(q, self.cm_e * e)),
+                span.pitch_alpha.mul_add(alpha, span.pitch_damping.mul_add(q, span.pitch_trim)),
             ),
         }
     }
