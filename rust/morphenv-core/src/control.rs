@@ -57,6 +57,7 @@ pub const PD_MFAC_DEFAULT_EPS: f64 = 1e-4;
 /// The paper's torque limit `kappa`, N m.
 pub const PAPER_TORQUE_LIMIT: f64 = 200.0;
 
+#[inline(always)]
 fn sign(x: f64) -> f64 {
     if x > 0.0 {
         1.0
@@ -68,7 +69,7 @@ fn sign(x: f64) -> f64 {
 }
 
 /// The CFDL reset rule: back to the initial value when the estimate gets tiny or flips sign.
-#[inline]
+#[inline(always)]
 fn cfdl_reset(estimate: f64, initial: f64, eps: f64) -> f64 {
     if estimate.abs() <= eps || sign(estimate) != sign(initial) {
         initial
@@ -78,9 +79,59 @@ fn cfdl_reset(estimate: f64, initial: f64, eps: f64) -> f64 {
 }
 
 /// The projection update of a pseudo partial derivative estimate (paper eqs. 5, 9, 22, 26).
-#[inline]
+#[inline(always)]
 fn estimate_update(estimate: f64, eta: f64, mu: f64, du: f64, dy: f64) -> f64 {
     estimate + eta * du * (dy - estimate * du) / (mu + du * du)
+}
+
+/// `x` clamped to `[-limit, limit]` for `limit > 0` (or infinite): [`f64::clamp`]'s comparisons,
+/// without its check of the bounds' order, which kept the three channels' lanes from sharing
+/// SIMD registers.
+#[inline(always)]
+fn clamp_symmetric(x: f64, limit: f64) -> f64 {
+    let x = if x < -limit { -limit } else { x };
+    if x > limit { limit } else { x }
+}
+
+/// CFDL-MFAC's estimate after output `y` (paper eqs. 5-6), shared by [`CfdlMfac`] and
+/// [`RudderBank`] so that the two agree bit for bit.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn cfdl_estimate(phi_hat: f64, eta: f64, mu: f64, eps: f64, phi_init: f64, du_prev: f64, y: f64, y_prev: f64) -> f64 {
+    cfdl_reset(estimate_update(phi_hat, eta, mu, du_prev, y - y_prev), phi_init, eps)
+}
+
+/// CFDL-MFAC's input (paper eq. 7).
+#[inline(always)]
+fn cfdl_input(u_prev: f64, rho: f64, phi: f64, lam: f64, u_max: f64, y: f64, y_ref_next: f64) -> f64 {
+    clamp_symmetric(u_prev + rho * phi * (y_ref_next - y) / (lam + phi * phi), u_max)
+}
+
+/// MMFAC's estimate after rate `x2` (paper eqs. 22-23), shared by [`Mmfac`] and [`MmfacBank`].
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn mmfac_estimate(phi_hat: f64, eta: f64, mu: f64, eps: f64, phi_init: f64, u_prev: f64, x2: f64, x2_prev: f64) -> f64 {
+    let estimate = estimate_update(phi_hat, eta, mu, u_prev, x2 - x2_prev);
+    if estimate <= eps { phi_init } else { estimate }
+}
+
+/// MMFAC's torque (paper eq. 24).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn mmfac_torque(
+    phi: f64,
+    rho1: f64,
+    rho2: f64,
+    lam: f64,
+    dt: f64,
+    u_max: f64,
+    x1: f64,
+    x2: f64,
+    x1_ref_next: f64,
+    x2_ref_next: f64,
+) -> f64 {
+    let x2d = (x1_ref_next - x1) / dt;
+    clamp_symmetric(phi * (rho1 * (x2d - x2) + rho2 * (x2_ref_next - x2)) / (lam + phi * phi), u_max)
 }
 
 #[inline(always)]
@@ -190,11 +241,9 @@ impl CfdlMfac {
     pub fn step_finite(&mut self, y: f64, y_ref_next: f64) -> f64 {
         let p = &self.params;
         if self.started {
-            let estimate = estimate_update(self.phi_hat, p.eta, p.mu, self.du_prev, y - self.y_prev);
-            self.phi_hat = cfdl_reset(estimate, p.phi_init, p.eps);
+            self.phi_hat = cfdl_estimate(self.phi_hat, p.eta, p.mu, p.eps, p.phi_init, self.du_prev, y, self.y_prev);
         }
-        let phi = self.phi_hat;
-        let u = (self.u_prev + p.rho * phi * (y_ref_next - y) / (p.lam + phi * phi)).clamp(-p.u_max, p.u_max);
+        let u = cfdl_input(self.u_prev, p.rho, self.phi_hat, p.lam, p.u_max, y, y_ref_next);
         self.du_prev = u - self.u_prev;
         self.u_prev = u;
         self.y_prev = y;
@@ -454,12 +503,9 @@ impl Mmfac {
     pub fn step_finite(&mut self, x1: f64, x2: f64, x1_ref_next: f64, x2_ref_next: f64) -> f64 {
         let p = &self.params;
         if self.started {
-            let estimate = estimate_update(self.phi_hat, p.eta, p.mu, self.u_prev, x2 - self.x2_prev);
-            self.phi_hat = if estimate <= p.eps { p.phi_init } else { estimate };
+            self.phi_hat = mmfac_estimate(self.phi_hat, p.eta, p.mu, p.eps, p.phi_init, self.u_prev, x2, self.x2_prev);
         }
-        let phi = self.phi_hat;
-        let x2d = (x1_ref_next - x1) / p.dt;
-        let u = (phi * (p.rho1 * (x2d - x2) + p.rho2 * (x2_ref_next - x2)) / (p.lam + phi * phi)).clamp(-p.u_max, p.u_max);
+        let u = mmfac_torque(self.phi_hat, p.rho1, p.rho2, p.lam, p.dt, p.u_max, x1, x2, x1_ref_next, x2_ref_next);
         self.u_prev = u;
         self.x2_prev = x2;
         self.started = true;
@@ -578,6 +624,278 @@ impl RudderMfac {
 }
 
 // ---------------------------------------------------------------------------------------------
+// The three channels at once
+
+/// Lanes of a channel bank: the three channels and an idle fourth that repeats the first, so
+/// that a bank's arrays fill 256-bit registers and its arithmetic runs once for all channels.
+const LANES: usize = 4;
+
+/// Channel values in bank lanes (the idle lane repeats channel 0, so it never computes anything
+/// the channels do not).
+#[inline(always)]
+fn lanes([a, b, c]: [f64; 3]) -> [f64; LANES] {
+    [a, b, c, a]
+}
+
+#[inline(always)]
+fn channels(x: &[f64; LANES]) -> [f64; 3] {
+    [x[0], x[1], x[2]]
+}
+
+/// Whether every value is finite.
+#[inline(always)]
+fn all_finite(values: &[[f64; 3]]) -> bool {
+    values.iter().flatten().all(|v| v.is_finite())
+}
+
+/// Three [`Mmfac`] loops in axis order, stored lane by lane and stepped together: the same
+/// arithmetic as three [`Mmfac::step`] calls, bit for bit (tests compare them).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MmfacBank {
+    params: [MmfacParams; 3],
+    eta: [f64; LANES],
+    mu: [f64; LANES],
+    rho1: [f64; LANES],
+    rho2: [f64; LANES],
+    lam: [f64; LANES],
+    phi_init: [f64; LANES],
+    u_max: [f64; LANES],
+    dt: [f64; LANES],
+    eps: [f64; LANES],
+    phi_hat: [f64; LANES],
+    u_prev: [f64; LANES],
+    x2_prev: [f64; LANES],
+    started: [bool; 3],
+}
+
+impl MmfacBank {
+    pub fn new(params: [MmfacParams; 3]) -> Result<Self> {
+        for (c, p) in params.iter().enumerate() {
+            p.validate().map_err(|e| e.within(&format!("mmfac.{}", Channel::ALL[c].name())))?;
+        }
+        let gain = |f: fn(&MmfacParams) -> f64| lanes(params.each_ref().map(f));
+        Ok(MmfacBank {
+            params,
+            eta: gain(|p| p.eta),
+            mu: gain(|p| p.mu),
+            rho1: gain(|p| p.rho1),
+            rho2: gain(|p| p.rho2),
+            lam: gain(|p| p.lam),
+            phi_init: gain(|p| p.phi_init),
+            u_max: gain(|p| p.u_max),
+            dt: gain(|p| p.dt),
+            eps: gain(|p| p.eps),
+            phi_hat: gain(|p| p.phi_init),
+            u_prev: [0.0; LANES],
+            x2_prev: [0.0; LANES],
+            started: [false; 3],
+        })
+    }
+
+    pub fn params(&self) -> &[MmfacParams; 3] {
+        &self.params
+    }
+
+    pub fn phi_hat(&self) -> [f64; 3] {
+        channels(&self.phi_hat)
+    }
+
+    /// Replaces one channel's gains mid-run, keeping its estimate and history.
+    pub fn set_params(&mut self, channel: usize, params: MmfacParams) -> Result<()> {
+        params.validate()?;
+        let mut all = self.params;
+        all[channel] = params;
+        let state = (self.phi_hat, self.u_prev, self.x2_prev, self.started);
+        *self = Self::new(all)?;
+        (self.phi_hat, self.u_prev, self.x2_prev, self.started) = state;
+        Ok(())
+    }
+
+    /// The torques for angles `x1(k)`, rates `x2(k)` and the next references, axis order. A
+    /// channel with a non-finite input gets 0 and keeps its state (its [`Mmfac::step`] refuses).
+    #[inline(always)]
+    pub fn step(&mut self, x1: [f64; 3], x2: [f64; 3], x1_ref_next: [f64; 3], x2_ref_next: [f64; 3]) -> [f64; 3] {
+        if self.started == [true; 3] && all_finite(&[x1, x2, x1_ref_next, x2_ref_next]) {
+            let [x1, x2, x1_ref_next, x2_ref_next] = [x1, x2, x1_ref_next, x2_ref_next].map(lanes);
+            let mut u = [0.0; LANES];
+            for c in 0..LANES {
+                let phi = mmfac_estimate(
+                    self.phi_hat[c],
+                    self.eta[c],
+                    self.mu[c],
+                    self.eps[c],
+                    self.phi_init[c],
+                    self.u_prev[c],
+                    x2[c],
+                    self.x2_prev[c],
+                );
+                u[c] = mmfac_torque(
+                    phi,
+                    self.rho1[c],
+                    self.rho2[c],
+                    self.lam[c],
+                    self.dt[c],
+                    self.u_max[c],
+                    x1[c],
+                    x2[c],
+                    x1_ref_next[c],
+                    x2_ref_next[c],
+                );
+                self.phi_hat[c] = phi;
+            }
+            self.u_prev = u;
+            self.x2_prev = x2;
+            return channels(&u);
+        }
+        self.step_each(x1, x2, x1_ref_next, x2_ref_next)
+    }
+
+    /// [`MmfacBank::step`] channel by channel: the first step, and any with a non-finite input.
+    #[cold]
+    #[inline(never)]
+    fn step_each(&mut self, x1: [f64; 3], x2: [f64; 3], x1_ref_next: [f64; 3], x2_ref_next: [f64; 3]) -> [f64; 3] {
+        let mut u = [0.0; 3];
+        for c in 0..3 {
+            if !all_finite(&[[x1[c], x2[c], x1_ref_next[c]], [x2_ref_next[c], 0.0, 0.0]]) {
+                continue;
+            }
+            let mut one = Mmfac {
+                params: self.params[c],
+                phi_hat: self.phi_hat[c],
+                u_prev: self.u_prev[c],
+                x2_prev: self.x2_prev[c],
+                started: self.started[c],
+            };
+            u[c] = one.step_finite(x1[c], x2[c], x1_ref_next[c], x2_ref_next[c]);
+            self.phi_hat[c] = one.phi_hat;
+            self.u_prev[c] = one.u_prev;
+            self.x2_prev[c] = one.x2_prev;
+            self.started[c] = true;
+        }
+        // The idle lane follows channel 0.
+        self.phi_hat[3] = self.phi_hat[0];
+        self.u_prev[3] = self.u_prev[0];
+        self.x2_prev[3] = self.x2_prev[0];
+        u
+    }
+}
+
+/// Three [`RudderMfac`] loops in axis order, stored lane by lane and stepped together: the same
+/// arithmetic as three [`RudderMfac::step`] calls, bit for bit (tests compare them).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RudderBank {
+    params: [RudderParams; 3],
+    eta: [f64; LANES],
+    mu: [f64; LANES],
+    rho: [f64; LANES],
+    lam: [f64; LANES],
+    phi_init: [f64; LANES],
+    eps: [f64; LANES],
+    delta_max: [f64; LANES],
+    phi_hat: [f64; LANES],
+    u_prev: [f64; LANES],
+    du_prev: [f64; LANES],
+    y_prev: [f64; LANES],
+    started: [bool; 3],
+}
+
+impl RudderBank {
+    pub fn new(params: [RudderParams; 3]) -> Result<Self> {
+        for (c, p) in params.iter().enumerate() {
+            p.validate().map_err(|e| e.within(&format!("rudder.{}", Channel::ALL[c].name())))?;
+        }
+        let gain = |f: fn(&RudderParams) -> f64| lanes(params.each_ref().map(f));
+        Ok(RudderBank {
+            params,
+            eta: gain(|p| p.eta),
+            mu: gain(|p| p.mu),
+            rho: gain(|p| p.rho),
+            lam: gain(|p| p.lam),
+            phi_init: gain(|p| p.phi_init),
+            eps: gain(|p| p.eps),
+            delta_max: gain(|p| p.delta_max),
+            phi_hat: gain(|p| p.phi_init),
+            u_prev: [0.0; LANES],
+            du_prev: [0.0; LANES],
+            y_prev: [0.0; LANES],
+            started: [false; 3],
+        })
+    }
+
+    pub fn params(&self) -> &[RudderParams; 3] {
+        &self.params
+    }
+
+    pub fn phi_hat(&self) -> [f64; 3] {
+        channels(&self.phi_hat)
+    }
+
+    /// The deflections from the measured moments and the commanded ones, axis order. A channel
+    /// with a non-finite input gets `otherwise` and keeps its state (its [`RudderMfac::step`]
+    /// refuses).
+    #[inline(always)]
+    pub fn step(&mut self, torque: [f64; 3], torque_cmd: [f64; 3], otherwise: [f64; 3]) -> [f64; 3] {
+        if self.started == [true; 3] && all_finite(&[torque, torque_cmd]) {
+            let [torque, torque_cmd] = [torque, torque_cmd].map(lanes);
+            let mut u = [0.0; LANES];
+            let mut y = [0.0; LANES];
+            for c in 0..LANES {
+                // CFDL-MFAC on the torque error with reference 0 (RudderMfac::step).
+                y[c] = torque_cmd[c] - torque[c];
+                let phi = cfdl_estimate(
+                    self.phi_hat[c],
+                    self.eta[c],
+                    self.mu[c],
+                    self.eps[c],
+                    self.phi_init[c],
+                    self.du_prev[c],
+                    y[c],
+                    self.y_prev[c],
+                );
+                u[c] = cfdl_input(self.u_prev[c], self.rho[c], phi, self.lam[c], self.delta_max[c], y[c], 0.0);
+                self.phi_hat[c] = phi;
+                self.du_prev[c] = u[c] - self.u_prev[c];
+            }
+            self.u_prev = u;
+            self.y_prev = y;
+            return channels(&u);
+        }
+        self.step_each(torque, torque_cmd, otherwise)
+    }
+
+    /// [`RudderBank::step`] channel by channel: the first step, and any with a non-finite input.
+    #[cold]
+    #[inline(never)]
+    fn step_each(&mut self, torque: [f64; 3], torque_cmd: [f64; 3], otherwise: [f64; 3]) -> [f64; 3] {
+        let mut u = otherwise;
+        for c in 0..3 {
+            if !all_finite(&[[torque[c], torque_cmd[c], 0.0]]) {
+                continue;
+            }
+            let mut one = CfdlMfac {
+                params: self.params[c].as_cfdl(),
+                phi_hat: self.phi_hat[c],
+                u_prev: self.u_prev[c],
+                du_prev: self.du_prev[c],
+                y_prev: self.y_prev[c],
+                started: self.started[c],
+            };
+            u[c] = one.step_finite(torque_cmd[c] - torque[c], 0.0);
+            self.phi_hat[c] = one.phi_hat;
+            self.u_prev[c] = one.u_prev;
+            self.du_prev[c] = one.du_prev;
+            self.y_prev[c] = one.y_prev;
+            self.started[c] = true;
+        }
+        self.phi_hat[3] = self.phi_hat[0];
+        self.u_prev[3] = self.u_prev[0];
+        self.du_prev[3] = self.du_prev[0];
+        self.y_prev[3] = self.y_prev[0];
+        u
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
 // Setting parameters by name (overrides from Python, gain tuning)
 
 macro_rules! named_fields {
@@ -644,3 +962,69 @@ named_fields!(RudderParams {
     eps,
     delta_max
 });
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Inputs for step `k` of channel `c`: smooth, with a NaN now and then in one channel.
+    fn input(k: usize, c: usize, which: usize) -> f64 {
+        if k % 37 == 11 && c == k % 3 && which == k % 2 {
+            return f64::NAN;
+        }
+        let t = k as f64 * 0.01;
+        (1.0 + c as f64) * 1e-2 * (t * (2.0 + which as f64 + c as f64)).sin() + 1e-3 * which as f64
+    }
+
+    #[test]
+    fn mmfac_bank_is_three_mmfac_loops_bit_for_bit() {
+        let params = Channel::ALL.map(MmfacParams::paper);
+        let mut bank = MmfacBank::new(params).unwrap();
+        let mut loops = params.map(|p| Mmfac::new(p).unwrap());
+        for k in 0..500 {
+            if k == 250 {
+                // New gains mid-run keep the estimate and history, in the bank as in one loop.
+                let tuned = MmfacParams { rho1: 0.3, ..params[1] };
+                bank.set_params(1, tuned).unwrap();
+                loops[1].set_params(tuned).unwrap();
+            }
+            let [x1, x2, r1] = [0, 1, 2].map(|which| [0, 1, 2].map(|c| input(k, c, which)));
+            let u = bank.step(x1, x2, r1, [0.0; 3]);
+            for c in 0..3 {
+                let one = loops[c].step(x1[c], x2[c], r1[c], 0.0).unwrap_or(0.0);
+                assert_eq!(u[c].to_bits(), one.to_bits(), "step {k}, channel {c}");
+                assert_eq!(bank.phi_hat()[c].to_bits(), loops[c].phi_hat().to_bits());
+            }
+        }
+    }
+
+    #[test]
+    fn rudder_bank_is_three_rudder_loops_bit_for_bit() {
+        let params = Channel::ALL.map(RudderParams::paper);
+        let mut bank = RudderBank::new(params).unwrap();
+        let mut loops = params.map(|p| RudderMfac::new(p).unwrap());
+        let mut held = [0.0; 3];
+        for k in 0..500 {
+            let [torque, command] = [0, 1].map(|which| [0, 1, 2].map(|c| 300.0 * input(k, c, which)));
+            let delta = bank.step(torque, command, held);
+            for c in 0..3 {
+                let one = loops[c].step(torque[c], command[c]).unwrap_or(held[c]);
+                assert_eq!(delta[c].to_bits(), one.to_bits(), "step {k}, channel {c}");
+                assert_eq!(bank.phi_hat()[c].to_bits(), loops[c].phi_hat().to_bits());
+            }
+            held = delta;
+        }
+    }
+
+    #[test]
+    fn banks_name_the_channel_of_a_bad_gain() {
+        let mut params = Channel::ALL.map(MmfacParams::paper);
+        params[2].mu = -1.0;
+        let err = MmfacBank::new(params).unwrap_err().to_string();
+        assert!(err.contains("mmfac.pitch.mu"), "{err}");
+        let mut bank = MmfacBank::new(Channel::ALL.map(MmfacParams::paper)).unwrap();
+        let before = bank.clone();
+        assert!(bank.set_params(0, MmfacParams { eta: 2.0, ..params[0] }).is_err());
+        assert_eq!(bank, before, "a refused change leaves the bank as it was");
+    }
+}

@@ -15,7 +15,7 @@ use std::collections::VecDeque;
 use std::mem::MaybeUninit;
 
 use crate::atmosphere::{Air, LocalAtmosphere, us76};
-use crate::control::{Channel, Mmfac, MmfacParams, PdMfac, PdMfacParams, RudderMfac, RudderParams};
+use crate::control::{Channel, MmfacBank, MmfacParams, PdMfac, PdMfacParams, RudderBank, RudderParams};
 use crate::dynamics::{AngleTrig, StageSource, State, euler_rates, idx};
 use crate::error::{Error, Result, check};
 use crate::indices::{IndexAccumulator, Indices};
@@ -323,8 +323,10 @@ impl PartialEq for Trajectory {
     }
 }
 
+// Unboxed on purpose: every step reads it.
+#[allow(clippy::large_enum_variant)]
 enum AttitudeLoops {
-    Mmfac([Mmfac; 3]),
+    Mmfac(MmfacBank),
     PdMfac([PdMfac; 3]),
 }
 
@@ -333,7 +335,7 @@ pub struct Simulation {
     scenario: Scenario,
     config: ControllerConfig,
     loops: AttitudeLoops,
-    rudders: [RudderMfac; 3],
+    rudders: RudderBank,
     state: State,
     /// Trigonometry of `state`'s angles, shared by sensing and the first RK4 stage.
     trig: AngleTrig,
@@ -358,7 +360,7 @@ impl Simulation {
         scenario.validate()?;
         config.validate()?;
         let loops = Self::build_loops(&config);
-        let rudders = config.rudder.map(|p| RudderMfac::new(p).expect("validated"));
+        let rudders = RudderBank::new(config.rudder).expect("validated");
         let mut sim = Simulation {
             state: scenario.initial_state,
             trig: AngleTrig::of(&scenario.initial_state),
@@ -381,7 +383,7 @@ impl Simulation {
 
     fn build_loops(config: &ControllerConfig) -> AttitudeLoops {
         match config.law {
-            AttitudeLaw::Mmfac => AttitudeLoops::Mmfac(config.mmfac.map(|p| Mmfac::new(p).expect("validated"))),
+            AttitudeLaw::Mmfac => AttitudeLoops::Mmfac(MmfacBank::new(config.mmfac).expect("validated")),
             AttitudeLaw::PdMfac => AttitudeLoops::PdMfac(config.pd_mfac.map(|p| PdMfac::new(p).expect("validated"))),
         }
     }
@@ -389,7 +391,7 @@ impl Simulation {
     /// Back to `t = 0` with fresh controllers; `seed` restarts the noise stream.
     pub fn reset(&mut self, seed: u64) {
         self.loops = Self::build_loops(&self.config);
-        self.rudders.iter_mut().for_each(RudderMfac::reset);
+        self.rudders = RudderBank::new(self.config.rudder).expect("validated");
         self.state = self.scenario.initial_state;
         self.trig = AngleTrig::of(&self.state);
         self.air = LocalAtmosphere::at_altitude(self.state[idx::Y]);
@@ -457,7 +459,7 @@ impl Simulation {
     /// MMFAC's current estimates `phi_hat`, axis order (None under PD-MFAC).
     pub fn mmfac_estimates(&self) -> Option<[f64; 3]> {
         match &self.loops {
-            AttitudeLoops::Mmfac(l) => Some([l[0].phi_hat(), l[1].phi_hat(), l[2].phi_hat()]),
+            AttitudeLoops::Mmfac(l) => Some(l.phi_hat()),
             AttitudeLoops::PdMfac(_) => None,
         }
     }
@@ -465,8 +467,8 @@ impl Simulation {
     /// Replaces MMFAC's gains of one channel, keeping its estimate and history.
     pub fn set_mmfac_params(&mut self, channel: Channel, params: MmfacParams) -> Result<()> {
         match &mut self.loops {
-            AttitudeLoops::Mmfac(l) => l[channel as usize]
-                .set_params(params)
+            AttitudeLoops::Mmfac(l) => l
+                .set_params(channel as usize, params)
                 .map_err(|e| e.within(&format!("mmfac.{}", channel.name()))),
             AttitudeLoops::PdMfac(_) => Err(Error::invalid_value("controller", "gains can be set only when MMFAC flies")),
         }
@@ -504,34 +506,25 @@ impl Simulation {
         let m = *self.measurement();
         let [phi_r, psi_r, gamma_r] = self.reference_at(self.step + 1);
         let target = [gamma_r, psi_r, phi_r];
-        // Divergence ends the run before a non-finite state is sensed and the references are
-        // validated, so this one check stands in for the controllers' own; it only guards the
-        // fast path, and a non-finite input still gets the checked steps' refusal (torque 0).
-        let finite = m.attitude.iter().chain(&m.attitude_rate).chain(&target).all(|v| v.is_finite());
-        let mut u = [0.0; 3];
         match &mut self.loops {
-            AttitudeLoops::Mmfac(l) if finite => {
-                for c in 0..3 {
-                    u[c] = l[c].step_finite(m.attitude[c], m.attitude_rate[c], target[c], 0.0);
-                }
-            }
-            AttitudeLoops::PdMfac(l) if finite => {
-                for c in 0..3 {
-                    u[c] = l[c].step_finite(m.attitude[c], target[c]);
-                }
-            }
-            AttitudeLoops::Mmfac(l) => {
-                for c in 0..3 {
-                    u[c] = l[c].step(m.attitude[c], m.attitude_rate[c], target[c], 0.0).unwrap_or(0.0);
-                }
-            }
+            // The bank checks its inputs and refuses channel by channel (torque 0) itself.
+            AttitudeLoops::Mmfac(l) => l.step(m.attitude, m.attitude_rate, target, [0.0; 3]),
             AttitudeLoops::PdMfac(l) => {
+                // Divergence ends the run before a non-finite state is sensed and the references
+                // are validated, so this one check stands in for the controllers' own; a
+                // non-finite input still gets the checked steps' refusal (torque 0).
+                let finite = m.attitude.iter().chain(&target).all(|v| v.is_finite());
+                let mut u = [0.0; 3];
                 for c in 0..3 {
-                    u[c] = l[c].step(m.attitude[c], target[c]).unwrap_or(0.0);
+                    u[c] = if finite {
+                        l[c].step_finite(m.attitude[c], target[c])
+                    } else {
+                        l[c].step(m.attitude[c], target[c]).unwrap_or(0.0)
+                    };
                 }
+                u
             }
         }
-        u
     }
 
     fn torque_limits(&self) -> [f64; 3] {
@@ -618,15 +611,11 @@ impl Simulation {
                     .moment_with(&self.state, spans[0], &stage, self.deflection, start_air.density);
                 let dt = self.scenario.dt;
                 let actuator = self.scenario.actuator;
-                let finite = measured.iter().chain(&torque_command).all(|v| v.is_finite());
+                // A channel whose inputs are not finite holds its deflection.
+                let commands = self.rudders.step(measured, torque_command, self.deflection);
                 let mut delta = [0.0; 3];
                 for c in 0..3 {
-                    let command = if finite {
-                        self.rudders[c].step_finite(measured[c], torque_command[c])
-                    } else {
-                        self.rudders[c].step(measured[c], torque_command[c]).unwrap_or(self.deflection[c])
-                    };
-                    delta[c] = actuator.respond(self.deflection[c], command, dt);
+                    delta[c] = actuator.respond(self.deflection[c], commands[c], dt);
                 }
                 (delta, [0.0; 3])
             }
