@@ -71,7 +71,9 @@ fn sign(x: f64) -> f64 {
 /// The CFDL reset rule: back to the initial value when the estimate gets tiny or flips sign.
 #[inline(always)]
 fn cfdl_reset(estimate: f64, initial: f64, eps: f64) -> f64 {
-    if estimate.abs() <= eps || sign(estimate) != sign(initial) {
+    // `sign(estimate) != sign(initial)` as comparisons that need no branch (NaN has sign 0).
+    let flipped = ((estimate > 0.0) != (initial > 0.0)) | ((estimate < 0.0) != (initial < 0.0));
+    if (estimate.abs() <= eps) | flipped {
         initial
     } else {
         estimate
@@ -645,7 +647,7 @@ fn channels(x: &[f64; LANES]) -> [f64; 3] {
 /// Whether every value is finite.
 #[inline(always)]
 fn all_finite(values: &[[f64; 3]]) -> bool {
-    values.iter().flatten().all(|v| v.is_finite())
+    values.iter().flatten().fold(true, |finite, v| finite & v.is_finite())
 }
 
 /// Three [`Mmfac`] loops in axis order, stored lane by lane and stepped together: the same
