@@ -73,11 +73,7 @@ fn sign(x: f64) -> f64 {
 fn cfdl_reset(estimate: f64, initial: f64, eps: f64) -> f64 {
     // `sign(estimate) != sign(initial)` as comparisons that need no branch (NaN has sign 0).
     let flipped = ((estimate > 0.0) != (initial > 0.0)) | ((estimate < 0.0) != (initial < 0.0));
-    if (estimate.abs() <= eps) | flipped {
-        initial
-    } else {
-        estimate
-    }
+    if (estimate.abs() <= eps) | flipped { initial } else { estimate }
 }
 
 /// The projection update of a pseudo partial derivative estimate (paper eqs. 5, 9, 22, 26).

@@ -541,7 +541,20 @@ impl DivergenceLimits {
     #[inline]
     pub fn check(&self, s: &State) -> Termination {
         use crate::dynamics::idx;
-        if !s.iter().all(|x| x.is_finite()) || s[idx::V] <= 0.0 {
+        // Every step passes: test it all at once, without a branch per condition, and look for
+        // the reason only when something fails.
+        let finite = s.iter().fold(true, |finite, x| finite & x.is_finite());
+        let within = finite
+            & (s[idx::V] > 0.0)
+            & (s[idx::ALPHA].abs() <= self.alpha_max)
+            & (s[idx::BETA].abs() <= self.beta_max)
+            & (s[idx::PSI].abs() <= self.psi_max)
+            & (s[idx::Y] >= self.altitude_min)
+            & (s[idx::Y] <= self.altitude_max);
+        if within {
+            return Termination::None;
+        }
+        if !finite || s[idx::V] <= 0.0 {
             Termination::NonFiniteState
         } else if s[idx::ALPHA].abs() > self.alpha_max {
             Termination::AngleOfAttack

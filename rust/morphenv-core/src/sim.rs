@@ -11,7 +11,6 @@
 //!
 //! Channel arrays are in body-axis order: `[roll (x), yaw (y), pitch (z)]`.
 
-use std::collections::VecDeque;
 use std::mem::MaybeUninit;
 
 use crate::atmosphere::{Air, LocalAtmosphere, us76};
@@ -347,8 +346,10 @@ pub struct Simulation {
     step: usize,
     /// Deflections applied over the previous step (`delta(k-1)`).
     deflection: [f64; 3],
-    /// Measurements not yet delivered (delay) and the one in force at the front.
-    pending: VecDeque<Measurement>,
+    /// The measurement in force and those not yet delivered (the delay), as a ring.
+    pending: Vec<Measurement>,
+    /// Index in `pending` of the measurement in force; the others follow it round the ring.
+    pending_front: usize,
     rng: StableRng,
     termination: Termination,
     indices: IndexAccumulator,
@@ -372,7 +373,8 @@ impl Simulation {
             rudders,
             step: 0,
             deflection: [0.0; 3],
-            pending: VecDeque::new(),
+            pending: Vec::new(),
+            pending_front: 0,
             rng: StableRng::seed_from_u64(seed),
             termination: Termination::None,
             indices: IndexAccumulator::default(),
@@ -401,9 +403,10 @@ impl Simulation {
         self.termination = Termination::None;
         self.indices = IndexAccumulator::default();
         self.pending.clear();
+        self.pending_front = 0;
         let first = self.sense();
         for _ in 0..=self.scenario.delay_steps {
-            self.pending.push_back(first);
+            self.pending.push(first);
         }
     }
 
@@ -443,7 +446,7 @@ impl Simulation {
 
     /// The measurement the controllers use at the next step.
     pub fn measurement(&self) -> &Measurement {
-        self.pending.front().expect("never empty")
+        &self.pending[self.pending_front]
     }
 
     /// Desired `[phi, psi, gamma]` at step `k`.
@@ -668,8 +671,13 @@ impl Simulation {
             self.state = next;
             self.trig = AngleTrig::of(&self.state);
             let m = self.sense();
-            self.pending.push_back(m);
-            self.pending.pop_front();
+            // The newest replaces the one just used, which was the oldest; the next in line takes over.
+            self.pending[self.pending_front] = m;
+            self.pending_front = if self.pending_front + 1 == self.pending.len() {
+                0
+            } else {
+                self.pending_front + 1
+            };
         }
         Ok(row)
     }
@@ -747,6 +755,20 @@ mod tests {
             assert_eq!(bits(&a), bits(&b), "step {k}");
         }
         assert!(portable.is_done());
+    }
+
+    #[test]
+    fn a_measurement_delay_of_d_steps_hands_the_controllers_the_state_of_d_steps_ago() {
+        let mut scenario = Scenario::paper(1).unwrap();
+        scenario.delay_steps = 3;
+        let mut sim = Simulation::new(scenario, ControllerConfig::paper(AttitudeLaw::Mmfac), 0).unwrap();
+        let attitude = |s: &State| [s[idx::GAMMA], s[idx::PSI], s[idx::PHI]];
+        let mut states = vec![*sim.state()];
+        for k in 0..50 {
+            assert_eq!(sim.measurement().attitude, attitude(&states[k.max(3) - 3]), "step {k}");
+            sim.step(TorqueInput::Controller).unwrap();
+            states.push(*sim.state());
+        }
     }
 
     #[test]
