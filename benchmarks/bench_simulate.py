@@ -33,7 +33,7 @@ def timed(fn):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--repeats", type=int, default=7, help="alternating timed repeats of each (default 7)")
+    parser.add_argument("--repeats", type=int, default=15, help="alternating timed repeats of each (default 15)")
     args = parser.parse_args()
     ref = load_reference()
     substeps = morphenv.DEFAULT_SUBSTEPS
