@@ -649,7 +649,7 @@ fn all_finite(values: &[[f64; 3]]) -> bool {
 /// Three [`Mmfac`] loops in axis order, stored lane by lane and stepped together: the same
 /// arithmetic as three [`Mmfac::step`] calls, bit for bit (tests compare them).
 #[derive(Debug, Clone, PartialEq)]
-pub struct MmfacBank {
+pub(crate) struct MmfacBank {
     params: [MmfacParams; 3],
     eta: [f64; LANES],
     mu: [f64; LANES],
@@ -688,10 +688,6 @@ impl MmfacBank {
             x2_prev: [0.0; LANES],
             started: [false; 3],
         })
-    }
-
-    pub fn params(&self) -> &[MmfacParams; 3] {
-        &self.params
     }
 
     pub fn phi_hat(&self) -> [f64; 3] {
@@ -754,7 +750,7 @@ impl MmfacBank {
     fn step_each(&mut self, x1: [f64; 3], x2: [f64; 3], x1_ref_next: [f64; 3], x2_ref_next: [f64; 3]) -> [f64; 3] {
         let mut u = [0.0; 3];
         for c in 0..3 {
-            if !all_finite(&[[x1[c], x2[c], x1_ref_next[c]], [x2_ref_next[c], 0.0, 0.0]]) {
+            if ![x1[c], x2[c], x1_ref_next[c], x2_ref_next[c]].iter().all(|v| v.is_finite()) {
                 continue;
             }
             let mut one = Mmfac {
@@ -781,7 +777,7 @@ impl MmfacBank {
 /// Three [`RudderMfac`] loops in axis order, stored lane by lane and stepped together: the same
 /// arithmetic as three [`RudderMfac::step`] calls, bit for bit (tests compare them).
 #[derive(Debug, Clone, PartialEq)]
-pub struct RudderBank {
+pub(crate) struct RudderBank {
     params: [RudderParams; 3],
     eta: [f64; LANES],
     mu: [f64; LANES],
@@ -820,10 +816,8 @@ impl RudderBank {
         })
     }
 
-    pub fn params(&self) -> &[RudderParams; 3] {
-        &self.params
-    }
-
+    /// The estimates `phi_c`, axis order (tests compare them with single loops).
+    #[cfg(test)]
     pub fn phi_hat(&self) -> [f64; 3] {
         channels(&self.phi_hat)
     }
@@ -867,7 +861,7 @@ impl RudderBank {
     fn step_each(&mut self, torque: [f64; 3], torque_cmd: [f64; 3], otherwise: [f64; 3]) -> [f64; 3] {
         let mut u = otherwise;
         for c in 0..3 {
-            if !all_finite(&[[torque[c], torque_cmd[c], 0.0]]) {
+            if !(torque[c].is_finite() && torque_cmd[c].is_finite()) {
                 continue;
             }
             let mut one = CfdlMfac {
