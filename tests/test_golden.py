@@ -67,9 +67,18 @@ import sys
 import numpy as np
 import morphenv
 runs = [(1, "mmfac"), (1, "pd-mfac"), (2, "mmfac"), (2, "pd-mfac")]
-np.save(sys.argv[1], np.stack([
-    np.stack([morphenv.simulate(case=c, controller=k, seed=0)[n] for n in morphenv.COLUMNS]) for c, k in runs
-]))
+def columns(traj):
+    return np.stack([traj[n] for n in morphenv.COLUMNS])
+# The paper runs, and the paths they do not take: extra substeps, sensor noise, the ideal actuator.
+slower = [
+    dict(case=2, steps=600, substeps=2, sensor_noise=(1e-4, 1e-4), seed=3),
+    dict(case=2, steps=600, actuator="ideal", seed=0),
+]
+np.savez(
+    sys.argv[1],
+    paper=np.stack([columns(morphenv.simulate(case=c, controller=k, seed=0)) for c, k in runs]),
+    slower=np.stack([columns(morphenv.simulate(**o)) for o in slower]),
+)
 """
 
 
@@ -82,8 +91,9 @@ def test_portable_copy_of_the_step_gives_the_same_bits(tmp_path):
         env = {k: v for k, v in os.environ.items() if k != "MORPHENV_PORTABLE"}
         if portable:
             env["MORPHENV_PORTABLE"] = "1"
-        out = tmp_path / f"{name}.npy"
+        out = tmp_path / f"{name}.npz"
         subprocess.run([sys.executable, "-c", PAPER_RUNS_AS_ONE_ARRAY, str(out)], env=env, check=True)
-        runs[name] = np.load(out)
-    assert runs["dispatched"].shape == runs["portable"].shape == (len(RUNS), len(morphenv.COLUMNS), 3600)
-    assert np.array_equal(runs["dispatched"].view(np.uint64), runs["portable"].view(np.uint64))
+        runs[name] = dict(np.load(out))
+    assert runs["dispatched"]["paper"].shape == runs["portable"]["paper"].shape == (len(RUNS), len(morphenv.COLUMNS), 3600)
+    for part in ("paper", "slower"):
+        assert np.array_equal(runs["dispatched"][part].view(np.uint64), runs["portable"][part].view(np.uint64)), part
