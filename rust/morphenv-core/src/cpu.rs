@@ -9,14 +9,15 @@
 
 /// True when the x86-64-v3 copies may run: AVX2, FMA and the scalar extensions of that level
 /// (each copy enables exactly these, `"avx2,fma,bmi1,bmi2,lzcnt,popcnt"`), and
-/// `MORPHENV_PORTABLE` is not set (it forces the baseline copies, to compare the two).
+/// `MORPHENV_PORTABLE` is unset or empty (any other value forces the baseline copies, to
+/// compare the two).
 #[cfg(target_arch = "x86_64")]
 #[inline]
 pub(crate) fn has_x86_64_v3() -> bool {
     use std::sync::OnceLock;
     static V3: OnceLock<bool> = OnceLock::new();
     *V3.get_or_init(|| {
-        std::env::var_os("MORPHENV_PORTABLE").is_none()
+        std::env::var_os("MORPHENV_PORTABLE").is_none_or(|v| v.is_empty())
             && is_x86_feature_detected!("avx2")
             && is_x86_feature_detected!("fma")
             && is_x86_feature_detected!("bmi1")
