@@ -333,12 +333,6 @@ impl LocalAtmosphere {
             (us76(h).density, gravity(h))
         }
     }
-
-    /// Density at geometric altitude `h`, kg/m^3.
-    #[inline]
-    pub fn density(&self, h: f64) -> f64 {
-        self.near(h).0
-    }
 }
 
 /// `a b` truncated to the series' degree.
@@ -389,8 +383,7 @@ mod tests {
             ] {
                 let full = us76(base_h + dh);
                 let exact = full.density;
-                let near = local.density(base_h + dh);
-                let (_, near_gravity) = local.near(base_h + dh);
+                let (near, near_gravity) = local.near(base_h + dh);
                 assert!(
                     (near_gravity / gravity(base_h + dh) - 1.0).abs() < 4.0 * f64::EPSILON,
                     "{base_h} + {dh}"
