@@ -4,7 +4,7 @@
 //!
 //! Modules, bottom up: [`atmosphere`] (US76), [`vehicle`] (mass, inertia, coefficients),
 //! [`dynamics`] (equations of motion, RK4), [`scenario`] (schedules, disturbances, sensors,
-//! actuators, presets), [`control`] (CFDL-MFAC, PD-MFAC, MMFAC, rudder loop), [`sim`] (the closed
+//! actuators, presets), `schedule` (those schedules a chunk of steps at a time), [`control`] (CFDL-MFAC, PD-MFAC, MMFAC, rudder loop), [`sim`] (the closed
 //! loop and its trajectory), [`indices`] (ASE, ATAE, TEC), [`rng`] (a version-stable stream).
 
 #[macro_use]
@@ -20,6 +20,7 @@ pub mod indices;
 pub mod randomize;
 pub mod rng;
 pub mod scenario;
+mod schedule;
 pub mod sim;
 pub(crate) mod trig;
 pub mod vehicle;

@@ -159,6 +159,24 @@ impl MorphingSchedule {
         }
         [(from, 0.0); 3]
     }
+
+    /// The span ratio held over the whole of `[first, last]`, when no ramp touches it: then
+    /// [`MorphingSchedule::at_ascending`] gives `(span, 0)` at every stage time of every step in
+    /// it, by the same search.
+    #[inline]
+    pub fn held_over(&self, first: f64, last: f64) -> Option<f64> {
+        let mut from = self.initial;
+        for s in &self.segments {
+            if first < s.onset {
+                return (last < s.onset).then_some(from);
+            }
+            if first < s.onset + s.duration {
+                return None;
+            }
+            from = s.target;
+        }
+        Some(from)
+    }
 }
 
 /// The desired attitude: piecewise constant, a step at each segment's onset; `x2* = 0` between.
@@ -350,9 +368,45 @@ impl DisturbanceTerm {
         }
     }
 
+    /// [`DisturbanceTerm::add_over_substep`] for `N` steps at once, `totals[stage][channel][step]`,
+    /// bit for bit: a sinusoid's sines are evaluated lane by lane (in SIMD registers). `false`,
+    /// adding nothing, for the other terms and for a sinusoid too fast for the angle-addition
+    /// series: those go step by step.
+    #[inline(always)]
+    pub(crate) fn add_over_substeps<const N: usize>(&self, t0: &[f64; N], h: f64, totals: &mut [[[f64; N]; 3]; 3]) -> bool {
+        let DisturbanceTerm::Sinusoid {
+            bias,
+            amplitude,
+            frequency,
+            phase,
+        } = self
+        else {
+            return false;
+        };
+        // The operations of `sines_over_substep`, in its order.
+        let w = TAU * frequency;
+        let arguments: [f64; N] = std::array::from_fn(|j| w * t0[j] + phase);
+        let (first, first_cos) = crate::trig::sin_cos_reduced_lanes(&arguments);
+        let Some(mid) = crate::trig::shifted_sines_by(&first, &first_cos, w * 0.5 * h) else {
+            return false;
+        };
+        let Some(end) = crate::trig::shifted_sines_by(&first, &first_cos, w * h) else {
+            return false;
+        };
+        let sines = [first, mid, end];
+        for stage in 0..3 {
+            for c in 0..3 {
+                for j in 0..N {
+                    totals[stage][c][j] += bias[c] + amplitude[c] * sines[stage][j];
+                }
+            }
+        }
+        true
+    }
+
     /// Adds the term at `t0`, `t0 + h/2`, `t0 + h` (see [`Scenario::substep_inputs`]).
     #[inline(always)]
-    fn add_over_substep(&self, t0: f64, h: f64, out: &mut [StageInputs; 3]) {
+    pub(crate) fn add_over_substep(&self, t0: f64, h: f64, out: &mut [StageInputs; 3]) {
         match self {
             DisturbanceTerm::Sinusoid {
                 bias,

@@ -20,6 +20,7 @@ use crate::error::{Error, Result, check};
 use crate::indices::{IndexAccumulator, Indices};
 use crate::rng::StableRng;
 use crate::scenario::{Scenario, ScenarioStages, Termination};
+use crate::schedule::{Schedule, ScheduledStep};
 use crate::vehicle::SpanTerms;
 
 /// Which attitude controller flies the vehicle.
@@ -343,6 +344,8 @@ pub struct Simulation {
     air: LocalAtmosphere,
     /// The vehicle's span-dependent terms at the last span held over a whole step.
     held_span: SpanTerms,
+    /// The time, stage inputs and reference of the coming steps.
+    schedule: Schedule,
     step: usize,
     /// Deflections applied over the previous step (`delta(k-1)`).
     deflection: [f64; 3],
@@ -367,6 +370,7 @@ impl Simulation {
             trig: AngleTrig::of(&scenario.initial_state),
             air: LocalAtmosphere::at_altitude(scenario.initial_state[idx::Y]),
             held_span: scenario.plant.vehicle.span_terms(scenario.stage_inputs(0.0).span),
+            schedule: Schedule::default(),
             scenario,
             config,
             loops,
@@ -505,9 +509,8 @@ impl Simulation {
 
     /// The attitude controller's torque commands for the current measurement, axis order.
     #[inline(always)]
-    fn attitude_command(&mut self) -> [f64; 3] {
+    fn attitude_command(&mut self, [phi_r, psi_r, gamma_r]: [f64; 3]) -> [f64; 3] {
         let m = *self.measurement();
-        let [phi_r, psi_r, gamma_r] = self.reference_at(self.step + 1);
         let target = [gamma_r, psi_r, phi_r];
         match &mut self.loops {
             // The bank checks its inputs and refuses channel by channel (torque 0) itself.
@@ -574,20 +577,24 @@ impl Simulation {
                 check::finite(&format!("torque[{c}]"), u[c])?;
             }
         }
+        let k = self.step;
+        let ScheduledStep {
+            t,
+            inputs: plain,
+            reference,
+            next_reference,
+        } = self.schedule.at(&self.scenario, k);
         let limits = self.torque_limits();
         let torque_command = match input {
-            TorqueInput::Controller => self.attitude_command(),
+            TorqueInput::Controller => self.attitude_command(next_reference),
             TorqueInput::Direct(u) => [0, 1, 2].map(|c| u[c].clamp(-limits[c], limits[c])),
             TorqueInput::Residual(r) => {
-                let u = self.attitude_command();
+                let u = self.attitude_command(next_reference);
                 [0, 1, 2].map(|c| (u[c] + r[c]).clamp(-limits[c], limits[c]))
             }
         };
 
-        let k = self.step;
-        let t = self.scenario.time(k);
         let h = self.scenario.dt / self.scenario.substeps as f64;
-        let plain = self.scenario.substep_inputs(t, h);
         let stage = plain[0];
         let [s0, s1, s2] = plain.map(|stage| stage.span);
         let moving_span;
@@ -642,7 +649,6 @@ impl Simulation {
             stages,
         );
 
-        let reference = scenario.reference.at(t);
         let error = [
             reference[2] - self.state[idx::GAMMA],
             reference[1] - self.state[idx::PSI],

@@ -116,6 +116,12 @@ pub const SMALL_SHIFT: f64 = 0.007_812_5;
 /// below `4.5e-17 |d|` and `d^8 / 8!` below `1.1e-17 d^2 / 2`.
 #[inline(always)]
 fn short_shift_series(sin_a: f64, cos_a: f64, d: f64) -> (f64, f64) {
+    apply_shift(sin_a, cos_a, short_shift_terms(d))
+}
+
+/// `(sin d, 1 - cos d)` as the series of [`short_shift_series`].
+#[inline(always)]
+fn short_shift_terms(d: f64) -> (f64, f64) {
     const F3: f64 = 1.0 / 6.0;
     const F5: f64 = 1.0 / 120.0;
     const F4: f64 = 1.0 / 24.0;
@@ -123,7 +129,7 @@ fn short_shift_series(sin_a: f64, cos_a: f64, d: f64) -> (f64, f64) {
     let d2 = d * d;
     let sin_d = (-(d * d2)).mul_add((-d2).mul_add(F5, F3), d);
     let one_minus_cos_d = d2 * (-d2).mul_add((-d2).mul_add(F6, F4), 0.5);
-    apply_shift(sin_a, cos_a, (sin_d, one_minus_cos_d))
+    (sin_d, one_minus_cos_d)
 }
 
 /// The angle-addition series of [`shifted`], without the range check.
@@ -172,6 +178,21 @@ pub fn shift_terms_lanes<const N: usize>(d: &[f64; N]) -> Option<([f64; N], [f64
         (sin_d[i], one_minus_cos_d[i]) = shift_terms(d[i]);
     }
     Some((sin_d, one_minus_cos_d))
+}
+
+/// `sin(a + d)` lane by lane from `(sin a, cos a)` for one increment `d` shared by every lane:
+/// [`shifted`]'s sines, bit for bit, with its series evaluated once. `None` when `|d| > 1/8` (or
+/// `d` is not finite), where [`shifted`] evaluates `sin(a + d)` directly.
+#[inline(always)]
+pub fn shifted_sines_by<const N: usize>(sin_a: &[f64; N], cos_a: &[f64; N], d: f64) -> Option<[f64; N]> {
+    let terms = if d.abs() <= SMALL_SHIFT {
+        short_shift_terms(d)
+    } else if d.abs() <= 0.125 {
+        shift_terms(d)
+    } else {
+        return None;
+    };
+    Some(std::array::from_fn(|i| apply_shift(sin_a[i], cos_a[i], terms).0))
 }
 
 /// `sin(a + d)` lane by lane from `(sin a, cos a)` and the terms of [`shift_terms_lanes`].
