@@ -90,63 +90,73 @@ impl fmt::Display for Error {
 impl std::error::Error for Error {}
 
 /// Range checks shared by every parameter struct, each returning the error that names the parameter.
+///
+/// A name is anything displayable, so a composite one (`reference[2].phi`) is passed as
+/// `format_args!` and only formatted when the check fails: validation runs every time a run
+/// is built, and eager formatting was most of that cost.
 pub(crate) mod check {
+    use std::fmt::Display;
+
     use super::{Error, Result};
 
-    pub fn finite(name: &str, v: f64) -> Result<f64> {
+    pub fn finite(name: impl Display, v: f64) -> Result<f64> {
         if v.is_finite() {
             Ok(v)
         } else {
             Err(Error::NonFinite {
-                name: name.into(),
+                name: name.to_string(),
                 value: v,
             })
         }
     }
 
     /// `v > 0`, finite.
-    pub fn positive(name: &str, v: f64) -> Result<f64> {
-        finite(name, v)?;
-        if v > 0.0 { Ok(v) } else { Err(Error::invalid(name, v, "(0, inf)")) }
+    pub fn positive(name: impl Display, v: f64) -> Result<f64> {
+        finite(&name, v)?;
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            Err(Error::invalid(name.to_string(), v, "(0, inf)"))
+        }
     }
 
     /// `v >= 0`, finite.
-    pub fn non_negative(name: &str, v: f64) -> Result<f64> {
-        finite(name, v)?;
+    pub fn non_negative(name: impl Display, v: f64) -> Result<f64> {
+        finite(&name, v)?;
         if v >= 0.0 {
             Ok(v)
         } else {
-            Err(Error::invalid(name, v, "[0, inf)"))
+            Err(Error::invalid(name.to_string(), v, "[0, inf)"))
         }
     }
 
     /// `lo < v <= hi`.
-    pub fn in_left_open(name: &str, v: f64, lo: f64, hi: f64) -> Result<f64> {
-        finite(name, v)?;
+    pub fn in_left_open(name: impl Display, v: f64, lo: f64, hi: f64) -> Result<f64> {
+        finite(&name, v)?;
         if v > lo && v <= hi {
             Ok(v)
         } else {
-            Err(Error::invalid(name, v, format!("({lo}, {hi}]")))
+            Err(Error::invalid(name.to_string(), v, format!("({lo}, {hi}]")))
         }
     }
 
     /// `lo <= v <= hi`.
-    pub fn in_closed(name: &str, v: f64, lo: f64, hi: f64) -> Result<f64> {
-        finite(name, v)?;
+    pub fn in_closed(name: impl Display, v: f64, lo: f64, hi: f64) -> Result<f64> {
+        finite(&name, v)?;
         if (lo..=hi).contains(&v) {
             Ok(v)
         } else {
-            Err(Error::invalid(name, v, format!("[{lo}, {hi}]")))
+            Err(Error::invalid(name.to_string(), v, format!("[{lo}, {hi}]")))
         }
     }
 
     /// Nonzero and finite.
-    pub fn nonzero(name: &str, v: f64) -> Result<f64> {
-        finite(name, v)?;
+    pub fn nonzero(name: impl Display, v: f64) -> Result<f64> {
+        finite(&name, v)?;
         if v != 0.0 {
             Ok(v)
         } else {
-            Err(Error::invalid(name, v, "(-inf, 0) or (0, inf)"))
+            Err(Error::invalid(name.to_string(), v, "(-inf, 0) or (0, inf)"))
         }
     }
 }

@@ -213,8 +213,8 @@ randomization_fields!(
 
 /// `[min, max]` with both finite, `min <= max` and inside `[lo, hi]`.
 fn check_range(name: &str, min: f64, max: f64, lo: f64, hi: f64) -> Result<()> {
-    check::in_closed(&format!("{name}_min"), min, lo, hi)?;
-    check::in_closed(&format!("{name}_max"), max, lo, hi)?;
+    check::in_closed(format_args!("{name}_min"), min, lo, hi)?;
+    check::in_closed(format_args!("{name}_max"), max, lo, hi)?;
     if min > max {
         return Err(Error::invalid(
             format!("{name}_min"),

@@ -99,9 +99,9 @@ impl MorphingSchedule {
         let mut end = f64::NEG_INFINITY;
         for (i, s) in self.segments.iter().enumerate() {
             let name = |field: &str| format!("morphing.segments[{i}].{field}");
-            check::non_negative(&name("onset"), s.onset)?;
-            check::positive(&name("duration"), s.duration)?;
-            check::in_closed(&name("target"), s.target, 1.0, span_max)?;
+            check::non_negative(format_args!("morphing.segments[{i}].onset"), s.onset)?;
+            check::positive(format_args!("morphing.segments[{i}].duration"), s.duration)?;
+            check::in_closed(format_args!("morphing.segments[{i}].target"), s.target, 1.0, span_max)?;
             if s.onset < end {
                 return Err(Error::invalid(
                     name("onset"),
@@ -201,17 +201,17 @@ impl AttitudeReference {
         }
         let mut last = f64::NEG_INFINITY;
         for (i, (onset, att)) in self.segments.iter().enumerate() {
-            let onset_name = format!("reference[{i}].onset");
-            check::non_negative(&onset_name, *onset)?;
+            let onset_name = || format!("reference[{i}].onset");
+            check::non_negative(format_args!("reference[{i}].onset"), *onset)?;
             if i == 0 && *onset != 0.0 {
-                return Err(Error::invalid(onset_name, onset, "[0, 0]: the first segment starts at 0"));
+                return Err(Error::invalid(onset_name(), onset, "[0, 0]: the first segment starts at 0"));
             }
             if *onset <= last {
-                return Err(Error::invalid(onset_name, onset, format!("({last}, inf): onsets must increase")));
+                return Err(Error::invalid(onset_name(), onset, format!("({last}, inf): onsets must increase")));
             }
             last = *onset;
             for (name, v) in ["phi", "psi", "gamma"].iter().zip(att) {
-                check::in_closed(&format!("reference[{i}].{name}"), *v, -1.4, 1.4)?;
+                check::in_closed(format_args!("reference[{i}].{name}"), *v, -1.4, 1.4)?;
             }
         }
         Ok(())
@@ -322,7 +322,7 @@ impl ToneChunk {
 impl BandLimitedNoise {
     pub fn new(std: [f64; 3], cutoff: f64, tones: usize, rng: &mut StableRng) -> Result<Self> {
         for (c, s) in std.iter().enumerate() {
-            check::non_negative(&format!("noise.std[{c}]"), *s)?;
+            check::non_negative(format_args!("noise.std[{c}]"), *s)?;
         }
         check::positive("noise.cutoff", cutoff)?;
         if tones == 0 {
@@ -446,7 +446,7 @@ impl DisturbanceTerm {
     fn validate(&self, i: usize) -> Result<()> {
         let all_finite = |name: &str, v: &[f64; 3]| {
             v.iter()
-                .try_for_each(|x| check::finite(&format!("disturbance[{i}].{name}"), *x).map(|_| ()))
+                .try_for_each(|x| check::finite(format_args!("disturbance[{i}].{name}"), *x).map(|_| ()))
         };
         match self {
             DisturbanceTerm::Sinusoid {
@@ -457,11 +457,11 @@ impl DisturbanceTerm {
             } => {
                 all_finite("bias", bias)?;
                 all_finite("amplitude", amplitude)?;
-                check::non_negative(&format!("disturbance[{i}].frequency"), *frequency)?;
-                check::finite(&format!("disturbance[{i}].phase"), *phase)?;
+                check::non_negative(format_args!("disturbance[{i}].frequency"), *frequency)?;
+                check::finite(format_args!("disturbance[{i}].phase"), *phase)?;
             }
             DisturbanceTerm::Step { onset, amplitude } => {
-                check::non_negative(&format!("disturbance[{i}].onset"), *onset)?;
+                check::non_negative(format_args!("disturbance[{i}].onset"), *onset)?;
                 all_finite("amplitude", amplitude)?;
             }
             DisturbanceTerm::Noise(_) => {}
@@ -721,7 +721,7 @@ impl Scenario {
             return Err(Error::invalid("substeps", self.substeps, "[1, 1000]"));
         }
         for (name, v) in crate::dynamics::STATE_NAMES.iter().zip(&self.initial_state) {
-            check::finite(&format!("initial_state.{name}"), *v)?;
+            check::finite(format_args!("initial_state.{name}"), *v)?;
         }
         if self.limits.check(&self.initial_state).is_divergence() {
             return Err(Error::invalid_value("initial_state", "is outside the divergence limits"));

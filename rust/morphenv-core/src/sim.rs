@@ -574,7 +574,7 @@ impl Simulation {
         if let TorqueInput::Direct(u) | TorqueInput::Residual(u) = input {
             // The name is only formatted on failure: this runs every step.
             if let Some(c) = u.iter().position(|v| !v.is_finite()) {
-                check::finite(&format!("torque[{c}]"), u[c])?;
+                check::finite(format_args!("torque[{c}]"), u[c])?;
             }
         }
         let k = self.step;
@@ -712,7 +712,7 @@ pub fn integrate_open_loop(scenario: &Scenario, deflections: &[[f64; 3]]) -> Res
     states.push(s);
     for (k, d) in deflections.iter().enumerate() {
         if let Some(c) = d.iter().position(|v| !v.is_finite()) {
-            check::finite(&format!("deflections[{k}][{c}]"), d[c])?;
+            check::finite(format_args!("deflections[{k}][{c}]"), d[c])?;
         }
         s = scenario.advance(&s, scenario.time(k), *d);
         states.push(s);
