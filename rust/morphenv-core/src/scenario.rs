@@ -523,11 +523,24 @@ impl Actuator {
     /// then the discrete first-order lag, then the rate limit.
     #[inline]
     pub fn respond(&self, current: f64, command: f64, dt: f64) -> f64 {
+        self.respond_with(current, command, dt, self.lag_fraction(dt))
+    }
+
+    /// The share of the gap to the command that the lag closes in a step of `dt`,
+    /// `1 - exp(-dt / time_constant)`; `None` without a lag.
+    pub fn lag_fraction(&self, dt: f64) -> Option<f64> {
+        (self.time_constant > 0.0).then(|| 1.0 - (-dt / self.time_constant).exp())
+    }
+
+    /// [`Actuator::respond`] given its [`Actuator::lag_fraction`] for `dt`.
+    // The closed loop computes the fraction once: inline here, the `exp` was hoisted out of the
+    // lag's branch and called every step, lag or not.
+    #[inline]
+    pub fn respond_with(&self, current: f64, command: f64, dt: f64, lag_fraction: Option<f64>) -> f64 {
         let command = command.clamp(-self.limit, self.limit);
-        let lagged = if self.time_constant > 0.0 {
-            current + (1.0 - (-dt / self.time_constant).exp()) * (command - current)
-        } else {
-            command
+        let lagged = match lag_fraction {
+            Some(fraction) => current + fraction * (command - current),
+            None => command,
         };
         let max_move = self.rate_limit * dt;
         current + (lagged - current).clamp(-max_move, max_move)

@@ -346,6 +346,8 @@ pub struct Simulation {
     held_span: SpanTerms,
     /// The time, stage inputs and reference of the coming steps.
     schedule: Schedule,
+    /// The rudder actuators' [`Actuator::lag_fraction`](crate::scenario::Actuator::lag_fraction) per control step.
+    rudder_lag: Option<f64>,
     step: usize,
     /// Deflections applied over the previous step (`delta(k-1)`).
     deflection: [f64; 3],
@@ -371,6 +373,7 @@ impl Simulation {
             air: LocalAtmosphere::at_altitude(scenario.initial_state[idx::Y]),
             held_span: scenario.plant.vehicle.span_terms(scenario.stage_inputs(0.0).span),
             schedule: Schedule::default(),
+            rudder_lag: scenario.actuator.lag_fraction(scenario.dt),
             scenario,
             config,
             loops,
@@ -625,7 +628,7 @@ impl Simulation {
                 let commands = self.rudders.step(measured, torque_command, self.deflection);
                 let mut delta = [0.0; 3];
                 for c in 0..3 {
-                    delta[c] = actuator.respond(self.deflection[c], commands[c], dt);
+                    delta[c] = actuator.respond_with(self.deflection[c], commands[c], dt, self.rudder_lag);
                 }
                 (delta, [0.0; 3])
             }
