@@ -220,10 +220,16 @@ impl AttitudeReference {
     /// Desired `(phi, psi, gamma)` at time `t`.
     #[inline]
     pub fn at(&self, t: f64) -> [f64; 3] {
-        let mut current = self.segments[0].1;
-        for &(onset, att) in &self.segments[1..] {
+        self.segments[self.segment_at(t)].1
+    }
+
+    /// Index of the segment in force at time `t`: the last whose onset is reached.
+    #[inline]
+    pub fn segment_at(&self, t: f64) -> usize {
+        let mut current = 0;
+        for (i, &(onset, _)) in self.segments.iter().enumerate().skip(1) {
             if t + TIME_SLACK >= onset {
-                current = att;
+                current = i;
             } else {
                 break;
             }
@@ -610,7 +616,13 @@ impl DivergenceLimits {
         use crate::dynamics::idx;
         // Every step passes: test it all at once, without a branch per condition, and look for
         // the reason only when something fails.
-        let finite = s.iter().fold(true, |finite, x| finite & x.is_finite());
+        // `x * 0` is zero for a finite `x` and NaN otherwise: summed in four lanes, a few SIMD
+        // operations instead of a test and branch per element.
+        let mut zeros = [0.0; 4];
+        for (i, x) in s.iter().enumerate() {
+            zeros[i % 4] += x * 0.0;
+        }
+        let finite = (zeros[0] + zeros[1]) + (zeros[2] + zeros[3]) == 0.0;
         let within = finite
             & (s[idx::V] > 0.0)
             & (s[idx::ALPHA].abs() <= self.alpha_max)
@@ -803,6 +815,24 @@ impl Scenario {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_non_finite_element_anywhere_in_the_state_is_a_divergence() {
+        let limits = DivergenceLimits::default();
+        let mut s = paper_initial_state();
+        assert_eq!(limits.check(&s), Termination::None);
+        // Signed zeros and the largest finite values are finite.
+        s[crate::dynamics::idx::X] = -0.0;
+        s[crate::dynamics::idx::Z] = f64::MAX;
+        assert_eq!(limits.check(&s), Termination::None);
+        for i in 0..12 {
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let mut t = s;
+                t[i] = bad;
+                assert_eq!(limits.check(&t), Termination::NonFiniteState, "element {i} = {bad}");
+            }
+        }
+    }
 
     #[test]
     fn morphing_at_ascending_times_is_at_each_time_bit_for_bit() {

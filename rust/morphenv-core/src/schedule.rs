@@ -126,10 +126,20 @@ with_x86_64_v3! {
             }
         }
 
-        for j in 0..=CHUNK {
-            let reference = scenario.reference.at(scenario.time(k0 + j));
+        // Piecewise constant: within one segment over the whole chunk, one search does.
+        let reference = &scenario.reference;
+        let first = reference.segment_at(t[0]);
+        if first == reference.segment_at(scenario.time(k0 + CHUNK)) {
+            let attitude = reference.segments[first].1;
             for a in 0..3 {
-                schedule.reference[a][j] = reference[a];
+                schedule.reference[a] = [attitude[a]; CHUNK + 1];
+            }
+        } else {
+            for j in 0..=CHUNK {
+                let attitude = reference.at(scenario.time(k0 + j));
+                for a in 0..3 {
+                    schedule.reference[a][j] = attitude[a];
+                }
             }
         }
         schedule.first = k0;
