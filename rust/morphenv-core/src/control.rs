@@ -694,6 +694,11 @@ impl MmfacBank {
         channels(&self.phi_hat)
     }
 
+    /// The torque limits in force, axis order: the latest [`MmfacBank::set_params`]'s.
+    pub fn u_max(&self) -> [f64; 3] {
+        channels(&self.u_max)
+    }
+
     /// Replaces one channel's gains mid-run, keeping its estimate and history.
     pub fn set_params(&mut self, channel: usize, params: MmfacParams) -> Result<()> {
         params.validate()?;

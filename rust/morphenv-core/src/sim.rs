@@ -536,10 +536,11 @@ impl Simulation {
         }
     }
 
+    /// The attitude law's torque limits in force (a gain change mid-run may have set MMFAC's).
     fn torque_limits(&self) -> [f64; 3] {
-        match self.config.law {
-            AttitudeLaw::Mmfac => self.config.mmfac.map(|p| p.u_max),
-            AttitudeLaw::PdMfac => self.config.pd_mfac.map(|p| p.u_max),
+        match &self.loops {
+            AttitudeLoops::Mmfac(l) => l.u_max(),
+            AttitudeLoops::PdMfac(_) => self.config.pd_mfac.map(|p| p.u_max),
         }
     }
 
@@ -802,6 +803,22 @@ mod tests {
             .push(DisturbanceTerm::Noise(BandLimitedNoise::new([5.0; 3], 2.0, 6, &mut rng).unwrap()));
         let make = || Simulation::new(scenario.clone(), ControllerConfig::paper(AttitudeLaw::Mmfac), 3).unwrap();
         assert_copies_agree(make, |k| TorqueInput::Direct([40.0 * (k as f64 * 0.05).sin(), -20.0, 10.0]));
+    }
+
+    #[test]
+    fn direct_and_residual_torques_are_clamped_to_a_u_max_set_mid_run() {
+        let mut sim = Simulation::new(Scenario::paper(1).unwrap(), ControllerConfig::paper(AttitudeLaw::Mmfac), 0).unwrap();
+        sim.step(TorqueInput::Controller).unwrap();
+        let (pitch, roll) = (Channel::Pitch as usize, Channel::Roll as usize);
+        let mut params = sim.config().mmfac[pitch];
+        assert!(params.u_max > 50.0);
+        params.u_max = 50.0;
+        sim.set_mmfac_params(Channel::Pitch, params).unwrap();
+        for input in [TorqueInput::Direct([1e3; 3]), TorqueInput::Residual([1e3; 3])] {
+            let row = sim.step(input).unwrap();
+            assert_eq!(row.torque_command[pitch], 50.0);
+            assert_eq!(row.torque_command[roll], sim.config().mmfac[roll].u_max);
+        }
     }
 
     #[test]
