@@ -510,7 +510,8 @@ impl Simulation {
         }
     }
 
-    /// The attitude controller's torque commands for the current measurement, axis order.
+    /// The attitude controller's torque commands for the current measurement and the next
+    /// step's reference `[phi, psi, gamma]`, axis order.
     #[inline(always)]
     fn attitude_command(&mut self, [phi_r, psi_r, gamma_r]: [f64; 3]) -> [f64; 3] {
         let m = *self.measurement();
