@@ -55,8 +55,7 @@ fn build(case: u32, controller: &str, options: &RunOptions) -> Result<(Scenario,
     for (loop_name, channel, name, value) in &options.gains {
         config.set_gain(loop_name, channel, name, *value)?;
     }
-    scenario.validate()?;
-    config.validate()?;
+    // `Simulation::new` validates both.
     Ok((scenario, config))
 }
 
