@@ -19,7 +19,7 @@ pub enum Channel {
 impl Channel {
     /// In body-axis order x, y, z.
     pub const ALL: [Channel; 3] = [Channel::Roll, Channel::Yaw, Channel::Pitch];
-    pub const NAMES: [&'static str; 3] = ["pitch", "yaw", "roll"];
+    pub const NAMES: [&'static str; 3] = ["roll", "yaw", "pitch"];
 
     pub fn by_name(name: &str) -> Result<Self> {
         match name {
