@@ -17,6 +17,7 @@ pub mod dynamics;
 pub mod env;
 pub mod error;
 pub mod indices;
+mod pool;
 pub mod randomize;
 pub mod rng;
 pub mod scenario;

@@ -1,20 +1,10 @@
-//! The closed loop: measure, attitude controller per channel, rudder loop, integrate; and the
-//! trajectory it records.
-//!
-//! Per control step `k` (time `t_k = k T`):
-//! 1. the measurement of step `k` (sensor noise and delay applied) gives each channel's angle
-//!    `x1` and Euler-angle rate `x2` (from the measured body rates, equations.md section 4);
-//! 2. MMFAC or PD-MFAC per channel, against the reference at `t_{k+1}`, gives the torque command;
-//! 3. the rudder loop turns the command into a deflection from the moment measured at `t_k` with
-//!    the previous deflection still applied;
-//! 4. the actuator responds and its deflection is held while the plant is integrated to `t_{k+1}`.
-//!
-//! Channel arrays are in body-axis order: `[roll (x), yaw (y), pitch (z)]`.
+//! The closed loop: one control step at a time, or a whole recorded run; and the plant
+//! integrated open loop.
 
-use std::mem::MaybeUninit;
-
+use super::config::{Actuation, AttitudeLaw, ControllerConfig};
+use super::trajectory::{Row, Trajectory};
 use crate::atmosphere::{Air, LocalAtmosphere, us76};
-use crate::control::{Channel, MmfacBank, MmfacParams, PdMfac, PdMfacParams, RudderBank, RudderParams};
+use crate::control::{Channel, MmfacBank, MmfacParams, PdMfac, RudderBank};
 use crate::dynamics::{AngleTrig, StageSource, State, euler_rates, idx};
 use crate::error::{Error, Result, check};
 use crate::indices::{IndexAccumulator, Indices};
@@ -22,88 +12,6 @@ use crate::rng::StableRng;
 use crate::scenario::{Scenario, ScenarioStages, Termination};
 use crate::schedule::{Schedule, ScheduledStep};
 use crate::vehicle::SpanTerms;
-
-/// Which attitude controller flies the vehicle.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum AttitudeLaw {
-    /// The paper's method.
-    Mmfac,
-    /// The paper's baseline.
-    PdMfac,
-}
-
-impl AttitudeLaw {
-    pub const NAMES: [&'static str; 2] = ["mmfac", "pd-mfac"];
-
-    pub fn by_name(name: &str) -> Result<Self> {
-        match name {
-            "mmfac" => Ok(AttitudeLaw::Mmfac),
-            "pd-mfac" => Ok(AttitudeLaw::PdMfac),
-            other => Err(Error::unknown("controller", other, &Self::NAMES)),
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            AttitudeLaw::Mmfac => "mmfac",
-            AttitudeLaw::PdMfac => "pd-mfac",
-        }
-    }
-}
-
-/// How torque commands become moments.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Actuation {
-    /// The rudder MFAC loop turns the command into deflections (the paper).
-    RudderMfac,
-    /// The command acts directly as a moment; the rudders stay at 0.
-    Ideal,
-}
-
-impl Actuation {
-    pub const NAMES: [&'static str; 2] = ["mfac", "ideal"];
-
-    pub fn by_name(name: &str) -> Result<Self> {
-        match name {
-            "mfac" => Ok(Actuation::RudderMfac),
-            "ideal" => Ok(Actuation::Ideal),
-            other => Err(Error::unknown("actuator", other, &Self::NAMES)),
-        }
-    }
-}
-
-/// The controllers of a run: gains per channel in body-axis order `[roll, yaw, pitch]`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ControllerConfig {
-    pub law: AttitudeLaw,
-    pub mmfac: [MmfacParams; 3],
-    pub pd_mfac: [PdMfacParams; 3],
-    pub rudder: [RudderParams; 3],
-    pub actuation: Actuation,
-}
-
-impl ControllerConfig {
-    /// The paper's gains (Tables 3-5) for `law`, with the rudder loop.
-    pub fn paper(law: AttitudeLaw) -> Self {
-        ControllerConfig {
-            law,
-            mmfac: Channel::ALL.map(MmfacParams::paper),
-            pd_mfac: Channel::ALL.map(PdMfacParams::paper),
-            rudder: Channel::ALL.map(RudderParams::paper),
-            actuation: Actuation::RudderMfac,
-        }
-    }
-
-    pub fn validate(&self) -> Result<()> {
-        for c in Channel::ALL {
-            let i = c as usize;
-            self.mmfac[i].validate().map_err(|e| e.within(&format!("mmfac.{}", c.name())))?;
-            self.pd_mfac[i].validate().map_err(|e| e.within(&format!("pd_mfac.{}", c.name())))?;
-            self.rudder[i].validate().map_err(|e| e.within(&format!("rudder.{}", c.name())))?;
-        }
-        Ok(())
-    }
-}
 
 /// What the controllers see at one step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -125,202 +33,6 @@ pub enum TorqueInput {
     Direct([f64; 3]),
     /// Added to the attitude controller's command, N m (the sum clipped to the torque limit).
     Residual([f64; 3]),
-}
-
-/// One trajectory row: the state at `t` and what acted over `[t, t + T]`.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Row {
-    pub t: f64,
-    pub state: State,
-    /// `[phi_ref, psi_ref, gamma_ref]` at `t`, rad.
-    pub reference: [f64; 3],
-    /// Deflections applied over `[t, t + T]`, axis order, rad.
-    pub deflection: [f64; 3],
-    /// Attitude controller's torque commands, axis order, N m.
-    pub torque_command: [f64; 3],
-    /// Total moment acting at `t` with those deflections, N m.
-    pub moment: [f64; 3],
-    /// Disturbance torque at `t`, N m.
-    pub disturbance: [f64; 3],
-    pub span: f64,
-    pub inertia: [f64; 3],
-    /// Dynamic pressure, Pa.
-    pub dynamic_pressure: f64,
-    pub mach: f64,
-    /// This step's contributions to the index sums: squared error, time-weighted |error|, |deflection|.
-    pub contributions: (f64, f64, f64),
-}
-
-/// Column names of a trajectory, in order. SI units, radians.
-pub const COLUMNS: [&str; COLUMN_COUNT] = [
-    "t",
-    "V",
-    "alpha",
-    "beta",
-    "x",
-    "y",
-    "z",
-    "omega_x",
-    "omega_y",
-    "omega_z",
-    "gamma",
-    "psi",
-    "phi",
-    "phi_ref",
-    "psi_ref",
-    "gamma_ref",
-    "delta_x",
-    "delta_y",
-    "delta_z",
-    "M_cmd_x",
-    "M_cmd_y",
-    "M_cmd_z",
-    "M_x",
-    "M_y",
-    "M_z",
-    "d_x",
-    "d_y",
-    "d_z",
-    "span",
-    "J_x",
-    "J_y",
-    "J_z",
-    "q",
-    "mach",
-];
-
-impl Row {
-    /// The row's values in [`COLUMNS`] order.
-    pub fn values(&self) -> [f64; COLUMN_COUNT] {
-        let mut v = [0.0; COLUMN_COUNT];
-        v[0] = self.t;
-        v[1..13].copy_from_slice(&self.state);
-        v[13..16].copy_from_slice(&self.reference);
-        v[16..19].copy_from_slice(&self.deflection);
-        v[19..22].copy_from_slice(&self.torque_command);
-        v[22..25].copy_from_slice(&self.moment);
-        v[25..28].copy_from_slice(&self.disturbance);
-        v[28] = self.span;
-        v[29..32].copy_from_slice(&self.inertia);
-        v[32] = self.dynamic_pressure;
-        v[33] = self.mach;
-        v
-    }
-}
-
-/// Rows recorded over a run, column-major in one buffer reserved for the whole run, so the
-/// columns hand over to NumPy as one array without a transpose. The buffer is never zeroed (a
-/// step writes one value per column into reserved memory), and being one block of about a
-/// megabyte it is the allocator's to reuse from run to run: the same data as many separate
-/// columns came back from the OS every run, a page fault per 4 kB.
-#[derive(Debug, Default)]
-pub struct Trajectory {
-    /// `COLUMN_COUNT` runs of `capacity` slots; the first `rows` of each are written.
-    data: Vec<MaybeUninit<f64>>,
-    capacity: usize,
-    rows: usize,
-    pub indices: Indices,
-    pub termination: Termination,
-}
-
-/// `COLUMNS.len()`.
-const COLUMN_COUNT: usize = 34;
-
-impl Default for Termination {
-    fn default() -> Self {
-        Termination::None
-    }
-}
-
-impl Trajectory {
-    pub fn with_capacity(rows: usize) -> Self {
-        Trajectory {
-            data: uninit(rows * COLUMN_COUNT),
-            capacity: rows,
-            ..Default::default()
-        }
-    }
-
-    #[inline]
-    pub fn push(&mut self, row: &Row) {
-        if self.rows == self.capacity {
-            self.grow();
-        }
-        let (rows, capacity) = (self.rows, self.capacity);
-        assert!(rows < capacity && self.data.len() == COLUMN_COUNT * capacity);
-        let slots = self.data.as_mut_ptr();
-        for (c, v) in row.values().into_iter().enumerate() {
-            // SAFETY: `c < COLUMN_COUNT` and `rows < capacity`, so the slot is inside `data`
-            // (asserted above). A plain index re-checked its bound and walked a chunk iterator
-            // for each of the columns, a twentieth of a recorded step.
-            unsafe { (*slots.add(c * capacity + rows)).write(v) };
-        }
-        self.rows += 1;
-    }
-
-    fn grow(&mut self) {
-        let capacity = (2 * self.capacity).max(64);
-        let mut data = uninit(capacity * COLUMN_COUNT);
-        for c in 0..COLUMN_COUNT {
-            data[c * capacity..c * capacity + self.rows].copy_from_slice(&self.data[c * self.capacity..c * self.capacity + self.rows]);
-        }
-        self.data = data;
-        self.capacity = capacity;
-    }
-
-    pub fn rows(&self) -> usize {
-        self.rows
-    }
-
-    /// One column by name (see [`COLUMNS`]).
-    pub fn column(&self, name: &str) -> Option<&[f64]> {
-        let c = COLUMNS.iter().position(|n| *n == name)?;
-        let written = &self.data[c * self.capacity..c * self.capacity + self.rows];
-        // SAFETY: the first `rows` slots of every column have been written by `push`, and
-        // `MaybeUninit<f64>` has the layout of `f64`.
-        Some(unsafe { &*(written as *const [MaybeUninit<f64>] as *const [f64]) })
-    }
-
-    /// All values column after column: `COLUMNS.len()` runs of `rows()` values.
-    pub fn into_column_major(mut self) -> Vec<f64> {
-        if self.rows != self.capacity {
-            for c in 1..COLUMN_COUNT {
-                self.data
-                    .copy_within(c * self.capacity..c * self.capacity + self.rows, c * self.rows);
-            }
-        }
-        self.data.truncate(COLUMN_COUNT * self.rows);
-        let mut data = std::mem::ManuallyDrop::new(self.data);
-        // SAFETY: after the compaction every one of the `COLUMN_COUNT * rows` slots left holds a
-        // written value, and `MaybeUninit<f64>` has the size and alignment of `f64`, so the
-        // allocation is a valid `Vec<f64>` of the same length and capacity.
-        unsafe { Vec::from_raw_parts(data.as_mut_ptr().cast::<f64>(), data.len(), data.capacity()) }
-    }
-}
-
-/// `n` unwritten slots, without touching them.
-fn uninit(n: usize) -> Vec<MaybeUninit<f64>> {
-    Box::new_uninit_slice(n).into_vec()
-}
-
-impl Clone for Trajectory {
-    fn clone(&self) -> Self {
-        let mut data = uninit(self.data.len());
-        for c in 0..COLUMN_COUNT {
-            let written = c * self.capacity..c * self.capacity + self.rows;
-            data[written.clone()].copy_from_slice(&self.data[written]);
-        }
-        Trajectory { data, ..*self }
-    }
-}
-
-impl PartialEq for Trajectory {
-    fn eq(&self, other: &Self) -> bool {
-        self.rows == other.rows
-            && self.indices == other.indices
-            && self.termination == other.termination
-            && COLUMNS.iter().all(|n| self.column(n) == other.column(n))
-    }
 }
 
 // Unboxed on purpose: every step reads it.
@@ -725,28 +437,6 @@ pub fn integrate_open_loop(scenario: &Scenario, deflections: &[[f64; 3]]) -> Res
     Ok(states)
 }
 
-impl ControllerConfig {
-    /// Loops accepted by [`ControllerConfig::set_gain`].
-    pub const LOOPS: [&'static str; 3] = ["mmfac", "pd_mfac", "rudder"];
-
-    /// Sets one gain, e.g. `("mmfac", "pitch", "rho1", 0.02)`, and validates the result.
-    /// Refused (config unchanged) with an error naming `loop.channel.name`.
-    pub fn set_gain(&mut self, loop_name: &str, channel: &str, name: &str, value: f64) -> Result<()> {
-        let c = Channel::by_name(channel)? as usize;
-        let mut next = self.clone();
-        let scope = format!("{loop_name}.{channel}");
-        let result = match loop_name {
-            "mmfac" => next.mmfac[c].set(name, value).and_then(|_| next.mmfac[c].validate()),
-            "pd_mfac" => next.pd_mfac[c].set(name, value).and_then(|_| next.pd_mfac[c].validate()),
-            "rudder" => next.rudder[c].set(name, value).and_then(|_| next.rudder[c].validate()),
-            other => return Err(Error::unknown("controller loop", other, &Self::LOOPS)),
-        };
-        result.map_err(|e| e.within(&scope))?;
-        *self = next;
-        Ok(())
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -820,26 +510,5 @@ mod tests {
             assert_eq!(row.torque_command[pitch], 50.0);
             assert_eq!(row.torque_command[roll], sim.config().mmfac[roll].u_max);
         }
-    }
-
-    #[test]
-    fn trajectory_columns_survive_growth_and_early_end() {
-        let mut traj = Trajectory::with_capacity(3);
-        for k in 0..70 {
-            traj.push(&Row {
-                t: k as f64,
-                span: 1.0 + k as f64,
-                ..Row::default()
-            });
-        }
-        assert_eq!(traj.rows(), 70);
-        assert_eq!(traj.column("t").unwrap()[69], 69.0);
-        assert_eq!(Trajectory::default().column("t"), Some(&[][..]));
-        assert_eq!(traj.clone(), traj);
-        let data = traj.into_column_major();
-        assert_eq!(data.len(), 70 * COLUMNS.len());
-        let span = COLUMNS.iter().position(|c| *c == "span").unwrap();
-        assert_eq!(data[span * 70 + 5], 6.0);
-        assert_eq!(data[70 - 1], 69.0);
     }
 }

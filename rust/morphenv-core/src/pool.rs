@@ -1,0 +1,213 @@
+//! A persistent pool of worker threads for scoped jobs: one job at a time, split into chunks
+//! the workers and the calling thread run together. [`EnvBatch`](crate::batch::EnvBatch) steps
+//! its chunks of envs on it.
+
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+
+pub(crate) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// How long a worker keeps polling for the next job after finishing one before it blocks, and how
+/// long the caller polls for the workers to finish before it blocks. Back-to-back batch steps then
+/// skip the condition-variable round trip (10 to 20 us per wake-up on a virtual machine), while an
+/// idle pool costs no CPU beyond this window.
+const SPIN: std::time::Duration = std::time::Duration::from_micros(50);
+
+/// Worker threads that run the chunks of one job at a time and wait in between.
+pub(crate) struct Pool {
+    shared: Arc<Shared>,
+    handles: Vec<JoinHandle<()>>,
+    /// The process that started the workers: after a `fork` the child has none of them.
+    pub(crate) pid: u32,
+}
+
+#[derive(Default)]
+struct Shared {
+    state: Mutex<PoolState>,
+    /// Mirrors of `state.generation` and `state.remaining`, for polling without the lock.
+    generation: AtomicU64,
+    remaining: AtomicUsize,
+    work: Condvar,
+    done: Condvar,
+}
+
+/// A job's function with its lifetime erased; see [`Pool::run`] for why that is sound.
+#[derive(Clone, Copy)]
+struct JobRef(&'static (dyn Fn(usize) + Sync));
+
+#[derive(Default)]
+struct PoolState {
+    generation: u64,
+    job: Option<JobRef>,
+    /// Chunks `0..total` of the current job go to the workers; `next` is the next to hand out.
+    next: usize,
+    total: usize,
+    /// Chunks not finished yet (handed out or not).
+    remaining: usize,
+    panic: Option<Box<dyn std::any::Any + Send>>,
+    shutdown: bool,
+}
+
+impl Shared {
+    /// Hands out the next chunk of the current job, if any: `(index, job)`.
+    fn claim(s: &mut PoolState) -> Option<(usize, JobRef)> {
+        (s.next < s.total).then(|| {
+            s.next += 1;
+            (s.next - 1, s.job.expect("a job while chunks remain"))
+        })
+    }
+
+    /// Runs chunk `i` of `job` and records its completion (and its panic, if any).
+    fn execute(&self, i: usize, job: JobRef) {
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| (job.0)(i)));
+        let mut s = lock(&self.state);
+        if let Err(payload) = result {
+            s.panic.get_or_insert(payload);
+        }
+        s.remaining -= 1;
+        self.remaining.store(s.remaining, Ordering::Release);
+        if s.remaining == 0 {
+            self.done.notify_all();
+        }
+    }
+}
+
+/// Polls `ready` for up to [`SPIN`]; true as soon as it holds.
+fn spin_until(ready: impl Fn() -> bool) -> bool {
+    let start = std::time::Instant::now();
+    let mut polls = 0u32;
+    while !ready() {
+        polls += 1;
+        if polls.is_multiple_of(64) {
+            if start.elapsed() >= SPIN {
+                return false;
+            }
+            // Leave the core to a thread that has work, if the cores are oversubscribed.
+            std::thread::yield_now();
+        }
+        std::hint::spin_loop();
+    }
+    true
+}
+
+impl Pool {
+    pub(crate) fn new() -> Self {
+        Pool {
+            shared: Arc::default(),
+            handles: Vec::new(),
+            pid: std::process::id(),
+        }
+    }
+
+    pub(crate) fn ensure(&mut self, workers: usize) {
+        while self.handles.len() < workers {
+            let shared = Arc::clone(&self.shared);
+            let handle = std::thread::Builder::new()
+                .name(format!("morphenv-batch-{}", self.handles.len()))
+                .spawn(move || worker(&shared))
+                .expect("spawning a batch worker thread");
+            self.handles.push(handle);
+        }
+    }
+
+    /// Runs `job(i)` for `i` in `0..=workers`: `0..workers` on the pool (the caller helps with
+    /// those no worker has picked up yet), `workers` on the calling thread, and returns when all
+    /// are done. A panic in any of them is re-raised here.
+    pub(crate) fn run(&self, workers: usize, job: &(dyn Fn(usize) + Sync)) {
+        // SAFETY: the erased reference is only called by workers for a chunk they claimed under
+        // the lock while this job was current, and this function does not return (even when `job`
+        // panics on this thread) before `remaining` is 0, i.e. every claimed chunk has finished;
+        // then the job is cleared under the lock. So no call outlives the borrow of `job`.
+        let erased: &'static (dyn Fn(usize) + Sync) = unsafe { std::mem::transmute(job) };
+        let shared = &*self.shared;
+        {
+            let mut s = lock(&shared.state);
+            s.generation = s.generation.wrapping_add(1);
+            s.job = Some(JobRef(erased));
+            s.next = 0;
+            s.total = workers;
+            s.remaining = workers;
+            s.panic = None;
+            shared.remaining.store(workers, Ordering::Release);
+            shared.generation.store(s.generation, Ordering::Release);
+        }
+        shared.work.notify_all();
+        let mine = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(workers)));
+        // Help with the chunks no worker has claimed yet, then wait for the others.
+        loop {
+            let claimed = Shared::claim(&mut lock(&shared.state));
+            match claimed {
+                Some((i, job)) => shared.execute(i, job),
+                None => break,
+            }
+        }
+        if !spin_until(|| shared.remaining.load(Ordering::Acquire) == 0) {
+            let mut s = lock(&shared.state);
+            while s.remaining > 0 {
+                s = shared.done.wait(s).unwrap_or_else(|e| e.into_inner());
+            }
+        }
+        let theirs = {
+            let mut s = lock(&shared.state);
+            s.job = None;
+            s.panic.take()
+        };
+        if let Err(payload) = mine {
+            std::panic::resume_unwind(payload);
+        }
+        if let Some(payload) = theirs {
+            std::panic::resume_unwind(payload);
+        }
+    }
+}
+
+fn worker(shared: &Shared) {
+    let mut seen = 0u64;
+    // Poll before blocking only while jobs come back to back (the last idle gap was under
+    // `SPIN`): a pool driven from Python, where a policy runs between steps, then never burns CPU
+    // polling, while a tight stepping loop skips the wake-up latency.
+    let mut poll = true;
+    let mut s = lock(&shared.state);
+    loop {
+        if s.shutdown {
+            return;
+        }
+        if s.generation != seen {
+            if let Some((i, job)) = Shared::claim(&mut s) {
+                drop(s);
+                shared.execute(i, job);
+                s = lock(&shared.state);
+                continue;
+            }
+            seen = s.generation;
+        }
+        drop(s);
+        let idle = std::time::Instant::now();
+        let woke = poll && spin_until(|| shared.generation.load(Ordering::Acquire) != seen);
+        s = lock(&shared.state);
+        if !woke {
+            while s.generation == seen && !s.shutdown {
+                s = shared.work.wait(s).unwrap_or_else(|e| e.into_inner());
+            }
+        }
+        poll = idle.elapsed() < SPIN;
+    }
+}
+
+impl Drop for Pool {
+    fn drop(&mut self) {
+        if self.pid != std::process::id() {
+            // A forked copy: its workers do not exist here, and joining them would never return.
+            std::mem::forget(std::mem::take(&mut self.handles));
+            return;
+        }
+        lock(&self.shared.state).shutdown = true;
+        self.shared.work.notify_all();
+        for h in self.handles.drain(..) {
+            let _ = h.join();
+        }
+    }
+}

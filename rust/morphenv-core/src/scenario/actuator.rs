@@ -1,0 +1,71 @@
+//! What stands between the controllers and the plant: sensor noise and the rudder actuators.
+
+use crate::error::{Error, Result, check};
+
+/// Gaussian noise on the measured angles and body rates (zero by default: the paper has none).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SensorNoise {
+    /// Standard deviation on each Euler angle, rad. Default 0.
+    pub angle_std: f64,
+    /// Standard deviation on each body rate, rad/s. Default 0.
+    pub rate_std: f64,
+}
+
+/// The rudder actuators, one per channel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Actuator {
+    /// Deflection limit, rad. Default 0.52 (30 deg).
+    pub limit: f64,
+    /// First-order lag time constant, s; 0 means none (the paper). Default 0.
+    pub time_constant: f64,
+    /// Rate limit, rad/s; infinite means none (the paper). Default infinite.
+    pub rate_limit: f64,
+}
+
+impl Default for Actuator {
+    fn default() -> Self {
+        Actuator {
+            limit: 0.52,
+            time_constant: 0.0,
+            rate_limit: f64::INFINITY,
+        }
+    }
+}
+
+impl Actuator {
+    pub fn validate(&self) -> Result<()> {
+        check::in_left_open("rudder_limit", self.limit, 0.0, 1.0)?;
+        check::non_negative("rudder_lag", self.time_constant)?;
+        if !(self.rate_limit > 0.0) {
+            return Err(Error::invalid("rudder_rate_limit", self.rate_limit, "(0, inf]"));
+        }
+        Ok(())
+    }
+
+    /// The deflection reached over one step of `dt` from `current` towards `command`: the limit,
+    /// then the discrete first-order lag, then the rate limit.
+    #[inline]
+    pub fn respond(&self, current: f64, command: f64, dt: f64) -> f64 {
+        self.respond_with(current, command, dt, self.lag_fraction(dt))
+    }
+
+    /// The share of the gap to the command that the lag closes in a step of `dt`,
+    /// `1 - exp(-dt / time_constant)`; `None` without a lag.
+    pub fn lag_fraction(&self, dt: f64) -> Option<f64> {
+        (self.time_constant > 0.0).then(|| 1.0 - (-dt / self.time_constant).exp())
+    }
+
+    /// [`Actuator::respond`] given its [`Actuator::lag_fraction`] for `dt`.
+    // The closed loop computes the fraction once: inline here, the `exp` was hoisted out of the
+    // lag's branch and called every step, lag or not.
+    #[inline]
+    pub fn respond_with(&self, current: f64, command: f64, dt: f64, lag_fraction: Option<f64>) -> f64 {
+        let command = command.clamp(-self.limit, self.limit);
+        let lagged = match lag_fraction {
+            Some(fraction) => current + fraction * (command - current),
+            None => command,
+        };
+        let max_move = self.rate_limit * dt;
+        current + (lagged - current).clamp(-max_move, max_move)
+    }
+}

@@ -1,0 +1,196 @@
+//! Scenario building blocks: morphing schedule, attitude reference, disturbance torques, sensors,
+//! rudder actuators and divergence limits, each a config struct with documented defaults, and the
+//! paper's Case 1 and Case 2 as presets.
+//!
+//! Files: `morphing`, `reference`, `disturbance` (with the noise tones' SIMD evaluation),
+//! `actuator` (rudder actuators and sensor noise), `limits` (divergence limits and how a run
+//! ended); this module puts them together as a [`Scenario`].
+
+mod actuator;
+mod disturbance;
+mod limits;
+mod morphing;
+mod reference;
+
+pub use actuator::{Actuator, SensorNoise};
+pub use disturbance::{BandLimitedNoise, DisturbanceTerm};
+pub use limits::{DivergenceLimits, TERMINATIONS, Termination, termination_code};
+pub use morphing::{MorphSegment, MorphingSchedule, RampShape};
+pub use reference::AttitudeReference;
+
+use crate::dynamics::{Plant, StageInputs, StageSource, State};
+use crate::error::{Error, Result, check};
+
+/// Control step `T` of the paper, s.
+pub const PAPER_DT: f64 = 0.01;
+/// Steps of the paper scenario (36 s).
+pub const PAPER_STEPS: usize = 3600;
+/// RK4 substeps per control step by default: the fewest whose paper-scenario indices differ
+/// from a 10-substep run by under 1e-4 relative (pinned by `tests/substeps.rs`).
+pub const DEFAULT_SUBSTEPS: usize = 1;
+/// Schedule onsets are compared with this slack, s, so a step set at `13.0` starts at step 1300
+/// even though `1300 * 0.01` is not exactly 13 in binary.
+pub const TIME_SLACK: f64 = 1e-9;
+
+/// A scenario as the integrator's [`StageSource`], through [`Scenario::substep_inputs`], with
+/// an extra torque held over the step (the `Ideal` actuator's command), N m.
+#[derive(Clone, Copy)]
+pub struct ScenarioStages<'a> {
+    pub scenario: &'a Scenario,
+    pub applied: [f64; 3],
+}
+
+impl StageSource for ScenarioStages<'_> {
+    #[inline(always)]
+    fn substep(&self, t0: f64, h: f64) -> [StageInputs; 3] {
+        let mut out = self.scenario.substep_inputs(t0, h);
+        if self.applied != [0.0; 3] {
+            for s in out.iter_mut() {
+                for c in 0..3 {
+                    s.disturbance[c] += self.applied[c];
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Everything that defines a run except the controllers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Control step `T`, s. Default 0.01.
+    pub dt: f64,
+    /// Number of control steps. Default 3600 (36 s).
+    pub steps: usize,
+    /// RK4 substeps per control step. Default [`DEFAULT_SUBSTEPS`].
+    pub substeps: usize,
+    /// State at `t = 0`. Default: Table 2 of the paper.
+    pub initial_state: State,
+    pub morphing: MorphingSchedule,
+    pub reference: AttitudeReference,
+    /// Terms summed into the disturbance torque. Default none (Case 1).
+    pub disturbance: Vec<DisturbanceTerm>,
+    pub sensor_noise: SensorNoise,
+    /// Measurement delay, control steps. Default 0.
+    pub delay_steps: usize,
+    pub actuator: Actuator,
+    pub plant: Plant,
+    pub limits: DivergenceLimits,
+}
+
+/// The paper's initial state (Table 2): `V = 3320 m/s`, `Y = 45 km`, `alpha = 2 deg`,
+/// `phi = psi = gamma = 5 deg`, everything else 0.
+pub fn paper_initial_state() -> State {
+    let d5 = 5f64.to_radians();
+    [3320.0, 2f64.to_radians(), 0.0, 0.0, 45_000.0, 0.0, 0.0, 0.0, 0.0, d5, d5, d5]
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Scenario {
+            dt: PAPER_DT,
+            steps: PAPER_STEPS,
+            substeps: DEFAULT_SUBSTEPS,
+            initial_state: paper_initial_state(),
+            morphing: MorphingSchedule::paper(),
+            reference: AttitudeReference::paper(),
+            disturbance: Vec::new(),
+            sensor_noise: SensorNoise::default(),
+            delay_steps: 0,
+            actuator: Actuator::default(),
+            plant: Plant::default(),
+            limits: DivergenceLimits::default(),
+        }
+    }
+}
+
+impl Scenario {
+    pub const CASES: [&'static str; 2] = ["1", "2"];
+
+    /// The paper scenario: Case 1 without disturbance, Case 2 with eq. 43.
+    pub fn paper(case: u32) -> Result<Self> {
+        let disturbance = match case {
+            1 => Vec::new(),
+            2 => vec![DisturbanceTerm::paper_case2()],
+            other => return Err(Error::unknown("case", other.to_string(), &Self::CASES)),
+        };
+        Ok(Scenario {
+            disturbance,
+            ..Scenario::default()
+        })
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        check::in_left_open("dt", self.dt, 0.0, 1.0)?;
+        if self.steps == 0 {
+            return Err(Error::invalid("steps", 0, "[1, inf)"));
+        }
+        if !(1..=1000).contains(&self.substeps) {
+            return Err(Error::invalid("substeps", self.substeps, "[1, 1000]"));
+        }
+        for (name, v) in crate::dynamics::STATE_NAMES.iter().zip(&self.initial_state) {
+            check::finite(format_args!("initial_state.{name}"), *v)?;
+        }
+        if self.limits.check(&self.initial_state).is_divergence() {
+            return Err(Error::invalid_value("initial_state", "is outside the divergence limits"));
+        }
+        self.morphing.validate(self.plant.vehicle.span_max)?;
+        self.reference.validate()?;
+        for (i, d) in self.disturbance.iter().enumerate() {
+            d.validate(i)?;
+        }
+        check::non_negative("sensor_noise.angle_std", self.sensor_noise.angle_std)?;
+        check::non_negative("sensor_noise.rate_std", self.sensor_noise.rate_std)?;
+        if self.delay_steps > 100 {
+            return Err(Error::invalid("delay_steps", self.delay_steps, "[0, 100]"));
+        }
+        self.actuator.validate()
+    }
+
+    /// Time of control step `k`: `k dt`, computed by multiplication so that no rounding accumulates.
+    #[inline]
+    pub fn time(&self, k: usize) -> f64 {
+        k as f64 * self.dt
+    }
+
+    /// The time-varying inputs at `t`.
+    #[inline]
+    pub fn stage_inputs(&self, t: f64) -> StageInputs {
+        self.substep_inputs(t, 0.0)[0]
+    }
+
+    /// The inputs at `t0`, `t0 + h/2` and `t0 + h` of one RK4 step. Same values as three calls of
+    /// [`Scenario::stage_inputs`] to rounding, but each sinusoid costs one `sin_cos` and two
+    /// angle additions instead of three `sin`s.
+    #[inline(always)]
+    pub fn substep_inputs(&self, t0: f64, h: f64) -> [StageInputs; 3] {
+        let mut out = self
+            .morphing
+            .at_ascending([t0, t0 + 0.5 * h, t0 + h])
+            .map(|(span, span_rate)| StageInputs {
+                span,
+                span_rate,
+                disturbance: [0.0; 3],
+            });
+        for d in &self.disturbance {
+            d.add_over_substep(t0, h, &mut out);
+        }
+        out
+    }
+
+    /// Advances the plant one control step from `(s, t)` with deflections `delta` held.
+    #[inline]
+    pub fn advance(&self, s: &State, t: f64, delta: [f64; 3]) -> State {
+        self.plant.rk4_step(
+            s,
+            t,
+            self.dt,
+            self.substeps,
+            delta,
+            ScenarioStages {
+                scenario: self,
+                applied: [0.0; 3],
+            },
+        )
+    }
+}
