@@ -18,6 +18,7 @@ pub mod env;
 pub mod error;
 pub mod gains;
 pub mod indices;
+mod pool;
 pub mod randomize;
 pub mod rng;
 pub mod scenario;
