@@ -3,6 +3,7 @@
 //!
 //! `cargo bench -p morphenv-core --bench plant`
 
+use morphenv_core::schema::Named;
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};

@@ -1,5 +1,6 @@
 //! Runs the paper scenario (both cases, both controllers) and prints the indices and timing.
 use morphenv_core::scenario::Scenario;
+use morphenv_core::schema::Named;
 use morphenv_core::sim::{AttitudeLaw, ControllerConfig, Simulation};
 
 fn main() {

@@ -5,6 +5,7 @@
 //! `profile_episode check` instead runs one MMFAC and one PD-MFAC episode and prints a digest of
 //! every row, so a speed-up can be checked to leave the results bit-identical.
 
+use morphenv_core::schema::Named;
 use std::hint::black_box;
 
 use morphenv_core::scenario::Scenario;

@@ -14,14 +14,14 @@
 //! |---|---|---|---|
 //! | [`EnvKind::Torque`] | 3 | torque commands in body-axis order `(roll x, yaw y, pitch z)`, times the torque limit (MMFAC's `u_max`, 200 N m) | 1 control step |
 //! | [`EnvKind::Residual`] | 3 | torque added to MMFAC's command, same order, times [`EnvConfig::residual_limit`]; the sum is clipped to the torque limit | 1 control step |
-//! | [`EnvKind::GainTuning`] | 12 | per channel, in the order pitch, yaw, roll: `[rho1, rho2, log10 lambda, eta]` around the paper's gains ([`gain_tuning_params`]) | [`EnvConfig::decision_interval`] control steps of MMFAC with those gains |
+//! | [`EnvKind::GainTuning`] | 12 | per channel, in the order roll, yaw, pitch: `[rho1, rho2, log10 lambda, eta]` around the base gains [`EnvConfig::gains`] ([`gain_tuning_gains`]) | [`EnvConfig::decision_interval`] control steps of MMFAC with those gains |
 //!
 //! With [`Actuation::RudderMfac`] (the default) the torque command goes through the paper's rudder
 //! MFAC loop; with [`Actuation::Ideal`] it acts directly as a moment and the rudders stay at 0.
 //!
 //! # Observation
 //! `OBS_DIM = 18` values, `f32`, each clipped to `[-OBS_CLIP, OBS_CLIP] = [-10, 10]` (finite
-//! bounds for a Box space). Triplets are in channel order pitch, yaw, roll. `k` is the index of the
+//! bounds for a Box space). Triplets are in body-axis order roll, yaw, pitch (x, y, z). `k` is the index of the
 //! next control step (the one the action will drive); measured values carry the sensor noise and
 //! delay of the scenario, exactly what the controllers see.
 //!
@@ -34,7 +34,7 @@
 //! | 10 | `morph_rate` | `d xi / dt` at `t_k` | / (0.5 / 3 s) |
 //! | 11-13 | `torque_*` | torque command of the last control step (0 after reset) | / torque limit |
 //! | 14-16 | `deflection_*` | rudder deflections of the last control step | / rudder limit |
-//! | 17 | `time_left` | fraction of the episode's control steps left, 1 at reset, 0 at the end | 1 |
+//! | 17 | `time_left` | fraction of the episode's own control steps left ([`EnvConfig::episode_steps`]), 1 at reset, 0 at its end | 1 |
 //!
 //! The observation is never NaN: the simulation never commits a diverged state (after a
 //! divergence the observation is that of the last valid state), and the conversion maps a NaN to 0
@@ -53,7 +53,8 @@
 //!
 //! # Episodes
 //! - terminated: the run diverged ([`Termination`], reason via [`Termination::as_str`]);
-//! - truncated: `episode_steps` control steps are done (and it did not diverge on the last one);
+//! - truncated: the episode's [`EnvConfig::episode_steps`] are done, or [`EnvConfig::max_episode_steps`]
+//!   env steps (and it did not diverge on the last one);
 //! - after either, `step` is refused until `reset`.
 //!
 //! Seeding: each `Env` has its own episode stream ([`StableRng`]), seeded 0 at construction.
@@ -62,12 +63,14 @@
 //! random scenario and its sensor-noise seed, so a sequence of resets after one seeded reset is
 //! reproducible bit for bit.
 
-use crate::control::{Channel, MmfacParams};
+use crate::control::Channel;
 use crate::error::{Error, Result};
+use crate::gains::{GainSet, MmfacGains, PerChannel};
 use crate::indices::Indices;
 use crate::randomize::{Randomization, random_scenario};
 use crate::rng::StableRng;
 use crate::scenario::{Scenario, SensorNoise, Termination};
+use crate::schema::{Configurable, Named, Valid};
 use crate::sim::{Actuation, AttitudeLaw, ControllerConfig, Simulation, TorqueInput};
 
 /// Number of observation values.
@@ -76,23 +79,23 @@ pub const OBS_DIM: usize = 18;
 pub const OBS_CLIP: f32 = 10.0;
 /// Observation values by index; see the module docs.
 pub const OBS_NAMES: [&str; OBS_DIM] = [
-    "error_pitch",
-    "error_yaw",
     "error_roll",
-    "rate_pitch",
-    "rate_yaw",
+    "error_yaw",
+    "error_pitch",
     "rate_roll",
-    "ref_rate_pitch",
-    "ref_rate_yaw",
+    "rate_yaw",
+    "rate_pitch",
     "ref_rate_roll",
+    "ref_rate_yaw",
+    "ref_rate_pitch",
     "morph",
     "morph_rate",
-    "torque_pitch",
-    "torque_yaw",
     "torque_roll",
-    "deflection_pitch",
-    "deflection_yaw",
+    "torque_yaw",
+    "torque_pitch",
     "deflection_roll",
+    "deflection_yaw",
+    "deflection_pitch",
     "time_left",
 ];
 /// Attitude errors are divided by this, rad.
@@ -103,9 +106,6 @@ pub const RATE_SCALE: f64 = 0.5;
 pub const REFERENCE_RATE_SCALE: f64 = 0.1;
 /// The span rate is divided by this, 1/s: the mean rate of the paper's 3 s, 50 % extension.
 pub const MORPH_RATE_SCALE: f64 = 0.5 / 3.0;
-
-/// Channels in the order of the observation's triplets and of GainTuning's action.
-const PITCH_YAW_ROLL: [Channel; 3] = [Channel::Pitch, Channel::Yaw, Channel::Roll];
 
 /// Which environment: what the action means (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -149,129 +149,200 @@ impl EnvKind {
             EnvKind::Torque => &["torque_roll", "torque_yaw", "torque_pitch"],
             EnvKind::Residual => &["residual_roll", "residual_yaw", "residual_pitch"],
             EnvKind::GainTuning => &[
-                "pitch_rho1",
-                "pitch_rho2",
-                "pitch_log10_lambda",
-                "pitch_eta",
-                "yaw_rho1",
-                "yaw_rho2",
-                "yaw_log10_lambda",
-                "yaw_eta",
                 "roll_rho1",
                 "roll_rho2",
                 "roll_log10_lambda",
                 "roll_eta",
+                "yaw_rho1",
+                "yaw_rho2",
+                "yaw_log10_lambda",
+                "yaw_eta",
+                "pitch_rho1",
+                "pitch_rho2",
+                "pitch_log10_lambda",
+                "pitch_eta",
             ],
         }
     }
 }
 
 /// Where each episode's scenario comes from.
-#[derive(Debug, Clone, PartialEq)]
-#[allow(clippy::large_enum_variant)] // a config value, built once: boxing would only cost ergonomics
-pub enum ScenarioSource {
-    /// A fresh random scenario per episode, drawn from these ranges ([`random_scenario`]).
-    Random(Randomization),
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ScenarioKind {
+    /// A fresh random scenario per episode, drawn from [`EnvConfig::randomization`].
+    Random,
     /// The paper's Case 1 or 2 every episode (only the sensor-noise seed changes).
-    Paper { case: u32 },
+    Paper,
 }
 
-impl ScenarioSource {
-    pub const NAMES: [&'static str; 2] = ["random", "paper"];
-}
+impl Named for ScenarioKind {
+    const NAMES: &'static [&'static str] = &["random", "paper"];
 
-/// Reward weights (see the module docs).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RewardWeights {
-    /// `w_ase`, per rad^2 of squared attitude error per control step, >= 0. Default 1000, so the
-    /// paper's MMFAC (ASE ~1e-3) costs about 1 per control step.
-    pub ase: f64,
-    /// `w_tec`, per rad of summed absolute deflection per control step, >= 0. Default 0.1 (the
-    /// paper's TEC ~0.17 then costs ~0.017 per step: tracking dominates).
-    pub tec: f64,
-    /// `w_div`, per control step left in the episode when it diverges, >= 0. Default 1000 (the cost
-    /// of a 1 rad^2 squared error on every remaining step).
-    pub divergence: f64,
-}
-
-impl Default for RewardWeights {
-    fn default() -> Self {
-        RewardWeights {
-            ase: 1000.0,
-            tec: 0.1,
-            divergence: 1000.0,
+    fn by_name(name: &str) -> Result<Self> {
+        match name {
+            "random" => Ok(ScenarioKind::Random),
+            "paper" => Ok(ScenarioKind::Paper),
+            other => Err(Error::unknown("scenario", other, Self::NAMES)),
         }
+    }
+
+    fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
     }
 }
 
-/// Everything that defines an environment. `Default`: a Torque env on random scenarios of 3600
-/// control steps (36 s), the rudder loop, no sensor noise or delay, the default reward weights.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EnvConfig {
-    /// What the action means. Default [`EnvKind::Torque`].
-    pub kind: EnvKind,
-    /// Default `Random(Randomization::default())`.
-    pub scenario: ScenarioSource,
-    /// Control steps (of 0.01 s) per episode before truncation, >= 1. Default 3600.
-    pub episode_steps: usize,
-    /// Control steps per GainTuning action, >= 1 (ignored by the other kinds). Default 10. The
-    /// last action of an episode may run fewer when it is not a multiple of `episode_steps`.
-    pub decision_interval: usize,
-    /// Default [`Actuation::RudderMfac`].
-    pub actuation: Actuation,
-    /// Gaussian noise on the measured angles and rates. Default none.
-    pub sensor_noise: SensorNoise,
-    /// Measurement delay, control steps, in `[0, 100]`. Default 0.
-    pub delay_steps: usize,
-    pub reward: RewardWeights,
-    /// Residual's torque at action 1, N m, in `(0, inf)`. Default 50 (a quarter of the limit).
-    pub residual_limit: f64,
+impl Named for EnvKind {
+    const NAMES: &'static [&'static str] = &EnvKind::NAMES;
+
+    fn by_name(name: &str) -> Result<Self> {
+        EnvKind::by_name(name)
+    }
+
+    fn name(self) -> &'static str {
+        EnvKind::name(self)
+    }
 }
 
-impl Default for EnvConfig {
-    fn default() -> Self {
-        EnvConfig {
-            kind: EnvKind::Torque,
-            scenario: ScenarioSource::Random(Randomization::default()),
-            episode_steps: crate::scenario::PAPER_STEPS,
-            decision_interval: 10,
-            actuation: Actuation::RudderMfac,
-            sensor_noise: SensorNoise::default(),
-            delay_steps: 0,
-            reward: RewardWeights::default(),
-            residual_limit: 50.0,
-        }
+crate::config_struct! {
+    /// Reward weights (see the module docs).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct RewardWeights: "reward_weights" {
+        /// `w_ase`: cost per rad^2 of squared attitude error per control step. 1000 makes the
+        /// paper's MMFAC (ASE ~1e-3) cost about 1 per control step.
+        ase: f64 = 1000.0; "1/rad^2"; Valid::at_least(0.0),
+        /// `w_tec`: cost per rad of summed absolute deflection per control step. At 0.1 the
+        /// paper's TEC of ~0.17 costs ~0.017 per step: tracking dominates.
+        tec: f64 = 0.1; "1/rad"; Valid::at_least(0.0),
+        /// `w_div`: cost per control step left in the episode when it diverges (the cost of a
+        /// 1 rad^2 squared error on every remaining step), so that crashing never pays.
+        divergence: f64 = 1000.0; "1"; Valid::at_least(0.0),
+    }
+}
+
+/// Most control steps an episode may run (about 28 hours of flight), so that no size derived
+/// from an episode's length can overflow or exhaust memory.
+pub const MAX_EPISODE_CONTROL_STEPS: usize = 10_000_000;
+
+crate::config_struct! {
+    /// Everything that defines an environment. `Default`: a Torque env on random scenarios of 36 s
+    /// (3600 control steps), the rudder loop, the paper's gains, no sensor noise or delay, the
+    /// default reward weights.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct EnvConfig: "env config" {
+        /// What the action means: `torque`, `gain_tuning` or `residual` (see the module docs).
+        kind: EnvKind = EnvKind::Torque; ""; Valid::Any,
+        /// Where each episode's scenario comes from: `random` (a fresh one per episode, drawn
+        /// from `randomization`) or `paper` (the paper's Section 4 scenario, case `case`).
+        scenario: ScenarioKind = ScenarioKind::Random; ""; Valid::Any,
+        /// The paper's case with `scenario="paper"`: 1 (no disturbance) or 2 (eq. 43's
+        /// disturbance); None means 1. Refused with `scenario="random"`.
+        case: Option<u32> = None; ""; Valid::closed(1.0, 2.0),
+        /// The ranges random scenarios are drawn from; refused with `scenario="paper"` unless
+        /// left at the defaults.
+        randomization: Randomization = Randomization::default(); ""; Valid::Any,
+        /// The episode's own length in env steps: its scenario's duration and the denominator
+        /// of the `time_left` observation. A GainTuning env step is `decision_interval` control
+        /// steps, every other env step one. None: 36 s, the paper's length (3600 control steps).
+        episode_steps: Option<usize> = None; "env steps"; Valid::closed(1.0, MAX_EPISODE_CONTROL_STEPS as f64),
+        /// Gymnasium's `max_episode_steps`: truncate after this many env steps without changing
+        /// the episode's own length (what Gymnasium's `TimeLimit` wrapper does). None: no
+        /// limit beyond the episode's length.
+        max_episode_steps: Option<usize> = None; "env steps"; Valid::closed(1.0, MAX_EPISODE_CONTROL_STEPS as f64),
+        /// Control steps per GainTuning action (ignored by the other kinds). The last action of
+        /// an episode may run fewer.
+        decision_interval: usize = 10; "control steps"; Valid::closed(1.0, 100_000.0),
+        /// How torque commands become moments: `mfac` (the paper's rudder MFAC loop) or
+        /// `ideal` (the command acts directly as a moment; the rudders stay at 0).
+        actuator: Actuation = Actuation::RudderMfac; ""; Valid::Any,
+        /// Standard deviation of the Gaussian noise on each measured Euler angle.
+        sensor_angle_std: f64 = 0.0; "rad"; Valid::at_least(0.0),
+        /// Standard deviation of the Gaussian noise on each measured body rate.
+        sensor_rate_std: f64 = 0.0; "rad/s"; Valid::at_least(0.0),
+        /// Measurement delay: the controllers and the agent see the state of this many control
+        /// steps ago.
+        delay_steps: usize = 0; "control steps"; Valid::closed(0.0, crate::scenario::MAX_DELAY_STEPS as f64),
+        /// The reward's weights.
+        reward_weights: RewardWeights = RewardWeights::default(); ""; Valid::Any,
+        /// Residual's torque at action 1.
+        residual_limit: f64 = 50.0; "N m"; Valid::positive(),
+        /// The controllers' gains: MMFAC's are the base of GainTuning's action 0 and fly under
+        /// Residual; the rudder loop's realise every torque command.
+        gains: GainSet = GainSet::paper(); ""; Valid::Any,
     }
 }
 
 impl EnvConfig {
+    /// Checks the rules between fields (each field's own range is checked when it is set).
     pub fn validate(&self) -> Result<()> {
-        use crate::error::check;
-        if self.episode_steps == 0 {
-            return Err(Error::invalid("episode_steps", 0, "[1, inf)"));
+        for f in Self::FIELDS {
+            // A config built in Rust, not through `set`, may hold anything.
+            Self::default().set(f.name, &self.get(f.name)?)?;
         }
-        if self.decision_interval == 0 {
-            return Err(Error::invalid("decision_interval", 0, "[1, inf)"));
-        }
-        check::non_negative("reward_ase", self.reward.ase)?;
-        check::non_negative("reward_tec", self.reward.tec)?;
-        check::non_negative("reward_divergence", self.reward.divergence)?;
-        check::positive("residual_limit", self.residual_limit)?;
-        match &self.scenario {
-            ScenarioSource::Random(r) => r.validate().map_err(|e| e.within("randomization"))?,
-            ScenarioSource::Paper { case } => {
-                Scenario::paper(*case)?;
+        match self.scenario {
+            ScenarioKind::Random => {
+                if self.case.is_some() {
+                    return Err(Error::invalid_value("case", "applies only to scenario=\"paper\""));
+                }
+                self.randomization.validate().map_err(|e| e.within("randomization"))?;
+            }
+            ScenarioKind::Paper => {
+                if self.randomization != Randomization::default() {
+                    return Err(Error::invalid_value("randomization", "applies only to scenario=\"random\""));
+                }
             }
         }
+        self.gains.validate().map_err(|e| e.within("gains"))?;
+        let control_steps = self.episode_control_steps()?;
         // Noise and delay are checked by the scenario they go into.
-        self.apply(Scenario::default()).validate()
+        let mut probe = self.apply(Scenario::default());
+        probe.steps = control_steps.min(1);
+        probe.validate()
+    }
+
+    /// Control steps per episode, from [`EnvConfig::episode_steps`]; refused when above
+    /// [`MAX_EPISODE_CONTROL_STEPS`].
+    pub fn episode_control_steps(&self) -> Result<usize> {
+        let per_env_step = self.control_steps_per_env_step();
+        let steps = match self.episode_steps {
+            None => crate::scenario::PAPER_STEPS,
+            Some(n) => n.checked_mul(per_env_step).unwrap_or(usize::MAX),
+        };
+        if steps > MAX_EPISODE_CONTROL_STEPS {
+            return Err(Error::invalid(
+                "episode_steps",
+                self.episode_steps.unwrap_or(0),
+                format!(
+                    "[1, {}]: at most {MAX_EPISODE_CONTROL_STEPS} control steps of {per_env_step} per env step",
+                    MAX_EPISODE_CONTROL_STEPS / per_env_step
+                ),
+            ));
+        }
+        Ok(steps)
+    }
+
+    /// Control steps one env step runs: `decision_interval` for GainTuning, 1 otherwise.
+    pub fn control_steps_per_env_step(&self) -> usize {
+        match self.kind {
+            EnvKind::GainTuning => self.decision_interval,
+            _ => 1,
+        }
+    }
+
+    /// Env steps in an episode that runs to its end (the last GainTuning step may be short).
+    pub fn env_steps_per_episode(&self) -> usize {
+        let control = self.episode_control_steps().expect("validated");
+        let limit = control.div_ceil(self.control_steps_per_env_step());
+        self.max_episode_steps.map_or(limit, |m| m.min(limit))
     }
 
     /// `base` with this config's episode length, sensor noise and delay.
     fn apply(&self, base: Scenario) -> Scenario {
         Scenario {
-            steps: self.episode_steps,
-            sensor_noise: self.sensor_noise,
+            steps: self.episode_control_steps().unwrap_or(crate::scenario::PAPER_STEPS),
+            sensor_noise: SensorNoise {
+                angle_std: self.sensor_angle_std,
+                rate_std: self.sensor_rate_std,
+            },
             delay_steps: self.delay_steps,
             ..base
         }
@@ -279,7 +350,8 @@ impl EnvConfig {
 
     fn controller(&self) -> ControllerConfig {
         ControllerConfig {
-            actuation: self.actuation,
+            actuation: self.actuator,
+            gains: self.gains,
             ..ControllerConfig::paper(AttitudeLaw::Mmfac)
         }
     }
@@ -302,15 +374,15 @@ pub struct StepResult {
 ///
 /// | gain | value | range at the paper's gains |
 /// |---|---|---|
-/// | `rho1` | `base * 4^a0` | pitch 0.0025-0.04, yaw 0.0025-0.04, roll 0.002-0.032 |
-/// | `rho2` | `min(base * 1.1^a1, 1)` | pitch 0.73-0.88, yaw and roll 0.82-0.99 |
+/// | `rho1` | `base * 4^a0` | roll 0.002-0.032, yaw 0.0025-0.04, pitch 0.0025-0.04 |
+/// | `rho2` | `min(base * 1.1^a1, 1)` | roll and yaw 0.82-0.99, pitch 0.73-0.88 |
 /// | `lambda` | `base * 10^a2` | one decade either side |
-/// | `eta` | `min(base * 4^a3, 1)` | pitch 0.0025-0.04, yaw and roll 0.0125-0.2 |
+/// | `eta` | `min(base * 4^a3, 1)` | roll and yaw 0.0125-0.2, pitch 0.0025-0.04 |
 ///
-/// `a = 0` gives exactly `base`; the other fields are kept.
-pub fn gain_tuning_params(base: &MmfacParams, a: [f64; 4]) -> MmfacParams {
+/// `a = 0` gives exactly `base`; the other gains are kept.
+pub fn gain_tuning_gains(base: &MmfacGains, a: [f64; 4]) -> MmfacGains {
     let a = a.map(|v| v.clamp(-1.0, 1.0));
-    MmfacParams {
+    MmfacGains {
         rho1: base.rho1 * 4f64.powf(a[0]),
         rho2: (base.rho2 * 1.1f64.powf(a[1])).min(1.0),
         lam: base.lam * 10f64.powf(a[2]),
@@ -328,8 +400,10 @@ pub struct Env {
     /// The episode stream as it was just before the current episode was drawn from it.
     episode_stream: StableRng,
     episode_seed: u64,
-    /// MMFAC's `u_max` per channel, axis order, N m.
-    torque_limit: [f64; 3],
+    /// The attitude controller's torque limit per channel, N m.
+    torque_limit: PerChannel<f64>,
+    /// Env steps done in the current episode (for [`EnvConfig::max_episode_steps`]).
+    env_steps: usize,
     /// Torque command of the last control step, axis order, N m.
     last_torque: [f64; 3],
     episode_return: f64,
@@ -351,7 +425,7 @@ impl Env {
     pub fn with_stream_seed(config: EnvConfig, seed: u64) -> Result<Self> {
         config.validate()?;
         let controller = config.controller();
-        let torque_limit = controller.mmfac.map(|p| p.u_max);
+        let torque_limit = controller.torque_limit;
         let stream = StableRng::seed_from_u64(seed);
         // The episode the first `reset(None)` will draw, built from a copy of the stream.
         let (episode_seed, noise_seed, scenario) = Self::draw_episode(&config, &mut stream.clone());
@@ -363,6 +437,7 @@ impl Env {
             stream,
             episode_seed,
             torque_limit,
+            env_steps: 0,
             last_torque: [0.0; 3],
             episode_return: 0.0,
             needs_reset: true,
@@ -375,18 +450,18 @@ impl Env {
     /// The factors of [`Env::observe`], from this episode's scenario and the config.
     fn observation_scale(&self) -> [f64; OBS_DIM] {
         let scenario = self.sim.scenario();
-        let axis = |v: [f64; 3], i: usize| v[2 - i];
+        let torque_limit = self.torque_limit.to_array();
         let mut scale = [0.0; OBS_DIM];
-        for i in 0..3 {
-            scale[i] = 1.0 / ERROR_SCALE;
-            scale[3 + i] = 1.0 / RATE_SCALE;
-            scale[6 + i] = 1.0 / (scenario.dt * REFERENCE_RATE_SCALE);
-            scale[11 + i] = 1.0 / axis(self.torque_limit, i);
-            scale[14 + i] = 1.0 / scenario.actuator.limit;
+        for c in 0..3 {
+            scale[c] = 1.0 / ERROR_SCALE;
+            scale[3 + c] = 1.0 / RATE_SCALE;
+            scale[6 + c] = 1.0 / (scenario.dt * REFERENCE_RATE_SCALE);
+            scale[11 + c] = 1.0 / torque_limit[c];
+            scale[14 + c] = 1.0 / scenario.actuator.limit;
         }
         scale[9] = 1.0 / (scenario.plant.vehicle.span_max - 1.0);
         scale[10] = 1.0 / MORPH_RATE_SCALE;
-        scale[17] = 1.0 / self.config.episode_steps as f64;
+        scale[17] = 1.0 / scenario.steps as f64;
         scale
     }
 
@@ -395,9 +470,12 @@ impl Env {
         let episode_seed = stream.next_u64();
         let mut g = StableRng::seed_from_u64(episode_seed);
         let noise_seed = g.next_u64();
-        let base = match &config.scenario {
-            ScenarioSource::Random(r) => random_scenario(r, config.episode_steps, &mut g).expect("validated in Env::new"),
-            ScenarioSource::Paper { case } => Scenario::paper(*case).expect("validated in Env::new"),
+        let base = match config.scenario {
+            ScenarioKind::Random => {
+                let steps = config.episode_control_steps().expect("validated in Env::new");
+                random_scenario(&config.randomization, steps, &mut g).expect("validated in Env::new")
+            }
+            ScenarioKind::Paper => Scenario::paper(config.case.unwrap_or(1)).expect("validated in Env::new"),
         };
         (episode_seed, noise_seed, config.apply(base))
     }
@@ -413,13 +491,14 @@ impl Env {
         self.episode_seed = episode_seed;
         match self.config.scenario {
             // Same scenario every episode: only the controllers, the state and the noise restart.
-            ScenarioSource::Paper { .. } => self.sim.reset(noise_seed),
-            ScenarioSource::Random(_) => {
+            ScenarioKind::Paper => self.sim.reset(noise_seed),
+            ScenarioKind::Random => {
                 self.sim = Simulation::new(scenario, self.config.controller(), noise_seed).expect("scenario and config validated");
                 self.obs_scale = self.observation_scale();
             }
         }
         self.last_torque = [0.0; 3];
+        self.env_steps = 0;
         self.episode_return = 0.0;
         self.needs_reset = false;
         let mut obs = [0.0; OBS_DIM];
@@ -450,16 +529,14 @@ impl Env {
     /// has not started or has ended (call [`Env::reset`]).
     pub fn step(&mut self, action: &[f64]) -> Result<StepResult> {
         if self.needs_reset {
-            return Err(Error::invalid_value(
-                "step",
-                "the episode has ended or not started: call reset first",
-            ));
+            return Err(Error::state("step", "the episode has ended or not started: call reset first"));
         }
         self.check_action(action)?;
         let a = |i: usize| action[i].clamp(-1.0, 1.0);
         let mut reward = match self.config.kind {
             EnvKind::Torque => {
-                let u = [0, 1, 2].map(|c| a(c) * self.torque_limit[c]);
+                let limit = self.torque_limit.to_array();
+                let u = [0, 1, 2].map(|c| a(c) * limit[c]);
                 self.control_step(TorqueInput::Direct(u))
             }
             EnvKind::Residual => {
@@ -467,18 +544,12 @@ impl Env {
                 self.control_step(TorqueInput::Residual(r))
             }
             EnvKind::GainTuning => {
-                let base = self.sim.config().mmfac;
-                let params: [(Channel, MmfacParams); 3] = std::array::from_fn(|i| {
-                    let c = PITCH_YAW_ROLL[i];
-                    (c, gain_tuning_params(&base[c as usize], std::array::from_fn(|j| a(4 * i + j))))
-                });
-                // Validate all three before setting any, so a refusal changes nothing.
-                for (c, p) in &params {
-                    p.validate().map_err(|e| e.within(&format!("mmfac.{}", c.name())))?;
+                // Always scaled from the base gains, so actions never compound.
+                let mut gains = *self.sim.base_gains();
+                for (i, c) in Channel::ALL.into_iter().enumerate() {
+                    gains.mmfac[c] = gain_tuning_gains(&gains.mmfac[c], std::array::from_fn(|j| a(4 * i + j)));
                 }
-                for (c, p) in params {
-                    self.sim.set_mmfac_params(c, p)?;
-                }
+                self.sim.set_gains(gains)?;
                 let mut reward = 0.0;
                 for _ in 0..self.config.decision_interval {
                     reward += self.control_step(TorqueInput::Controller);
@@ -489,11 +560,12 @@ impl Env {
                 reward
             }
         };
+        self.env_steps += 1;
         let termination = self.sim.termination();
         let terminated = termination.is_divergence();
-        let truncated = !terminated && self.sim.step_index() >= self.config.episode_steps;
+        let truncated = !terminated && self.steps_left() == 0;
         if terminated {
-            reward -= self.config.reward.divergence * self.steps_left() as f64;
+            reward -= self.config.reward_weights.divergence * self.steps_left() as f64;
         }
         self.needs_reset = terminated || truncated;
         self.episode_return += reward;
@@ -510,12 +582,24 @@ impl Env {
         let row = self.sim.step(input).expect("running and the input is finite");
         self.last_torque = row.torque_command;
         let (squared_error, _, deflection) = row.contributions;
-        -(self.config.reward.ase * squared_error + self.config.reward.tec * deflection)
+        let w = &self.config.reward_weights;
+        -(w.ase * squared_error + w.tec * deflection)
     }
 
-    /// Control steps left in the episode.
+    /// Control steps left before the episode is truncated: at the end of its scenario, or
+    /// earlier at [`EnvConfig::max_episode_steps`].
     pub fn steps_left(&self) -> usize {
-        self.config.episode_steps.saturating_sub(self.sim.step_index())
+        let own_end = self.sim.scenario().steps;
+        let end = match self.config.max_episode_steps {
+            None => own_end,
+            Some(m) => {
+                // The time limit counts env steps; a GainTuning step runs up to its interval.
+                let per_step = self.config.control_steps_per_env_step();
+                let limit_left = m.saturating_sub(self.env_steps);
+                own_end.min(self.sim.step_index().saturating_add(limit_left.saturating_mul(per_step)))
+            }
+        };
+        end.saturating_sub(self.sim.step_index())
     }
 
     /// Writes the current observation (see the module docs) into `out`, which must hold
@@ -526,24 +610,23 @@ impl Env {
         let scenario = sim.scenario();
         let k = sim.step_index();
         let m = sim.measurement();
-        // Reference arrays are (phi, psi, gamma) = pitch, yaw, roll; measurements are axis order
-        // (roll, yaw, pitch).
+        // Every triple, here and in the core, is in body-axis order (roll, yaw, pitch).
         let next = sim.reference_at(k + 1);
         let now = sim.reference_at(k);
-        let axis = |v: [f64; 3], i: usize| v[2 - i];
         let (span, span_rate) = scenario.morphing.at(sim.time());
         let deflection = sim.deflection();
         let mut v = [0.0f64; OBS_DIM];
-        for i in 0..3 {
-            v[i] = next[i] - axis(m.attitude, i);
-            v[3 + i] = axis(m.attitude_rate, i);
-            v[6 + i] = next[i] - now[i];
-            v[11 + i] = axis(self.last_torque, i);
-            v[14 + i] = axis(deflection, i);
+        for c in 0..3 {
+            v[c] = next[c] - m.attitude[c];
+            v[3 + c] = m.attitude_rate[c];
+            v[6 + c] = next[c] - now[c];
+            v[11 + c] = self.last_torque[c];
+            v[14 + c] = deflection[c];
         }
         v[9] = span - 1.0;
         v[10] = span_rate;
-        v[17] = self.steps_left() as f64;
+        // The episode's own length, whatever time limit truncates it earlier.
+        v[17] = scenario.steps.saturating_sub(k) as f64;
         for (x, scale) in v.iter_mut().zip(&self.obs_scale) {
             *x *= scale;
         }
@@ -608,8 +691,8 @@ impl Env {
         self.last_torque
     }
 
-    /// Torque limit per channel, axis order, N m.
-    pub fn torque_limit(&self) -> [f64; 3] {
+    /// Torque limit per channel, N m.
+    pub fn torque_limit(&self) -> PerChannel<f64> {
         self.torque_limit
     }
 

@@ -19,8 +19,12 @@ pub enum Error {
     UnknownChoice { name: String, value: String, choices: Vec<String> },
     /// A measurement or action that is NaN or infinite.
     NonFinite { name: String, value: f64 },
-    /// A value or request that is wrong as a whole (a schedule out of order, a step after the end).
+    /// A value or request that is wrong as a whole (a schedule out of order, two settings that
+    /// exclude each other).
     Invalid { name: String, message: String },
+    /// A request the object's current state does not allow (a step before `reset` or after the
+    /// end of the run): no parameter is wrong, the call comes at the wrong time.
+    State { name: String, message: String },
 }
 
 pub type Result<T> = std::result::Result<T, Error>;
@@ -49,6 +53,35 @@ impl Error {
         }
     }
 
+    /// A request refused because of the object's state, not its parameters.
+    pub fn state(name: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::State {
+            name: name.into(),
+            message: message.into(),
+        }
+    }
+
+    /// The parameter (or operation) the error is about.
+    pub fn name(&self) -> &str {
+        match self {
+            Error::InvalidParameter { name, .. }
+            | Error::UnknownChoice { name, .. }
+            | Error::NonFinite { name, .. }
+            | Error::Invalid { name, .. }
+            | Error::State { name, .. } => name,
+        }
+    }
+
+    /// What is valid, where the error says: a range (`(0, 1]`), the choices, or "finite".
+    pub fn valid(&self) -> Option<String> {
+        match self {
+            Error::InvalidParameter { valid, .. } => Some(valid.clone()),
+            Error::UnknownChoice { choices, .. } => Some(choices.join(", ")),
+            Error::NonFinite { .. } => Some("a finite number".into()),
+            Error::Invalid { .. } | Error::State { .. } => None,
+        }
+    }
+
     /// Prefixes the parameter name, so `eta` inside the pitch channel reads `pitch.eta`.
     pub fn within(self, scope: &str) -> Self {
         let scoped = |name: String| format!("{scope}.{name}");
@@ -68,6 +101,10 @@ impl Error {
                 name: scoped(name),
                 message,
             },
+            Error::State { name, message } => Error::State {
+                name: scoped(name),
+                message,
+            },
         }
     }
 }
@@ -82,7 +119,7 @@ impl fmt::Display for Error {
                 write!(f, "unknown {name} {value:?}: valid choices are {}", choices.join(", "))
             }
             Error::NonFinite { name, value } => write!(f, "{name} = {value} is not finite: it must be a finite number"),
-            Error::Invalid { name, message } => write!(f, "{name}: {message}"),
+            Error::Invalid { name, message } | Error::State { name, message } => write!(f, "{name}: {message}"),
         }
     }
 }

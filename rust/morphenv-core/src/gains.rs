@@ -186,8 +186,9 @@ impl RudderGains {
 }
 
 /// Checks every field of a gain struct against its schema (a struct built in Rust, not through
-/// `set`, may hold anything).
-fn validate_fields<G: Configurable>(g: &G) -> Result<()> {
+/// `set`, may hold anything): the one home of the gains' ranges, which the controllers'
+/// parameter structs check too.
+pub fn validate_gain_fields<G: Configurable>(g: &G) -> Result<()> {
     for f in G::FIELDS {
         if let Value::Float(x) = g.get(f.name)? {
             f.valid.check(f.name, x)?;
@@ -282,9 +283,9 @@ impl GainSet {
     pub fn validate(&self) -> Result<()> {
         for c in Channel::ALL {
             let scope = |l: &str| format!("{l}.{}", c.name());
-            validate_fields(&self.mmfac[c]).map_err(|e| e.within(&scope("mmfac")))?;
-            validate_fields(&self.pd_mfac[c]).map_err(|e| e.within(&scope("pd-mfac")))?;
-            validate_fields(&self.rudder[c]).map_err(|e| e.within(&scope("rudder")))?;
+            validate_gain_fields(&self.mmfac[c]).map_err(|e| e.within(&scope("mmfac")))?;
+            validate_gain_fields(&self.pd_mfac[c]).map_err(|e| e.within(&scope("pd-mfac")))?;
+            validate_gain_fields(&self.rudder[c]).map_err(|e| e.within(&scope("rudder")))?;
         }
         Ok(())
     }
@@ -383,26 +384,36 @@ mod tests {
     use crate::control::{MmfacParams, PdMfacParams, RudderParams};
 
     #[test]
-    fn the_paper_preset_is_the_paper_params_gains() {
+    fn the_paper_preset_is_tables_3_to_5() {
+        // The paper's tables list pitch, yaw, roll.
         let g = GainSet::paper();
         g.validate().unwrap();
+        let rows = |c: Channel| match c {
+            Channel::Pitch => 0,
+            Channel::Yaw => 1,
+            Channel::Roll => 2,
+        };
+        let mmfac: [[f64; 6]; 3] = [
+            [0.01, 1.0, 0.01, 0.8, 8e-11, 1e-5],
+            [0.05, 1.0, 0.01, 0.9, 12e-11, 2e-5],
+            [0.05, 1.0, 0.008, 0.9, 1e-8, 2e-4],
+        ];
+        let pd_mfac: [[f64; 7]; 3] = [
+            [0.5, 1.0, 0.4, 2e-7, 5e4, 6.5e3, 3.5e-4],
+            [0.1, 1.0, 0.9, 5e-7, 6.5e4, 8e3, 1.8e-3],
+            [0.1, 1.0, 0.9, 1e-5, 9e3, 8e2, 1.7e-2],
+        ];
+        let rudder: [[f64; 5]; 3] = [[0.5, 1.0, 0.75, 1.0, 3.1e3], [0.5, 1.0, 0.5, 1.0, 9.5e2], [0.5, 1.0, 0.5, 1.0, 8e2]];
         for c in Channel::ALL {
-            let (m, p, r) = (MmfacParams::paper(c), PdMfacParams::paper(c), RudderParams::paper(c));
-            let mg = g.mmfac[c];
-            assert_eq!(
-                [mg.eta, mg.mu, mg.rho1, mg.rho2, mg.lam, mg.phi_init],
-                [m.eta, m.mu, m.rho1, m.rho2, m.lam, m.phi_init]
-            );
-            let pg = g.pd_mfac[c];
-            assert_eq!(
-                [pg.eta, pg.mu, pg.rho, pg.lam, pg.k_y, pg.k_dy, pg.xi_init],
-                [p.eta, p.mu, p.rho, p.lam, p.k_y, p.k_dy, p.xi_init]
-            );
-            let rg = g.rudder[c];
-            assert_eq!(
-                [rg.eta, rg.mu, rg.rho, rg.lam, rg.phi_init],
-                [r.eta, r.mu, r.rho, r.lam, r.phi_init]
-            );
+            let m = g.mmfac[c];
+            assert_eq!([m.eta, m.mu, m.rho1, m.rho2, m.lam, m.phi_init], mmfac[rows(c)], "{c:?}");
+            let p = g.pd_mfac[c];
+            assert_eq!([p.eta, p.mu, p.rho, p.lam, p.k_y, p.k_dy, p.xi_init], pd_mfac[rows(c)], "{c:?}");
+            let r = g.rudder[c];
+            assert_eq!([r.eta, r.mu, r.rho, r.lam, r.phi_init], rudder[rows(c)], "{c:?}");
+            assert_eq!(MmfacParams::paper(c).gains(), m);
+            assert_eq!(PdMfacParams::paper(c).gains(), p);
+            assert_eq!(RudderParams::paper(c).gains(), r);
         }
     }
 

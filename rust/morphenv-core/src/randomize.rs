@@ -16,143 +16,126 @@ use crate::rng::StableRng;
 use crate::scenario::{
     AttitudeReference, BandLimitedNoise, DisturbanceTerm, MorphSegment, MorphingSchedule, PAPER_DT, RampShape, Scenario,
 };
+use crate::schema::{Configurable, Valid, Value};
 
-/// Ranges a random episode is drawn from. `Default` gives the documented ranges below.
-///
-/// Field groups:
-/// - initial state: airspeed, altitude, angle of attack and the three Euler angles (sideslip,
-///   position `X = Z = 0` and body rates are 0, as in the paper);
-/// - morphing: a number of manoeuvres in `[morph_count_min, morph_count_max]`, alternately an
-///   extension from span ratio 1 to a target in `[morph_target_min, morph_target_max]` and a
-///   retraction back to 1 (State I), each lasting `[morph_duration_min, morph_duration_max]` s,
-///   placed uniformly at random over the episode without overlapping (if the episode is shorter
-///   than the manoeuvres, they start back to back at 0 and run past its end);
-/// - reference: piecewise constant `(phi, psi, gamma)`, a new step every
-///   `[reference_interval_min, reference_interval_max]` s from `t = 0` on;
-/// - disturbance: with probability `sinusoid_probability` a term shaped like the paper's eq. 43,
-///   `s (1.5, 10, 10) (1 + sin(2 pi f t + phase))` N m with scale `s`, frequency `f` and phase
-///   drawn; and, independently, with probability `noise_probability` band-limited noise
-///   ([`BandLimitedNoise`]) with a standard deviation per channel (roll, yaw, pitch) drawn
-///   independently in `[noise_std_min, noise_std_max]` N m.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Randomization {
-    /// Initial airspeed `V`, m/s. Default `[3000, 3500]` (the paper: 3320).
-    pub speed_min: f64,
-    pub speed_max: f64,
-    /// Initial altitude `Y`, m. Default `[42 000, 48 000]` (the paper: 45 000).
-    pub altitude_min: f64,
-    pub altitude_max: f64,
-    /// Initial angle of attack, deg. Default `[0, 4]` (the paper: 2).
-    pub alpha_min_deg: f64,
-    pub alpha_max_deg: f64,
-    /// Initial pitch angle `phi`, deg. Default `[0, 10]` (the paper: 5).
-    pub phi_min_deg: f64,
-    pub phi_max_deg: f64,
-    /// Initial yaw angle `psi`, deg. Default `[-5, 5]` (the paper: 5).
-    pub psi_min_deg: f64,
-    pub psi_max_deg: f64,
-    /// Initial roll angle `gamma`, deg. Default `[-5, 5]` (the paper: 5).
-    pub gamma_min_deg: f64,
-    pub gamma_max_deg: f64,
+crate::config_struct! {
+    /// Ranges a random episode is drawn from. `Default` gives the documented ranges below.
+    ///
+    /// Field groups:
+    /// - initial state: airspeed, altitude, angle of attack and the three Euler angles (sideslip,
+    ///   position `X = Z = 0` and body rates are 0, as in the paper);
+    /// - morphing: a number of manoeuvres in `[morph_count_min, morph_count_max]`, alternately an
+    ///   extension from span ratio 1 to a target in `[morph_target_min, morph_target_max]` and a
+    ///   retraction back to 1 (State I), each lasting `[morph_duration_min, morph_duration_max]` s,
+    ///   placed uniformly at random over the episode without overlapping (if the episode is shorter
+    ///   than the manoeuvres, they start back to back at 0 and run past its end);
+    /// - reference: piecewise constant `(gamma, psi, phi)`, a new step every
+    ///   `[reference_interval_min, reference_interval_max]` s from `t = 0` on;
+    /// - disturbance: with probability `sinusoid_probability` a term shaped like the paper's eq. 43,
+    ///   `s (1.5, 10, 10) (1 + sin(2 pi f t + phase))` N m with scale `s`, frequency `f` and phase
+    ///   drawn; and, independently, with probability `noise_probability` band-limited noise
+    ///   ([`BandLimitedNoise`]) with a standard deviation per channel (roll, yaw, pitch) drawn
+    ///   independently in `[noise_std_min, noise_std_max]` N m.
+    ///
+    /// Each pair `x_min, x_max` must have `x_min <= x_max`; ranges that depend on the vehicle or
+    /// the divergence limits are checked by [`Randomization::validate`].
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Randomization: "randomization" {
+        /// Lowest initial airspeed `V` (the paper: 3320).
+        speed_min: f64 = 3000.0; "m/s"; Valid::left_open(0.0, 1e5),
+        /// Highest initial airspeed `V`.
+        speed_max: f64 = 3500.0; "m/s"; Valid::left_open(0.0, 1e5),
+        /// Lowest initial altitude `Y` (the paper: 45 000), inside the divergence limits' band.
+        altitude_min: f64 = 42_000.0; "m"; Valid::closed(ALTITUDE_BAND.0, ALTITUDE_BAND.1),
+        /// Highest initial altitude `Y`.
+        altitude_max: f64 = 48_000.0; "m"; Valid::closed(ALTITUDE_BAND.0, ALTITUDE_BAND.1),
+        /// Lowest initial angle of attack (the paper: 2), inside the divergence limit on `|alpha|`.
+        alpha_min_deg: f64 = 0.0; "deg"; Valid::closed(-90.0, 90.0),
+        /// Highest initial angle of attack.
+        alpha_max_deg: f64 = 4.0; "deg"; Valid::closed(-90.0, 90.0),
+        /// Lowest initial roll angle `gamma` (the paper: 5).
+        gamma_min_deg: f64 = -5.0; "deg"; Valid::closed(-180.0, 180.0),
+        /// Highest initial roll angle `gamma`.
+        gamma_max_deg: f64 = 5.0; "deg"; Valid::closed(-180.0, 180.0),
+        /// Lowest initial yaw angle `psi` (the paper: 5), inside the divergence limit on `|psi|`.
+        psi_min_deg: f64 = -5.0; "deg"; Valid::closed(-90.0, 90.0),
+        /// Highest initial yaw angle `psi`.
+        psi_max_deg: f64 = 5.0; "deg"; Valid::closed(-90.0, 90.0),
+        /// Lowest initial pitch angle `phi` (the paper: 5).
+        phi_min_deg: f64 = 0.0; "deg"; Valid::closed(-180.0, 180.0),
+        /// Highest initial pitch angle `phi`.
+        phi_max_deg: f64 = 10.0; "deg"; Valid::closed(-180.0, 180.0),
 
-    /// Number of morphing manoeuvres (ramps), drawn uniformly among the integers of the range.
-    /// Default `[0, 2]` (the paper: 2, an extension and a retraction). At most 64.
-    pub morph_count_min: usize,
-    pub morph_count_max: usize,
-    /// Duration of each ramp, s, > 0. Default `[1, 5]` (the paper: 3).
-    pub morph_duration_min: f64,
-    pub morph_duration_max: f64,
-    /// Span ratio an extension reaches, in `[1, span_max]` of the vehicle (1.5). Default `[1, 1.5]`
-    /// (the paper: 1.5). Retractions always go back to 1.
-    pub morph_target_min: f64,
-    pub morph_target_max: f64,
-    /// Probability that a ramp is linear rather than smoothstep, in `[0, 1]`. Default 0.5.
-    pub morph_linear_probability: f64,
+        /// Fewest morphing manoeuvres (ramps), drawn uniformly among the integers of the range
+        /// (the paper: 2, an extension and a retraction).
+        morph_count_min: usize = 0; "1"; Valid::closed(0.0, MAX_MORPH_COUNT as f64),
+        /// Most morphing manoeuvres.
+        morph_count_max: usize = 2; "1"; Valid::closed(0.0, MAX_MORPH_COUNT as f64),
+        /// Shortest ramp (the paper: 3).
+        morph_duration_min: f64 = 1.0; "s"; Valid::left_open(0.0, 1e4),
+        /// Longest ramp.
+        morph_duration_max: f64 = 5.0; "s"; Valid::left_open(0.0, 1e4),
+        /// Lowest span ratio an extension reaches (the paper: 1.5), in `[1, span_max]` of the
+        /// vehicle; retractions always go back to 1.
+        morph_target_min: f64 = 1.0; "1"; Valid::at_least(1.0),
+        /// Highest span ratio an extension reaches.
+        morph_target_max: f64 = 1.5; "1"; Valid::at_least(1.0),
+        /// Probability that a ramp is linear rather than smoothstep.
+        morph_linear_probability: f64 = 0.5; "1"; Valid::closed(0.0, 1.0),
 
-    /// Time between reference steps, s, > 0. Default `[5, 12]` (the paper: 10 to 13).
-    pub reference_interval_min: f64,
-    pub reference_interval_max: f64,
-    /// Desired pitch `phi` of each reference segment, deg. Default `[0, 20]` (the paper: 10 and 15).
-    pub phi_ref_min_deg: f64,
-    pub phi_ref_max_deg: f64,
-    /// Desired yaw `psi`, deg. Default `[-5, 5]` (the paper: 0 and 2).
-    pub psi_ref_min_deg: f64,
-    pub psi_ref_max_deg: f64,
-    /// Desired roll `gamma`, deg. Default `[-5, 5]` (the paper: 0 and 2).
-    pub gamma_ref_min_deg: f64,
-    pub gamma_ref_max_deg: f64,
+        /// Shortest time between reference steps (the paper: 10 to 13).
+        reference_interval_min: f64 = 5.0; "s"; Valid::left_open(0.0, 1e6),
+        /// Longest time between reference steps.
+        reference_interval_max: f64 = 12.0; "s"; Valid::left_open(0.0, 1e6),
+        /// Lowest desired roll `gamma` of a reference segment (the paper: 0 and 2).
+        gamma_ref_min_deg: f64 = -5.0; "deg"; REFERENCE_DEG,
+        /// Highest desired roll `gamma`.
+        gamma_ref_max_deg: f64 = 5.0; "deg"; REFERENCE_DEG,
+        /// Lowest desired yaw `psi` (the paper: 0 and 2).
+        psi_ref_min_deg: f64 = -5.0; "deg"; REFERENCE_DEG,
+        /// Highest desired yaw `psi`.
+        psi_ref_max_deg: f64 = 5.0; "deg"; REFERENCE_DEG,
+        /// Lowest desired pitch `phi` (the paper: 10 and 15).
+        phi_ref_min_deg: f64 = 0.0; "deg"; REFERENCE_DEG,
+        /// Highest desired pitch `phi`.
+        phi_ref_max_deg: f64 = 20.0; "deg"; REFERENCE_DEG,
 
-    /// Probability of the eq.-43-shaped sinusoidal disturbance, in `[0, 1]`. Default 0.5.
-    pub sinusoid_probability: f64,
-    /// Its scale `s` on `(1.5, 10, 10)` N m (bias and amplitude alike), >= 0. Default `[0, 1.5]`
-    /// (the paper's Case 2: 1).
-    pub sinusoid_scale_min: f64,
-    pub sinusoid_scale_max: f64,
-    /// Its frequency, Hz, >= 0. Default `[0.05, 0.5]` (the paper: 0.25).
-    pub sinusoid_frequency_min: f64,
-    pub sinusoid_frequency_max: f64,
-    /// Its phase, deg. Default `[0, 360]` (the paper: 0).
-    pub sinusoid_phase_min_deg: f64,
-    pub sinusoid_phase_max_deg: f64,
+        /// Probability of the eq.-43-shaped sinusoidal disturbance.
+        sinusoid_probability: f64 = 0.5; "1"; Valid::closed(0.0, 1.0),
+        /// Lowest scale `s` on `(1.5, 10, 10)` N m, bias and amplitude alike (the paper's Case 2: 1).
+        sinusoid_scale_min: f64 = 0.0; "1"; Valid::closed(0.0, 1e6),
+        /// Highest scale `s`.
+        sinusoid_scale_max: f64 = 1.5; "1"; Valid::closed(0.0, 1e6),
+        /// Lowest frequency (the paper: 0.25).
+        sinusoid_frequency_min: f64 = 0.05; "Hz"; Valid::closed(0.0, 1e3),
+        /// Highest frequency.
+        sinusoid_frequency_max: f64 = 0.5; "Hz"; Valid::closed(0.0, 1e3),
+        /// Lowest phase (the paper: 0).
+        sinusoid_phase_min_deg: f64 = 0.0; "deg"; Valid::closed(-1e6, 1e6),
+        /// Highest phase.
+        sinusoid_phase_max_deg: f64 = 360.0; "deg"; Valid::closed(-1e6, 1e6),
 
-    /// Probability of band-limited noise torque, in `[0, 1]`. Default 0.5.
-    pub noise_probability: f64,
-    /// Its standard deviation per channel, N m, >= 0. Default `[0, 5]`.
-    pub noise_std_min: f64,
-    pub noise_std_max: f64,
-    /// Its cutoff frequency, Hz, > 0. Default 2.
-    pub noise_cutoff: f64,
-    /// Sinusoids per channel realising it, in `[1, 256]`. Default 4: each tone costs a sine per
-    /// channel and integrator stage (about 0.17 us per control step, a fifth of a noiseless step),
-    /// and 4 random tones already give an irregular, broadband signal.
-    pub noise_tones: usize,
-}
-
-impl Default for Randomization {
-    fn default() -> Self {
-        Randomization {
-            speed_min: 3000.0,
-            speed_max: 3500.0,
-            altitude_min: 42_000.0,
-            altitude_max: 48_000.0,
-            alpha_min_deg: 0.0,
-            alpha_max_deg: 4.0,
-            phi_min_deg: 0.0,
-            phi_max_deg: 10.0,
-            psi_min_deg: -5.0,
-            psi_max_deg: 5.0,
-            gamma_min_deg: -5.0,
-            gamma_max_deg: 5.0,
-            morph_count_min: 0,
-            morph_count_max: 2,
-            morph_duration_min: 1.0,
-            morph_duration_max: 5.0,
-            morph_target_min: 1.0,
-            morph_target_max: 1.5,
-            morph_linear_probability: 0.5,
-            reference_interval_min: 5.0,
-            reference_interval_max: 12.0,
-            phi_ref_min_deg: 0.0,
-            phi_ref_max_deg: 20.0,
-            psi_ref_min_deg: -5.0,
-            psi_ref_max_deg: 5.0,
-            gamma_ref_min_deg: -5.0,
-            gamma_ref_max_deg: 5.0,
-            sinusoid_probability: 0.5,
-            sinusoid_scale_min: 0.0,
-            sinusoid_scale_max: 1.5,
-            sinusoid_frequency_min: 0.05,
-            sinusoid_frequency_max: 0.5,
-            sinusoid_phase_min_deg: 0.0,
-            sinusoid_phase_max_deg: 360.0,
-            noise_probability: 0.5,
-            noise_std_min: 0.0,
-            noise_std_max: 5.0,
-            noise_cutoff: 2.0,
-            noise_tones: 4,
-        }
+        /// Probability of band-limited noise torque.
+        noise_probability: f64 = 0.5; "1"; Valid::closed(0.0, 1.0),
+        /// Lowest standard deviation of the noise torque, per channel.
+        noise_std_min: f64 = 0.0; "N m"; Valid::closed(0.0, 1e6),
+        /// Highest standard deviation of the noise torque, per channel.
+        noise_std_max: f64 = 5.0; "N m"; Valid::closed(0.0, 1e6),
+        /// Cutoff frequency of the noise.
+        noise_cutoff: f64 = 2.0; "Hz"; Valid::left_open(0.0, 1e3),
+        /// Sinusoids per channel realising the noise. Each tone costs a sine per channel and
+        /// integrator stage (about 0.17 us per control step, a fifth of a noiseless step), and 4
+        /// random tones already give an irregular, broadband signal.
+        noise_tones: usize = 4; "1"; Valid::closed(1.0, MAX_NOISE_TONES as f64),
     }
 }
+
+/// The altitude band of the default divergence limits, m: an initial altitude must lie inside.
+const ALTITUDE_BAND: (f64, f64) = (0.0, crate::atmosphere::MAX_ALTITUDE);
+/// Desired angles, deg: `[-1.4, 1.4]` rad, clear of the Euler singularity at 90 deg.
+const REFERENCE_DEG: Valid = Valid::closed(-REFERENCE_LIMIT_DEG, REFERENCE_LIMIT_DEG);
+// As `1.4f64.to_degrees()` computes it.
+const REFERENCE_LIMIT_DEG: f64 = 1.4 * (180.0 / std::f64::consts::PI);
 
 /// The eq.-43 disturbance shape, roll, yaw, pitch, N m.
 const SINUSOID_SHAPE: [f64; 3] = [1.5, 10.0, 10.0];
@@ -168,143 +151,79 @@ const TAG_REFERENCE: u64 = 3;
 const TAG_SINUSOID: u64 = 4;
 const TAG_NOISE: u64 = 5;
 
-macro_rules! randomization_fields {
-    (floats { $($f:ident),* $(,)? } counts { $($c:ident),* $(,)? }) => {
-        impl Randomization {
-            /// Field names accepted by [`Randomization::set`], in declaration order.
-            pub const FIELDS: &'static [&'static str] = &[$(stringify!($f),)* $(stringify!($c)),*];
-
-            /// Sets one field by name. Count fields (`morph_count_min`, `morph_count_max`,
-            /// `noise_tones`) take a non-negative whole number. The result is not validated here:
-            /// call [`Randomization::validate`].
-            pub fn set(&mut self, name: &str, value: f64) -> Result<()> {
-                match name {
-                    $(stringify!($f) => self.$f = value,)*
-                    $(stringify!($c) => {
-                        if !(value >= 0.0 && value.fract() == 0.0 && value <= u32::MAX as f64) {
-                            return Err(Error::invalid(name, value, "a whole number in [0, 4294967295]"));
-                        }
-                        self.$c = value as usize;
-                    })*
-                    other => return Err(Error::unknown("randomization field", other, Self::FIELDS)),
-                }
-                Ok(())
-            }
-
-            /// `(name, value)` of every field, counts as floats.
-            pub fn fields(&self) -> Vec<(&'static str, f64)> {
-                vec![$((stringify!($f), self.$f),)* $((stringify!($c), self.$c as f64)),*]
-            }
-        }
+/// `min <= max` for the pair of fields `(min, max)`, each inside its field's range and, when
+/// given, inside `[lo, hi]` (a range set by the vehicle or the divergence limits).
+fn check_pair(r: &Randomization, (min_name, max_name): (&str, &str), bounds: Option<(f64, f64)>) -> Result<()> {
+    let value = |n: &str| match r.get(n).expect("a declared field") {
+        Value::Float(x) => x,
+        Value::Int(i) => i as f64,
+        _ => unreachable!("pairs are numeric"),
     };
-}
-
-randomization_fields!(
-    floats {
-        speed_min, speed_max, altitude_min, altitude_max, alpha_min_deg, alpha_max_deg, phi_min_deg, phi_max_deg, psi_min_deg,
-        psi_max_deg, gamma_min_deg, gamma_max_deg, morph_duration_min, morph_duration_max, morph_target_min, morph_target_max,
-        morph_linear_probability, reference_interval_min, reference_interval_max, phi_ref_min_deg, phi_ref_max_deg, psi_ref_min_deg,
-        psi_ref_max_deg, gamma_ref_min_deg, gamma_ref_max_deg, sinusoid_probability, sinusoid_scale_min, sinusoid_scale_max,
-        sinusoid_frequency_min, sinusoid_frequency_max, sinusoid_phase_min_deg, sinusoid_phase_max_deg, noise_probability,
-        noise_std_min, noise_std_max, noise_cutoff,
+    let (min, max) = (value(min_name), value(max_name));
+    for (n, x) in [(min_name, min), (max_name, max)] {
+        let field = Randomization::field(n).expect("a declared field");
+        if !field.valid.contains(x) {
+            return Err(match x.is_nan() {
+                true => Error::NonFinite { name: n.into(), value: x },
+                false => Error::invalid(n, x, field.valid_text()),
+            });
+        }
+        if let Some((lo, hi)) = bounds {
+            check::in_closed(n, x, lo, hi)?;
+        }
     }
-    counts { morph_count_min, morph_count_max, noise_tones }
-);
-
-/// `[min, max]` with both finite, `min <= max` and inside `[lo, hi]`.
-fn check_range(name: &str, min: f64, max: f64, lo: f64, hi: f64) -> Result<()> {
-    check::in_closed(format_args!("{name}_min"), min, lo, hi)?;
-    check::in_closed(format_args!("{name}_max"), max, lo, hi)?;
     if min > max {
-        return Err(Error::invalid(
-            format!("{name}_min"),
-            min,
-            format!("[{lo}, {name}_max = {max}]: min must not exceed max"),
-        ));
+        return Err(Error::invalid(min_name, min, format!("at most {max_name} = {max}")));
     }
     Ok(())
 }
 
-fn check_probability(name: &str, p: f64) -> Result<()> {
-    check::in_closed(name, p, 0.0, 1.0).map(|_| ())
-}
-
 impl Randomization {
-    /// Checks every range against the default vehicle and divergence limits, so that every
-    /// scenario drawn from it is valid (the initial state inside the limits, the reference inside
-    /// `[-1.4, 1.4]` rad, the targets inside the span range).
+    /// Checks every field against its range, each pair's order, and the ranges set by the default
+    /// vehicle and divergence limits, so that every scenario drawn from it is valid (the initial
+    /// state inside the limits, the targets inside the span range).
     pub fn validate(&self) -> Result<()> {
         let limits = crate::scenario::DivergenceLimits::default();
         let span_max = crate::vehicle::Vehicle::default().span_max;
-        check_range("speed", self.speed_min, self.speed_max, f64::MIN_POSITIVE, 1e5)?;
-        check_range(
-            "altitude",
-            self.altitude_min,
-            self.altitude_max,
-            limits.altitude_min,
-            limits.altitude_max,
-        )?;
         let alpha = limits.alpha_max.to_degrees();
-        check_range("alpha", self.alpha_min_deg, self.alpha_max_deg, -alpha, alpha)?;
-        check_range("phi", self.phi_min_deg, self.phi_max_deg, -180.0, 180.0)?;
         let psi = limits.psi_max.to_degrees();
-        check_range("psi", self.psi_min_deg, self.psi_max_deg, -psi, psi)?;
-        check_range("gamma", self.gamma_min_deg, self.gamma_max_deg, -180.0, 180.0)?;
-
-        if self.morph_count_max > MAX_MORPH_COUNT {
-            return Err(Error::invalid(
-                "morph_count_max",
-                self.morph_count_max,
-                format!("[0, {MAX_MORPH_COUNT}]"),
-            ));
+        let pairs = [
+            (("speed_min", "speed_max"), None),
+            (("altitude_min", "altitude_max"), Some((limits.altitude_min, limits.altitude_max))),
+            (("alpha_min_deg", "alpha_max_deg"), Some((-alpha, alpha))),
+            (("gamma_min_deg", "gamma_max_deg"), None),
+            (("psi_min_deg", "psi_max_deg"), Some((-psi, psi))),
+            (("phi_min_deg", "phi_max_deg"), None),
+            (("morph_count_min", "morph_count_max"), None),
+            (("morph_duration_min", "morph_duration_max"), None),
+            (("morph_target_min", "morph_target_max"), Some((1.0, span_max))),
+            (("reference_interval_min", "reference_interval_max"), None),
+            (("gamma_ref_min_deg", "gamma_ref_max_deg"), None),
+            (("psi_ref_min_deg", "psi_ref_max_deg"), None),
+            (("phi_ref_min_deg", "phi_ref_max_deg"), None),
+            (("sinusoid_scale_min", "sinusoid_scale_max"), None),
+            (("sinusoid_frequency_min", "sinusoid_frequency_max"), None),
+            (("sinusoid_phase_min_deg", "sinusoid_phase_max_deg"), None),
+            (("noise_std_min", "noise_std_max"), None),
+        ];
+        for (pair, bounds) in pairs {
+            check_pair(self, pair, bounds)?;
         }
-        if self.morph_count_min > self.morph_count_max {
-            return Err(Error::invalid(
-                "morph_count_min",
-                self.morph_count_min,
-                format!("[0, morph_count_max = {}]", self.morph_count_max),
-            ));
+        for p in [
+            "morph_linear_probability",
+            "sinusoid_probability",
+            "noise_probability",
+            "noise_cutoff",
+        ] {
+            let x = match self.get(p)? {
+                Value::Float(x) => x,
+                _ => unreachable!("probabilities and the cutoff are floats"),
+            };
+            Randomization::field(p).expect("a declared field").valid.check(p, x)?;
         }
-        check_range("morph_duration", self.morph_duration_min, self.morph_duration_max, 0.0, 1e4)?;
-        check::positive("morph_duration_min", self.morph_duration_min)?;
-        check_range("morph_target", self.morph_target_min, self.morph_target_max, 1.0, span_max)?;
-        check_probability("morph_linear_probability", self.morph_linear_probability)?;
-
-        check_range(
-            "reference_interval",
-            self.reference_interval_min,
-            self.reference_interval_max,
-            0.0,
-            1e6,
-        )?;
-        check::positive("reference_interval_min", self.reference_interval_min)?;
-        let reference = 1.4f64.to_degrees();
-        check_range("phi_ref", self.phi_ref_min_deg, self.phi_ref_max_deg, -reference, reference)?;
-        check_range("psi_ref", self.psi_ref_min_deg, self.psi_ref_max_deg, -reference, reference)?;
-        check_range("gamma_ref", self.gamma_ref_min_deg, self.gamma_ref_max_deg, -reference, reference)?;
-
-        check_probability("sinusoid_probability", self.sinusoid_probability)?;
-        check_range("sinusoid_scale", self.sinusoid_scale_min, self.sinusoid_scale_max, 0.0, 1e6)?;
-        check_range(
-            "sinusoid_frequency",
-            self.sinusoid_frequency_min,
-            self.sinusoid_frequency_max,
-            0.0,
-            1e3,
-        )?;
-        check_range(
-            "sinusoid_phase",
-            self.sinusoid_phase_min_deg,
-            self.sinusoid_phase_max_deg,
-            -1e6,
-            1e6,
-        )?;
-
-        check_probability("noise_probability", self.noise_probability)?;
-        check_range("noise_std", self.noise_std_min, self.noise_std_max, 0.0, 1e6)?;
-        check::in_left_open("noise_cutoff", self.noise_cutoff, 0.0, 1e3)?;
-        if !(1..=MAX_NOISE_TONES).contains(&self.noise_tones) {
-            return Err(Error::invalid("noise_tones", self.noise_tones, format!("[1, {MAX_NOISE_TONES}]")));
+        let tones = Randomization::field("noise_tones").expect("a declared field");
+        if !tones.valid.contains(self.noise_tones as f64) {
+            return Err(Error::invalid("noise_tones", self.noise_tones, tones.valid_text()));
         }
         Ok(())
     }
@@ -435,7 +354,8 @@ fn random_reference(r: &Randomization, duration: f64, g: &mut StableRng) -> Atti
         let phi = draw_deg(g, r.phi_ref_min_deg, r.phi_ref_max_deg);
         let psi = draw_deg(g, r.psi_ref_min_deg, r.psi_ref_max_deg);
         let gamma = draw_deg(g, r.gamma_ref_min_deg, r.gamma_ref_max_deg);
-        segments.push((onset, [phi, psi, gamma]));
+        // Drawn pitch first (the stream's order since v0), stored in body-axis order.
+        segments.push((onset, [gamma, psi, phi]));
         // A segment starting at or after the end could never be seen (the observation looks one
         // step ahead, so one starting within the last step still is).
         if next >= duration + PAPER_DT {
@@ -514,12 +434,13 @@ mod tests {
     #[test]
     fn set_by_name_and_bad_ranges() {
         let mut r = Randomization::default();
-        r.set("speed_max", 3400.0).unwrap();
-        r.set("morph_count_max", 3.0).unwrap();
+        r.set("speed_max", &Value::Float(3400.0)).unwrap();
+        r.set("morph_count_max", &Value::Int(3)).unwrap();
         assert_eq!((r.speed_max, r.morph_count_max), (3400.0, 3));
-        assert!(r.set("morph_count_max", 1.5).is_err());
-        assert!(r.set("nope", 1.0).is_err());
-        r.set("speed_min", 3500.0).unwrap();
+        assert!(r.set("morph_count_max", &Value::Float(1.5)).is_err());
+        assert!(r.set("morph_count_max", &Value::Int(65)).is_err());
+        assert!(r.set("nope", &Value::Float(1.0)).is_err());
+        r.set("speed_min", &Value::Float(3500.0)).unwrap();
         assert!(r.validate().is_err());
         let bad = Randomization {
             alpha_max_deg: 60.0,
@@ -531,6 +452,6 @@ mod tests {
             ..Randomization::default()
         };
         assert!(matches!(bad.validate(), Err(Error::NonFinite { .. })));
-        assert_eq!(Randomization::FIELDS.len(), Randomization::default().fields().len());
+        assert_eq!(Randomization::FIELDS.len(), Randomization::default().values().len());
     }
 }

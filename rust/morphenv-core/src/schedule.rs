@@ -37,7 +37,7 @@ pub(crate) struct Schedule {
     span_rate: [[f64; CHUNK]; 3],
     /// `[stage][channel][step]`.
     disturbance: [[[f64; CHUNK]; 3]; 3],
-    /// `[phi, psi, gamma][step]`, one step more than the chunk: the last one's `next_reference`.
+    /// `[gamma, psi, phi][step]`, one step more than the chunk: the last one's `next_reference`.
     reference: [[f64; CHUNK + 1]; 3],
 }
 

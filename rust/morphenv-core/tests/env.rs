@@ -3,25 +3,26 @@
 
 use morphenv_core::Error;
 use morphenv_core::batch::{AutoReset, EnvBatch};
-use morphenv_core::control::{Channel, MmfacParams};
-use morphenv_core::env::{Env, EnvConfig, EnvKind, OBS_CLIP, OBS_DIM, OBS_NAMES, ScenarioSource, gain_tuning_params};
+use morphenv_core::control::Channel;
+use morphenv_core::env::{Env, EnvConfig, EnvKind, OBS_CLIP, OBS_DIM, OBS_NAMES, ScenarioKind, gain_tuning_gains};
+use morphenv_core::gains::{GainSet, MmfacGains, validate_gain_fields};
 use morphenv_core::randomize::Randomization;
-use morphenv_core::scenario::{Scenario, SensorNoise};
+use morphenv_core::scenario::Scenario;
 use morphenv_core::sim::{Actuation, AttitudeLaw, ControllerConfig, Simulation};
 
 const KINDS: [EnvKind; 3] = [EnvKind::Torque, EnvKind::GainTuning, EnvKind::Residual];
 
-fn config(kind: EnvKind, episode_steps: usize) -> EnvConfig {
-    EnvConfig {
+/// An env of `kind` whose episodes run `control_steps` control steps.
+fn config(kind: EnvKind, control_steps: usize) -> EnvConfig {
+    let mut c = EnvConfig {
         kind,
-        episode_steps,
-        sensor_noise: SensorNoise {
-            angle_std: 1e-4,
-            rate_std: 1e-4,
-        },
+        sensor_angle_std: 1e-4,
+        sensor_rate_std: 1e-4,
         delay_steps: 1,
         ..EnvConfig::default()
-    }
+    };
+    c.episode_steps = Some(control_steps.div_ceil(c.control_steps_per_env_step()));
+    c
 }
 
 /// A deterministic, varied action for env `i` at batch step `t`. Every third env pushes +1 on the
@@ -278,8 +279,7 @@ fn observation_stays_finite_and_bounded_through_divergence() {
     for actuation in [Actuation::RudderMfac, Actuation::Ideal] {
         for sign in [1.0, -1.0] {
             let cfg = EnvConfig {
-                actuation,
-                episode_steps: 3600,
+                actuator: actuation,
                 ..config(EnvKind::Torque, 3600)
             };
             let mut env = Env::new(cfg).unwrap();
@@ -329,7 +329,8 @@ fn out_of_range_actions_are_clipped() {
 fn paper_config(kind: EnvKind, case: u32) -> EnvConfig {
     EnvConfig {
         kind,
-        scenario: ScenarioSource::Paper { case },
+        scenario: ScenarioKind::Paper,
+        case: Some(case),
         ..EnvConfig::default()
     }
 }
@@ -375,14 +376,14 @@ fn zero_gain_tuning_and_zero_residual_reproduce_paper_mmfac() {
 #[test]
 fn gain_tuning_mapping() {
     for c in Channel::ALL {
-        let p = MmfacParams::paper(c);
-        assert_eq!(gain_tuning_params(&p, [0.0; 4]), p);
+        let p = MmfacGains::paper(c);
+        assert_eq!(gain_tuning_gains(&p, [0.0; 4]), p);
         for a in [[1.0; 4], [-1.0; 4], [5.0; 4]] {
-            let q = gain_tuning_params(&p, a);
-            q.validate().unwrap();
+            let q = gain_tuning_gains(&p, a);
+            validate_gain_fields(&q).unwrap();
             assert!(q.rho2 <= 1.0 && q.eta <= 1.0);
         }
-        let q = gain_tuning_params(&p, [1.0, 0.0, -1.0, 0.0]);
+        let q = gain_tuning_gains(&p, [1.0, 0.0, -1.0, 0.0]);
         assert_eq!((q.rho1, q.lam, q.rho2, q.eta), (p.rho1 * 4.0, p.lam / 10.0, p.rho2, p.eta));
     }
 }
@@ -392,8 +393,8 @@ fn first_observation_of_the_paper_scenario() {
     let mut env = Env::new(paper_config(EnvKind::Torque, 1)).unwrap();
     let obs = env.reset(Some(0));
     let d5 = 5f64.to_radians();
-    // The paper starts at (5, 5, 5) deg with the reference (10, 0, 0) deg.
-    let expected_error = [(2.0 * d5 - d5) / 0.1, -d5 / 0.1, -d5 / 0.1];
+    // The paper starts at (5, 5, 5) deg with the reference (roll, yaw, pitch) = (0, 0, 10) deg.
+    let expected_error = [-d5 / 0.1, -d5 / 0.1, (2.0 * d5 - d5) / 0.1];
     for i in 0..3 {
         assert!((obs[i] as f64 - expected_error[i]).abs() < 1e-6, "{obs:?}");
     }
@@ -407,7 +408,40 @@ fn first_observation_of_the_paper_scenario() {
 fn bad_configs_are_refused() {
     let bad = [
         EnvConfig {
-            episode_steps: 0,
+            episode_steps: Some(0),
+            ..EnvConfig::default()
+        },
+        EnvConfig {
+            episode_steps: Some(morphenv_core::env::MAX_EPISODE_CONTROL_STEPS + 1),
+            ..EnvConfig::default()
+        },
+        EnvConfig {
+            kind: EnvKind::GainTuning,
+            episode_steps: Some(morphenv_core::env::MAX_EPISODE_CONTROL_STEPS / 10 + 1),
+            ..EnvConfig::default()
+        },
+        EnvConfig {
+            max_episode_steps: Some(0),
+            ..EnvConfig::default()
+        },
+        EnvConfig {
+            scenario: ScenarioKind::Paper,
+            randomization: Randomization {
+                speed_min: 3100.0,
+                ..Randomization::default()
+            },
+            ..EnvConfig::default()
+        },
+        EnvConfig {
+            case: Some(1),
+            ..EnvConfig::default()
+        },
+        EnvConfig {
+            gains: {
+                let mut g = GainSet::paper();
+                g.mmfac.yaw.rho2 = 1.5;
+                g
+            },
             ..EnvConfig::default()
         },
         EnvConfig {
@@ -423,21 +457,19 @@ fn bad_configs_are_refused() {
             ..EnvConfig::default()
         },
         EnvConfig {
-            scenario: ScenarioSource::Paper { case: 3 },
+            scenario: ScenarioKind::Paper,
+            case: Some(3),
             ..EnvConfig::default()
         },
         EnvConfig {
-            scenario: ScenarioSource::Random(Randomization {
+            randomization: Randomization {
                 speed_min: -1.0,
                 ..Randomization::default()
-            }),
+            },
             ..EnvConfig::default()
         },
         EnvConfig {
-            sensor_noise: SensorNoise {
-                angle_std: f64::NAN,
-                rate_std: 0.0,
-            },
+            sensor_angle_std: f64::NAN,
             ..EnvConfig::default()
         },
     ];
@@ -488,7 +520,7 @@ fn batch_throughput() {
 #[test]
 fn reset_from_episode_stream_state_restarts_the_episode_and_the_stream() {
     let config = EnvConfig {
-        episode_steps: 120,
+        episode_steps: Some(120),
         ..EnvConfig::default()
     };
     let mut a = Env::new(config.clone()).unwrap();

@@ -76,18 +76,10 @@ impl MmfacBank {
         channels(&self.phi_hat)
     }
 
-    /// The torque limits in force, axis order: the latest [`MmfacBank::set_params`]'s.
-    pub fn u_max(&self) -> [f64; 3] {
-        channels(&self.u_max)
-    }
-
-    /// Replaces one channel's gains mid-run, keeping its estimate and history.
-    pub fn set_params(&mut self, channel: usize, params: MmfacParams) -> Result<()> {
-        params.validate()?;
-        let mut all = self.params;
-        all[channel] = params;
+    /// Replaces the three channels' parameters mid-run, keeping their estimates and history.
+    pub fn set_params(&mut self, params: [MmfacParams; 3]) -> Result<()> {
         let state = (self.phi_hat, self.u_prev, self.x2_prev, self.started);
-        *self = Self::new(all)?;
+        *self = Self::new(params)?;
         (self.phi_hat, self.u_prev, self.x2_prev, self.started) = state;
         Ok(())
     }
@@ -204,6 +196,14 @@ impl RudderBank {
         })
     }
 
+    /// Replaces the three channels' parameters mid-run, keeping their estimates and history.
+    pub fn set_params(&mut self, params: [RudderParams; 3]) -> Result<()> {
+        let state = (self.phi_hat, self.u_prev, self.du_prev, self.y_prev, self.started);
+        *self = Self::new(params)?;
+        (self.phi_hat, self.u_prev, self.du_prev, self.y_prev, self.started) = state;
+        Ok(())
+    }
+
     /// The estimates `phi_c`, axis order (tests compare them with single loops).
     #[cfg(test)]
     pub fn phi_hat(&self) -> [f64; 3] {
@@ -298,7 +298,9 @@ mod tests {
             if k == 250 {
                 // New gains mid-run keep the estimate and history, in the bank as in one loop.
                 let tuned = MmfacParams { rho1: 0.3, ..params[1] };
-                bank.set_params(1, tuned).unwrap();
+                let mut all = params;
+                all[1] = tuned;
+                bank.set_params(all).unwrap();
                 loops[1].set_params(tuned).unwrap();
             }
             let [x1, x2, r1] = [0, 1, 2].map(|which| [0, 1, 2].map(|c| input(k, c, which)));
@@ -318,6 +320,13 @@ mod tests {
         let mut loops = params.map(|p| RudderMfac::new(p).unwrap());
         let mut held = [0.0; 3];
         for k in 0..500 {
+            if k == 250 {
+                let tuned = RudderParams { rho: 0.3, ..params[2] };
+                let mut all = params;
+                all[2] = tuned;
+                bank.set_params(all).unwrap();
+                loops[2].set_params(tuned).unwrap();
+            }
             let [torque, command] = [0, 1].map(|which| [0, 1, 2].map(|c| 300.0 * input(k, c, which)));
             let delta = bank.step(torque, command, held);
             for c in 0..3 {
@@ -337,7 +346,9 @@ mod tests {
         assert!(err.contains("mmfac.pitch.mu"), "{err}");
         let mut bank = MmfacBank::new(Channel::ALL.map(MmfacParams::paper)).unwrap();
         let before = bank.clone();
-        assert!(bank.set_params(0, MmfacParams { eta: 2.0, ..params[0] }).is_err());
+        let mut bad = Channel::ALL.map(MmfacParams::paper);
+        bad[0].eta = 2.0;
+        assert!(bank.set_params(bad).is_err());
         assert_eq!(bank, before, "a refused change leaves the bank as it was");
     }
 }

@@ -48,13 +48,4 @@ impl Channel {
             Channel::Roll => "roll",
         }
     }
-
-    /// Picks this channel's entry from a `(pitch, yaw, roll)` table row.
-    fn pick<T: Copy>(self, pitch_yaw_roll: [T; 3]) -> T {
-        match self {
-            Channel::Pitch => pitch_yaw_roll[0],
-            Channel::Yaw => pitch_yaw_roll[1],
-            Channel::Roll => pitch_yaw_roll[2],
-        }
-    }
 }

@@ -3,6 +3,7 @@
 
 use super::Channel;
 use crate::error::{Error, Result, check};
+use crate::gains::{MmfacGains, PdMfacGains, RudderGains, validate_gain_fields};
 
 /// Default reset threshold of every loop but PD-MFAC.
 pub const DEFAULT_EPS: f64 = 1e-10;
@@ -80,29 +81,52 @@ pub struct PdMfacParams {
 }
 
 impl PdMfacParams {
-    /// Table 5 of the paper for one channel.
+    /// Table 5 of the paper for one channel ([`PdMfacGains::paper`]), the paper's torque limit
+    /// and control step.
     pub fn paper(channel: Channel) -> Self {
+        Self::from_gains(&PdMfacGains::paper(channel), PAPER_TORQUE_LIMIT, crate::scenario::PAPER_DT)
+    }
+
+    /// `gains` with torque limit `u_max` (N m), control step `dt` (s) and the default reset threshold.
+    pub fn from_gains(g: &PdMfacGains, u_max: f64, dt: f64) -> Self {
+        let PdMfacGains {
+            eta,
+            mu,
+            rho,
+            lam,
+            k_y,
+            k_dy,
+            xi_init,
+        } = *g;
         PdMfacParams {
-            eta: channel.pick([0.5, 0.1, 0.1]),
-            mu: 1.0,
-            rho: channel.pick([0.4, 0.9, 0.9]),
-            lam: channel.pick([2e-7, 5e-7, 1e-5]),
-            k_y: channel.pick([5e4, 6.5e4, 9e3]),
-            k_dy: channel.pick([6.5e3, 8e3, 8e2]),
-            xi_init: channel.pick([3.5e-4, 1.8e-3, 1.7e-2]),
-            u_max: PAPER_TORQUE_LIMIT,
-            dt: crate::scenario::PAPER_DT,
+            eta,
+            mu,
+            rho,
+            lam,
+            k_y,
+            k_dy,
+            xi_init,
+            u_max,
+            dt,
             eps: PD_MFAC_DEFAULT_EPS,
         }
     }
 
+    /// The adaptive law's gains (everything but the limit and the numerical constants).
+    pub fn gains(&self) -> PdMfacGains {
+        PdMfacGains {
+            eta: self.eta,
+            mu: self.mu,
+            rho: self.rho,
+            lam: self.lam,
+            k_y: self.k_y,
+            k_dy: self.k_dy,
+            xi_init: self.xi_init,
+        }
+    }
+
     pub fn validate(&self) -> Result<()> {
-        check::in_left_open("eta", self.eta, 0.0, 1.0)?;
-        check::positive("mu", self.mu)?;
-        check::in_left_open("rho", self.rho, 0.0, 1.0)?;
-        check::positive("lam", self.lam)?;
-        check::non_negative("k_y", self.k_y)?;
-        check::non_negative("k_dy", self.k_dy)?;
+        validate_gain_fields(&self.gains())?;
         check::positive("u_max", self.u_max)?;
         check::positive("dt", self.dt)?;
         check::non_negative("eps", self.eps)?;
@@ -138,27 +162,49 @@ pub struct MmfacParams {
 }
 
 impl MmfacParams {
-    /// Table 3 of the paper for one channel.
+    /// Table 3 of the paper for one channel ([`MmfacGains::paper`]), the paper's torque limit
+    /// and control step.
     pub fn paper(channel: Channel) -> Self {
+        Self::from_gains(&MmfacGains::paper(channel), PAPER_TORQUE_LIMIT, crate::scenario::PAPER_DT)
+    }
+
+    /// `gains` with torque limit `u_max` (N m), control step `dt` (s) and the default reset threshold.
+    pub fn from_gains(g: &MmfacGains, u_max: f64, dt: f64) -> Self {
+        let MmfacGains {
+            eta,
+            mu,
+            rho1,
+            rho2,
+            lam,
+            phi_init,
+        } = *g;
         MmfacParams {
-            eta: channel.pick([0.01, 0.05, 0.05]),
-            mu: 1.0,
-            rho1: channel.pick([0.01, 0.01, 0.008]),
-            rho2: channel.pick([0.8, 0.9, 0.9]),
-            lam: channel.pick([8e-11, 12e-11, 1e-8]),
-            phi_init: channel.pick([1e-5, 2e-5, 2e-4]),
-            u_max: PAPER_TORQUE_LIMIT,
-            dt: crate::scenario::PAPER_DT,
+            eta,
+            mu,
+            rho1,
+            rho2,
+            lam,
+            phi_init,
+            u_max,
+            dt,
             eps: DEFAULT_EPS,
         }
     }
 
+    /// The adaptive law's gains (everything but the limit and the numerical constants).
+    pub fn gains(&self) -> MmfacGains {
+        MmfacGains {
+            eta: self.eta,
+            mu: self.mu,
+            rho1: self.rho1,
+            rho2: self.rho2,
+            lam: self.lam,
+            phi_init: self.phi_init,
+        }
+    }
+
     pub fn validate(&self) -> Result<()> {
-        check::in_left_open("eta", self.eta, 0.0, 1.0)?;
-        check::positive("mu", self.mu)?;
-        check::in_left_open("rho1", self.rho1, 0.0, 1.0)?;
-        check::in_left_open("rho2", self.rho2, 0.0, 1.0)?;
-        check::positive("lam", self.lam)?;
+        validate_gain_fields(&self.gains())?;
         check::positive("u_max", self.u_max)?;
         check::positive("dt", self.dt)?;
         check::non_negative("eps", self.eps)?;
@@ -194,16 +240,40 @@ pub struct RudderParams {
 }
 
 impl RudderParams {
-    /// Table 4 of the paper for one channel, with the default 0.52 rad deflection limit.
+    /// Table 4 of the paper for one channel ([`RudderGains::paper`]), with the default
+    /// actuator's deflection limit.
     pub fn paper(channel: Channel) -> Self {
+        Self::from_gains(&RudderGains::paper(channel), crate::scenario::Actuator::default().limit)
+    }
+
+    /// `gains` with deflection limit `delta_max` (rad) and the default reset threshold.
+    pub fn from_gains(g: &RudderGains, delta_max: f64) -> Self {
+        let RudderGains {
+            eta,
+            mu,
+            rho,
+            lam,
+            phi_init,
+        } = *g;
         RudderParams {
-            eta: 0.5,
-            mu: 1.0,
-            rho: channel.pick([0.75, 0.5, 0.5]),
-            lam: 1.0,
-            phi_init: channel.pick([3.1e3, 9.5e2, 8e2]),
+            eta,
+            mu,
+            rho,
+            lam,
+            phi_init,
             eps: DEFAULT_EPS,
-            delta_max: crate::scenario::Actuator::default().limit,
+            delta_max,
+        }
+    }
+
+    /// The adaptive law's gains (everything but the limit and the numerical constant).
+    pub fn gains(&self) -> RudderGains {
+        RudderGains {
+            eta: self.eta,
+            mu: self.mu,
+            rho: self.rho,
+            lam: self.lam,
+            phi_init: self.phi_init,
         }
     }
 
@@ -220,6 +290,7 @@ impl RudderParams {
     }
 
     pub fn validate(&self) -> Result<()> {
+        validate_gain_fields(&self.gains())?;
         self.as_cfdl().validate().map_err(|e| match e {
             Error::InvalidParameter { name, value, valid } if name == "u_max" => Error::InvalidParameter {
                 name: "delta_max".into(),

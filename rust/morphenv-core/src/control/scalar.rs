@@ -118,6 +118,13 @@ impl CfdlMfac {
         &self.params
     }
 
+    /// Replaces the parameters mid-run, keeping the estimate and the history.
+    pub fn set_params(&mut self, params: CfdlParams) -> Result<()> {
+        params.validate()?;
+        self.params = params;
+        Ok(())
+    }
+
     pub fn phi_hat(&self) -> f64 {
         self.phi_hat
     }
@@ -191,6 +198,13 @@ impl PdMfac {
 
     pub fn params(&self) -> &PdMfacParams {
         &self.params
+    }
+
+    /// Replaces the parameters mid-run, keeping the estimate and the history.
+    pub fn set_params(&mut self, params: PdMfacParams) -> Result<()> {
+        params.validate()?;
+        self.params = params;
+        Ok(())
     }
 
     pub fn xi_hat(&self) -> f64 {
@@ -319,6 +333,14 @@ impl RudderMfac {
 
     pub fn params(&self) -> &RudderParams {
         &self.params
+    }
+
+    /// Replaces the parameters mid-run, keeping the estimate and the history.
+    pub fn set_params(&mut self, params: RudderParams) -> Result<()> {
+        params.validate()?;
+        self.inner.set_params(params.as_cfdl())?;
+        self.params = params;
+        Ok(())
     }
 
     pub fn phi_hat(&self) -> f64 {

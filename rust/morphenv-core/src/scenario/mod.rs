@@ -25,6 +25,8 @@ use crate::error::{Error, Result, check};
 pub const PAPER_DT: f64 = 0.01;
 /// Steps of the paper scenario (36 s).
 pub const PAPER_STEPS: usize = 3600;
+/// Longest measurement delay, control steps (1 s): the delay line holds one measurement per step.
+pub const MAX_DELAY_STEPS: usize = 100;
 /// RK4 substeps per control step by default: the fewest whose paper-scenario indices differ
 /// from a 10-substep run by under 1e-4 relative (pinned by `tests/substeps.rs`).
 pub const DEFAULT_SUBSTEPS: usize = 1;
@@ -141,8 +143,8 @@ impl Scenario {
         }
         check::non_negative("sensor_noise.angle_std", self.sensor_noise.angle_std)?;
         check::non_negative("sensor_noise.rate_std", self.sensor_noise.rate_std)?;
-        if self.delay_steps > 100 {
-            return Err(Error::invalid("delay_steps", self.delay_steps, "[0, 100]"));
+        if self.delay_steps > MAX_DELAY_STEPS {
+            return Err(Error::invalid("delay_steps", self.delay_steps, format!("[0, {MAX_DELAY_STEPS}]")));
         }
         self.actuator.validate()
     }

@@ -6,16 +6,18 @@ use crate::error::{Error, Result, check};
 /// The desired attitude: piecewise constant, a step at each segment's onset; `x2* = 0` between.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AttitudeReference {
-    /// `(onset s, [phi, psi, gamma] rad)` in time order; the first onset is 0.
+    /// `(onset s, [gamma, psi, phi] rad)` in time order (body-axis order: roll, yaw, pitch); the
+    /// first onset is 0.
     pub segments: Vec<(f64, [f64; 3])>,
 }
 
 impl AttitudeReference {
-    /// Phases A-E of the paper: (10, 0, 0) deg, (15, 2, 2) deg over 13-23 s, (10, 0, 0) deg after.
+    /// Phases A-E of the paper: pitch 10 deg, roll and yaw 0; (roll, yaw, pitch) = (2, 2, 15) deg
+    /// over 13-23 s; then back.
     pub fn paper() -> Self {
-        let deg = |a: f64, b: f64, c: f64| [a.to_radians(), b.to_radians(), c.to_radians()];
+        let deg = |gamma: f64, psi: f64, phi: f64| [gamma.to_radians(), psi.to_radians(), phi.to_radians()];
         AttitudeReference {
-            segments: vec![(0.0, deg(10.0, 0.0, 0.0)), (13.0, deg(15.0, 2.0, 2.0)), (23.0, deg(10.0, 0.0, 0.0))],
+            segments: vec![(0.0, deg(0.0, 0.0, 10.0)), (13.0, deg(2.0, 2.0, 15.0)), (23.0, deg(0.0, 0.0, 10.0))],
         }
     }
 
@@ -34,14 +36,14 @@ impl AttitudeReference {
                 return Err(Error::invalid(onset_name(), onset, format!("({last}, inf): onsets must increase")));
             }
             last = *onset;
-            for (name, v) in ["phi", "psi", "gamma"].iter().zip(att) {
+            for (name, v) in ["gamma", "psi", "phi"].iter().zip(att) {
                 check::in_closed(format_args!("reference[{i}].{name}"), *v, -1.4, 1.4)?;
             }
         }
         Ok(())
     }
 
-    /// Desired `(phi, psi, gamma)` at time `t`.
+    /// Desired `[gamma, psi, phi]` at time `t`.
     #[inline]
     pub fn at(&self, t: f64) -> [f64; 3] {
         self.segments[self.segment_at(t)].1

@@ -4,9 +4,10 @@
 use super::config::{Actuation, AttitudeLaw, ControllerConfig};
 use super::trajectory::{Row, Trajectory};
 use crate::atmosphere::{Air, LocalAtmosphere, us76};
-use crate::control::{Channel, MmfacBank, MmfacParams, PdMfac, RudderBank};
+use crate::control::{MmfacBank, PdMfac, RudderBank};
 use crate::dynamics::{AngleTrig, StageSource, State, euler_rates, idx};
 use crate::error::{Error, Result, check};
+use crate::gains::GainSet;
 use crate::indices::{IndexAccumulator, Indices};
 use crate::rng::StableRng;
 use crate::scenario::{Scenario, ScenarioStages, Termination};
@@ -43,9 +44,23 @@ enum AttitudeLoops {
 }
 
 /// One closed-loop run, stepped one control step at a time.
+///
+/// # Gains
+/// A run has two gain sets, both named ([`GainSet`]):
+/// - the *base* gains, [`Simulation::base_gains`]: the config's at construction, changed only by
+///   [`Simulation::set_base_gains`]; every [`Simulation::reset`] starts the loops from them;
+/// - the gains *in force*, [`Simulation::gains`]: what the loops fly now. [`Simulation::set_gains`]
+///   changes them mid-run, keeping every loop's estimate and history (gain scheduling, a tuning
+///   agent); the next reset puts the base gains back in force.
+///
+/// So an agent that scales the base gains at each decision never compounds its own changes.
 pub struct Simulation {
     scenario: Scenario,
     config: ControllerConfig,
+    /// The gains every reset starts from.
+    base_gains: GainSet,
+    /// The gains the loops fly with now.
+    gains: GainSet,
     loops: AttitudeLoops,
     rudders: RudderBank,
     state: State,
@@ -77,9 +92,12 @@ impl Simulation {
     pub fn new(scenario: Scenario, config: ControllerConfig, seed: u64) -> Result<Self> {
         scenario.validate()?;
         config.validate()?;
-        let loops = Self::build_loops(&config);
-        let rudders = RudderBank::new(config.rudder).expect("validated");
+        let gains = config.gains;
+        let loops = Self::build_loops(&config, &gains, scenario.dt);
+        let rudders = Self::build_rudders(&gains, &scenario);
         let mut sim = Simulation {
+            base_gains: gains,
+            gains,
             state: scenario.initial_state,
             trig: AngleTrig::of(&scenario.initial_state),
             air: LocalAtmosphere::at_altitude(scenario.initial_state[idx::Y]),
@@ -102,17 +120,24 @@ impl Simulation {
         Ok(sim)
     }
 
-    fn build_loops(config: &ControllerConfig) -> AttitudeLoops {
+    /// The attitude loops under `gains` (validated).
+    fn build_loops(config: &ControllerConfig, gains: &GainSet, dt: f64) -> AttitudeLoops {
         match config.law {
-            AttitudeLaw::Mmfac => AttitudeLoops::Mmfac(MmfacBank::new(config.mmfac).expect("validated")),
-            AttitudeLaw::PdMfac => AttitudeLoops::PdMfac(config.pd_mfac.map(|p| PdMfac::new(p).expect("validated"))),
+            AttitudeLaw::Mmfac => AttitudeLoops::Mmfac(MmfacBank::new(config.mmfac_params(gains, dt)).expect("validated")),
+            AttitudeLaw::PdMfac => AttitudeLoops::PdMfac(config.pd_mfac_params(gains, dt).map(|p| PdMfac::new(p).expect("validated"))),
         }
     }
 
-    /// Back to `t = 0` with fresh controllers; `seed` restarts the noise stream.
+    /// The rudder loops under `gains` (validated), limited to the actuator's deflection limit.
+    fn build_rudders(gains: &GainSet, scenario: &Scenario) -> RudderBank {
+        RudderBank::new(ControllerConfig::rudder_params(gains, scenario.actuator.limit)).expect("validated")
+    }
+
+    /// Back to `t = 0` with fresh controllers flying the base gains; `seed` restarts the noise stream.
     pub fn reset(&mut self, seed: u64) {
-        self.loops = Self::build_loops(&self.config);
-        self.rudders = RudderBank::new(self.config.rudder).expect("validated");
+        self.gains = self.base_gains;
+        self.loops = Self::build_loops(&self.config, &self.gains, self.scenario.dt);
+        self.rudders = Self::build_rudders(&self.gains, &self.scenario);
         self.state = self.scenario.initial_state;
         self.trig = AngleTrig::of(&self.state);
         self.air = LocalAtmosphere::at_altitude(self.state[idx::Y]);
@@ -135,6 +160,49 @@ impl Simulation {
 
     pub fn config(&self) -> &ControllerConfig {
         &self.config
+    }
+
+    /// The gains every reset starts from (see the type's docs).
+    pub fn base_gains(&self) -> &GainSet {
+        &self.base_gains
+    }
+
+    /// The gains the loops fly with now.
+    pub fn gains(&self) -> &GainSet {
+        &self.gains
+    }
+
+    /// Puts `gains` in force from the next step on, keeping every loop's estimate and history;
+    /// the base gains are unchanged, so the next reset restores them. Refused (nothing changed)
+    /// when a gain is out of its range.
+    pub fn set_gains(&mut self, gains: GainSet) -> Result<()> {
+        gains.validate()?;
+        let dt = self.scenario.dt;
+        match &mut self.loops {
+            AttitudeLoops::Mmfac(bank) if gains.mmfac != self.gains.mmfac => {
+                bank.set_params(self.config.mmfac_params(&gains, dt)).expect("validated")
+            }
+            AttitudeLoops::PdMfac(loops) if gains.pd_mfac != self.gains.pd_mfac => {
+                for (l, p) in loops.iter_mut().zip(self.config.pd_mfac_params(&gains, dt)) {
+                    l.set_params(p).expect("validated");
+                }
+            }
+            _ => {}
+        }
+        if gains.rudder != self.gains.rudder {
+            let params = ControllerConfig::rudder_params(&gains, self.scenario.actuator.limit);
+            self.rudders.set_params(params).expect("validated");
+        }
+        self.gains = gains;
+        Ok(())
+    }
+
+    /// Makes `gains` the base: in force from the next [`Simulation::reset`] on (the gains in
+    /// force now are unchanged). Refused (nothing changed) when a gain is out of its range.
+    pub fn set_base_gains(&mut self, gains: GainSet) -> Result<()> {
+        gains.validate()?;
+        self.base_gains = gains;
+        Ok(())
     }
 
     pub fn state(&self) -> &State {
@@ -168,7 +236,7 @@ impl Simulation {
         &self.pending[self.pending_front]
     }
 
-    /// Desired `[phi, psi, gamma]` at step `k`.
+    /// Desired `[gamma, psi, phi]` at step `k`.
     pub fn reference_at(&self, k: usize) -> [f64; 3] {
         self.scenario.reference.at(self.scenario.time(k))
     }
@@ -183,16 +251,6 @@ impl Simulation {
         match &self.loops {
             AttitudeLoops::Mmfac(l) => Some(l.phi_hat()),
             AttitudeLoops::PdMfac(_) => None,
-        }
-    }
-
-    /// Replaces MMFAC's gains of one channel, keeping its estimate and history.
-    pub fn set_mmfac_params(&mut self, channel: Channel, params: MmfacParams) -> Result<()> {
-        match &mut self.loops {
-            AttitudeLoops::Mmfac(l) => l
-                .set_params(channel as usize, params)
-                .map_err(|e| e.within(&format!("mmfac.{}", channel.name()))),
-            AttitudeLoops::PdMfac(_) => Err(Error::invalid_value("controller", "gains can be set only when MMFAC flies")),
         }
     }
 
@@ -223,11 +281,10 @@ impl Simulation {
     }
 
     /// The attitude controller's torque commands for the current measurement and the next
-    /// step's reference `[phi, psi, gamma]`, axis order.
+    /// step's reference, both in body-axis order.
     #[inline(always)]
-    fn attitude_command(&mut self, [phi_r, psi_r, gamma_r]: [f64; 3]) -> [f64; 3] {
+    fn attitude_command(&mut self, target: [f64; 3]) -> [f64; 3] {
         let m = *self.measurement();
-        let target = [gamma_r, psi_r, phi_r];
         match &mut self.loops {
             // The bank checks its inputs and refuses channel by channel (torque 0) itself.
             AttitudeLoops::Mmfac(l) => l.step(m.attitude, m.attitude_rate, target, [0.0; 3]),
@@ -251,10 +308,7 @@ impl Simulation {
 
     /// The attitude law's torque limits in force (a gain change mid-run may have set MMFAC's).
     fn torque_limits(&self) -> [f64; 3] {
-        match &self.loops {
-            AttitudeLoops::Mmfac(l) => l.u_max(),
-            AttitudeLoops::PdMfac(_) => self.config.pd_mfac.map(|p| p.u_max),
-        }
+        self.config.torque_limit.to_array()
     }
 
     /// Runs one control step. Refused (state unchanged) when the run is over or the torque is not finite.
@@ -367,9 +421,9 @@ impl Simulation {
         );
 
         let error = [
-            reference[2] - self.state[idx::GAMMA],
+            reference[0] - self.state[idx::GAMMA],
             reference[1] - self.state[idx::PSI],
-            reference[0] - self.state[idx::PHI],
+            reference[2] - self.state[idx::PHI],
         ];
         let contributions = self.indices.push(error, deflection);
         let row = Row {
@@ -440,6 +494,7 @@ pub fn integrate_open_loop(scenario: &Scenario, deflections: &[[f64; 3]]) -> Res
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::Channel;
 
     use crate::scenario::{BandLimitedNoise, DisturbanceTerm, SensorNoise};
 
@@ -497,18 +552,70 @@ mod tests {
     }
 
     #[test]
-    fn direct_and_residual_torques_are_clamped_to_a_u_max_set_mid_run() {
-        let mut sim = Simulation::new(Scenario::paper(1).unwrap(), ControllerConfig::paper(AttitudeLaw::Mmfac), 0).unwrap();
+    fn direct_and_residual_torques_are_clamped_to_the_configured_torque_limit_after_a_gain_change() {
+        let mut config = ControllerConfig::paper(AttitudeLaw::Mmfac);
+        config.torque_limit.pitch = 50.0;
+        let mut sim = Simulation::new(Scenario::paper(1).unwrap(), config, 0).unwrap();
         sim.step(TorqueInput::Controller).unwrap();
+        let mut gains = *sim.gains();
+        gains.mmfac.pitch.rho1 *= 2.0;
+        sim.set_gains(gains).unwrap();
         let (pitch, roll) = (Channel::Pitch as usize, Channel::Roll as usize);
-        let mut params = sim.config().mmfac[pitch];
-        assert!(params.u_max > 50.0);
-        params.u_max = 50.0;
-        sim.set_mmfac_params(Channel::Pitch, params).unwrap();
         for input in [TorqueInput::Direct([1e3; 3]), TorqueInput::Residual([1e3; 3])] {
             let row = sim.step(input).unwrap();
             assert_eq!(row.torque_command[pitch], 50.0);
-            assert_eq!(row.torque_command[roll], sim.config().mmfac[roll].u_max);
+            assert_eq!(row.torque_command[roll], crate::control::PAPER_TORQUE_LIMIT);
+        }
+    }
+
+    #[test]
+    fn gains_set_mid_run_keep_the_estimates_and_a_reset_restores_the_base_gains() {
+        for law in [AttitudeLaw::Mmfac, AttitudeLaw::PdMfac] {
+            let make = || Simulation::new(Scenario::paper(1).unwrap(), ControllerConfig::paper(law), 0).unwrap();
+            let (mut changed, mut plain) = (make(), make());
+            for _ in 0..100 {
+                changed.step(TorqueInput::Controller).unwrap();
+                plain.step(TorqueInput::Controller).unwrap();
+            }
+            // The same gains again change nothing: the loops keep their state.
+            changed.set_gains(*changed.gains()).unwrap();
+            let mut tuned = *changed.gains();
+            tuned.mmfac.roll.rho1 = 0.02;
+            tuned.pd_mfac.roll.rho = 0.5;
+            tuned.rudder.yaw.rho = 0.4;
+            let before = changed.mmfac_estimates();
+            changed.set_gains(tuned).unwrap();
+            assert_eq!(changed.mmfac_estimates(), before);
+            assert_eq!(changed.gains(), &tuned);
+            assert_eq!(changed.base_gains(), &GainSet::paper());
+            let a = changed.step(TorqueInput::Controller).unwrap();
+            let b = plain.step(TorqueInput::Controller).unwrap();
+            assert_ne!(a.deflection, b.deflection, "{law:?}: the new gains act");
+
+            changed.reset(0);
+            plain.reset(0);
+            assert_eq!(changed.gains(), &GainSet::paper());
+            let (ta, tb) = (changed.run(), plain.run());
+            assert_eq!(ta, tb, "{law:?}: after a reset the run is the base gains' run");
+
+            let mut bad = tuned;
+            bad.mmfac.pitch.eta = 2.0;
+            let err = changed.set_gains(bad).unwrap_err().to_string();
+            assert!(err.contains("mmfac.pitch.eta"), "{err}");
+            assert_eq!(changed.gains(), &GainSet::paper(), "a refused change changes nothing");
+        }
+    }
+
+    #[test]
+    fn the_rudder_loop_deflection_limit_follows_the_actuator() {
+        let mut scenario = Scenario::paper(1).unwrap();
+        scenario.actuator.limit = 0.01;
+        let traj = Simulation::new(scenario, ControllerConfig::paper(AttitudeLaw::Mmfac), 0)
+            .unwrap()
+            .run();
+        for c in ["delta_x", "delta_y", "delta_z"] {
+            let peak = traj.column(c).unwrap().iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(peak <= 0.01, "{c}: {peak}");
         }
     }
 }

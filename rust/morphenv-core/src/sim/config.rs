@@ -1,7 +1,9 @@
 //! Which controllers fly a run, and their gains.
 
-use crate::control::{Channel, MmfacParams, PdMfacParams, RudderParams};
-use crate::error::{Error, Result};
+use crate::control::{Channel, MmfacParams, PAPER_TORQUE_LIMIT, PdMfacParams, RudderParams};
+use crate::error::{Error, Result, check};
+use crate::gains::{GainSet, PerChannel};
+use crate::schema::Named;
 
 /// Which attitude controller flies the vehicle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -12,22 +14,20 @@ pub enum AttitudeLaw {
     PdMfac,
 }
 
-impl AttitudeLaw {
-    pub const NAMES: [&'static str; 2] = ["mmfac", "pd-mfac"];
+impl Named for AttitudeLaw {
+    /// The one spelling of each controller, in files, the CLI and the API.
+    const NAMES: &'static [&'static str] = &["mmfac", "pd-mfac"];
 
-    pub fn by_name(name: &str) -> Result<Self> {
+    fn by_name(name: &str) -> Result<Self> {
         match name {
             "mmfac" => Ok(AttitudeLaw::Mmfac),
             "pd-mfac" => Ok(AttitudeLaw::PdMfac),
-            other => Err(Error::unknown("controller", other, &Self::NAMES)),
+            other => Err(Error::unknown("controller", other, Self::NAMES)),
         }
     }
 
-    pub fn name(self) -> &'static str {
-        match self {
-            AttitudeLaw::Mmfac => "mmfac",
-            AttitudeLaw::PdMfac => "pd-mfac",
-        }
+    fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
     }
 }
 
@@ -40,69 +40,69 @@ pub enum Actuation {
     Ideal,
 }
 
-impl Actuation {
-    pub const NAMES: [&'static str; 2] = ["mfac", "ideal"];
+impl Named for Actuation {
+    const NAMES: &'static [&'static str] = &["mfac", "ideal"];
 
-    pub fn by_name(name: &str) -> Result<Self> {
+    fn by_name(name: &str) -> Result<Self> {
         match name {
             "mfac" => Ok(Actuation::RudderMfac),
             "ideal" => Ok(Actuation::Ideal),
-            other => Err(Error::unknown("actuator", other, &Self::NAMES)),
+            other => Err(Error::unknown("actuator", other, Self::NAMES)),
         }
+    }
+
+    fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
     }
 }
 
-/// The controllers of a run: gains per channel in body-axis order `[roll, yaw, pitch]`.
+/// The controllers of a run. Gains are named ([`GainSet`]); limits and numerical constants
+/// come from elsewhere: the torque limit here, the deflection limit from the scenario's actuator
+/// (the rudder loop's `delta_max` follows it), the control step from the scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerConfig {
+    /// Which attitude controller flies.
     pub law: AttitudeLaw,
-    pub mmfac: [MmfacParams; 3],
-    pub pd_mfac: [PdMfacParams; 3],
-    pub rudder: [RudderParams; 3],
+    /// The gains a run starts with and returns to at every reset (see [`Simulation`](super::Simulation)).
+    pub gains: GainSet,
+    /// The attitude controller's torque limit `kappa` per channel, N m, > 0. Default 200 (the paper's).
+    pub torque_limit: PerChannel<f64>,
+    /// How torque commands become moments. Default the rudder MFAC loop.
     pub actuation: Actuation,
 }
 
 impl ControllerConfig {
-    /// The paper's gains (Tables 3-5) for `law`, with the rudder loop.
+    /// The paper's gains (Tables 3-5) for `law`, its torque limit, with the rudder loop.
     pub fn paper(law: AttitudeLaw) -> Self {
         ControllerConfig {
             law,
-            mmfac: Channel::ALL.map(MmfacParams::paper),
-            pd_mfac: Channel::ALL.map(PdMfacParams::paper),
-            rudder: Channel::ALL.map(RudderParams::paper),
+            gains: GainSet::paper(),
+            torque_limit: PerChannel::from_fn(|_| PAPER_TORQUE_LIMIT),
             actuation: Actuation::RudderMfac,
         }
     }
 
     pub fn validate(&self) -> Result<()> {
+        self.gains.validate()?;
         for c in Channel::ALL {
-            let i = c as usize;
-            self.mmfac[i].validate().map_err(|e| e.within(&format!("mmfac.{}", c.name())))?;
-            self.pd_mfac[i].validate().map_err(|e| e.within(&format!("pd_mfac.{}", c.name())))?;
-            self.rudder[i].validate().map_err(|e| e.within(&format!("rudder.{}", c.name())))?;
+            check::positive(format_args!("torque_limit.{}", c.name()), self.torque_limit[c])?;
         }
         Ok(())
     }
-}
 
-impl ControllerConfig {
-    /// Loops accepted by [`ControllerConfig::set_gain`].
-    pub const LOOPS: [&'static str; 3] = ["mmfac", "pd_mfac", "rudder"];
+    /// MMFAC's full parameters under `gains`, with this config's torque limit and control step `dt`, s.
+    pub fn mmfac_params(&self, gains: &GainSet, dt: f64) -> [MmfacParams; 3] {
+        Channel::ALL.map(|c| MmfacParams::from_gains(&gains.mmfac[c], self.torque_limit[c], dt))
+    }
 
-    /// Sets one gain, e.g. `("mmfac", "pitch", "rho1", 0.02)`, and validates the result.
-    /// Refused (config unchanged) with an error naming `loop.channel.name`.
-    pub fn set_gain(&mut self, loop_name: &str, channel: &str, name: &str, value: f64) -> Result<()> {
-        let c = Channel::by_name(channel)? as usize;
-        let mut next = self.clone();
-        let scope = format!("{loop_name}.{channel}");
-        let result = match loop_name {
-            "mmfac" => next.mmfac[c].set(name, value).and_then(|_| next.mmfac[c].validate()),
-            "pd_mfac" => next.pd_mfac[c].set(name, value).and_then(|_| next.pd_mfac[c].validate()),
-            "rudder" => next.rudder[c].set(name, value).and_then(|_| next.rudder[c].validate()),
-            other => return Err(Error::unknown("controller loop", other, &Self::LOOPS)),
-        };
-        result.map_err(|e| e.within(&scope))?;
-        *self = next;
-        Ok(())
+    /// PD-MFAC's full parameters under `gains`, with this config's torque limit and control step `dt`, s.
+    pub fn pd_mfac_params(&self, gains: &GainSet, dt: f64) -> [PdMfacParams; 3] {
+        Channel::ALL.map(|c| PdMfacParams::from_gains(&gains.pd_mfac[c], self.torque_limit[c], dt))
+    }
+
+    /// The rudder loop's full parameters under `gains`: its deflection limit is the actuator's
+    /// `delta_max`, rad (a loop commanding more than the rudders reach would wind up).
+    pub fn rudder_params(gains: &GainSet, delta_max: f64) -> [RudderParams; 3] {
+        Channel::ALL.map(|c| RudderParams::from_gains(&gains.rudder[c], delta_max))
     }
 }

@@ -11,7 +11,7 @@ use crate::scenario::Termination;
 pub struct Row {
     pub t: f64,
     pub state: State,
-    /// `[phi_ref, psi_ref, gamma_ref]` at `t`, rad.
+    /// `[gamma_ref, psi_ref, phi_ref]` at `t` (body-axis order), rad.
     pub reference: [f64; 3],
     /// Deflections applied over `[t, t + T]`, axis order, rad.
     pub deflection: [f64; 3],
@@ -45,9 +45,9 @@ pub const COLUMNS: [&str; COLUMN_COUNT] = [
     "gamma",
     "psi",
     "phi",
-    "phi_ref",
-    "psi_ref",
     "gamma_ref",
+    "psi_ref",
+    "phi_ref",
     "delta_x",
     "delta_y",
     "delta_z",
