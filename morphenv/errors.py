@@ -7,7 +7,27 @@ class MorphenvError(Exception):
 
 class ParameterError(MorphenvError, ValueError):
     """A parameter, choice, action or measurement was refused: out of its valid range, unknown,
-    not finite or of the wrong shape. The message names it and what is valid. Nothing changed."""
+    not finite or of the wrong type or shape. Nothing changed.
+
+    Attributes:
+        name: the parameter, as the caller spelt it (dotted inside a table: ``gains.mmfac.roll.eta``),
+            or None where the refusal is not about one parameter.
+        valid: what it accepts (a range such as ``(0, 1]``, or the choices), or None where the
+            message says it.
+
+    Wrong types follow one rule everywhere: ``bool`` is never a number, ``int`` is accepted
+    where a float is, ``None`` means the default, a ``str`` names a choice, a ``dict`` is a table.
+    """
+
+    def __init__(self, message: str, *, name: str | None = None, valid: str | None = None) -> None:
+        super().__init__(message)
+        self.name = name
+        self.valid = valid
+
+
+class StateError(MorphenvError, RuntimeError):
+    """A call the object's current state does not allow, such as a step before ``reset`` or
+    after the episode ended. No parameter is wrong; call ``reset`` first. Nothing changed."""
 
 
 class InternalError(MorphenvError, RuntimeError):

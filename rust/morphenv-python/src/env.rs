@@ -1,32 +1,13 @@
 //! `morphenv._core.Env` and `EnvBatch`: thin wrappers over `morphenv_core::env` and
 //! `morphenv_core::batch` for the Gymnasium layer.
 //!
-//! Both take a config dict (keys below, every one optional; `None` means the default). Unknown
-//! keys, values of the wrong type and out-of-range values raise `ParameterError` (a `ValueError`)
-//! naming the key.
-//!
-//! | key | type | default | meaning |
-//! |---|---|---|---|
-//! | `kind` | str | `"torque"` | `"torque"`, `"gain_tuning"` or `"residual"` |
-//! | `scenario` | str | `"random"` | `"random"` or `"paper"` |
-//! | `case` | int | 1 | the paper's case, 1 or 2 (only with `scenario="paper"`) |
-//! | `episode_steps` | int | 3600 | control steps (0.01 s) per episode |
-//! | `decision_interval` | int | 10 | control steps per GainTuning action |
-//! | `actuator` | str | `"mfac"` | `"mfac"` (the rudder loop) or `"ideal"` |
-//! | `sensor_angle_std` | float | 0 | rad |
-//! | `sensor_rate_std` | float | 0 | rad/s |
-//! | `delay_steps` | int | 0 | measurement delay, control steps |
-//! | `reward_ase` | float | 1000 | per rad^2 of squared attitude error |
-//! | `reward_tec` | float | 0.1 | per rad of summed absolute deflection |
-//! | `reward_divergence` | float | 1000 | per control step left when the run diverges |
-//! | `residual_limit` | float | 50 | Residual's torque at action 1, N m |
-//! | `randomization` | dict | `{}` | overrides of `Randomization` fields (floats; only with `scenario="random"`) |
+//! Both take a config dict: the fields of the core's `EnvConfig` (`SCHEMAS["env config"]` lists
+//! each with its meaning, unit, default and range), every one optional, `None` meaning the
+//! default. Unknown keys, values of the wrong type and out-of-range values raise
+//! `ParameterError` naming the key.
 
 use morphenv_core::batch::{AutoReset, EnvBatch, TERMINATIONS, termination_code};
-use morphenv_core::env::{Env, EnvConfig, EnvKind, OBS_DIM, RewardWeights, ScenarioSource};
-use morphenv_core::randomize::Randomization;
-use morphenv_core::scenario::SensorNoise;
-use morphenv_core::sim::Actuation;
+use morphenv_core::env::{Env, EnvConfig, OBS_DIM};
 use morphenv_core::{Error, Result};
 use numpy::{PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -34,162 +15,22 @@ use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBool, PyDict, PyList, PyTuple};
 
 use crate::errors::to_pyerr;
+use crate::schema::{config_from_py, config_to_py};
 use crate::utils::{enter_core, guard};
-
-/// Config keys accepted by `Env` and `EnvBatch`.
-pub const CONFIG_KEYS: [&str; 14] = [
-    "kind",
-    "scenario",
-    "case",
-    "episode_steps",
-    "decision_interval",
-    "actuator",
-    "sensor_angle_std",
-    "sensor_rate_std",
-    "delay_steps",
-    "reward_ase",
-    "reward_tec",
-    "reward_divergence",
-    "residual_limit",
-    "randomization",
-];
 
 fn wrong_type(key: &str, expected: &str, v: &Bound<'_, PyAny>) -> Error {
     let ty = v.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".into());
     Error::invalid_value(key, format!("expected {expected}, got {ty}"))
 }
 
-fn get_str(key: &str, v: &Bound<'_, PyAny>) -> Result<String> {
-    v.extract::<String>().map_err(|_| wrong_type(key, "a string", v))
-}
-
-fn get_usize(key: &str, v: &Bound<'_, PyAny>) -> Result<usize> {
-    if v.is_instance_of::<PyBool>() {
-        return Err(wrong_type(key, "a non-negative integer", v));
-    }
-    v.extract::<usize>().map_err(|_| wrong_type(key, "a non-negative integer", v))
-}
-
-fn get_f64(key: &str, v: &Bound<'_, PyAny>) -> Result<f64> {
-    if v.is_instance_of::<PyBool>() {
-        return Err(wrong_type(key, "a float", v));
-    }
-    v.extract::<f64>().map_err(|_| wrong_type(key, "a float", v))
-}
-
 /// Parses a config dict (see the module docs) into an [`EnvConfig`] and validates it.
 fn parse_config(config: Option<&Bound<'_, PyDict>>) -> Result<EnvConfig> {
-    let mut c = EnvConfig::default();
-    let mut scenario = "random".to_string();
-    let mut case: Option<u32> = None;
-    let mut randomization = Randomization::default();
-    let mut randomization_given = false;
-    if let Some(d) = config {
-        for (k, v) in d.iter() {
-            let key: String = k.extract().map_err(|_| wrong_type("config key", "a string", &k))?;
-            if v.is_none() {
-                if !CONFIG_KEYS.contains(&key.as_str()) {
-                    return Err(Error::unknown("config key", key, &CONFIG_KEYS));
-                }
-                continue;
-            }
-            match key.as_str() {
-                "kind" => c.kind = EnvKind::by_name(&get_str(&key, &v)?)?,
-                "scenario" => {
-                    let s = get_str(&key, &v)?;
-                    if !ScenarioSource::NAMES.contains(&s.as_str()) {
-                        return Err(Error::unknown("scenario", s, &ScenarioSource::NAMES));
-                    }
-                    scenario = s;
-                }
-                "case" => {
-                    let n = get_usize(&key, &v)?;
-                    case = Some(u32::try_from(n).map_err(|_| Error::unknown("case", n.to_string(), &["1", "2"]))?);
-                }
-                "episode_steps" => c.episode_steps = get_usize(&key, &v)?,
-                "decision_interval" => c.decision_interval = get_usize(&key, &v)?,
-                "actuator" => c.actuation = Actuation::by_name(&get_str(&key, &v)?)?,
-                "sensor_angle_std" => c.sensor_noise.angle_std = get_f64(&key, &v)?,
-                "sensor_rate_std" => c.sensor_noise.rate_std = get_f64(&key, &v)?,
-                "delay_steps" => c.delay_steps = get_usize(&key, &v)?,
-                "reward_ase" => c.reward.ase = get_f64(&key, &v)?,
-                "reward_tec" => c.reward.tec = get_f64(&key, &v)?,
-                "reward_divergence" => c.reward.divergence = get_f64(&key, &v)?,
-                "residual_limit" => c.residual_limit = get_f64(&key, &v)?,
-                "randomization" => {
-                    let r = v.cast::<PyDict>().map_err(|_| wrong_type(&key, "a dict", &v))?;
-                    for (name, value) in r.iter() {
-                        let name: String = name.extract().map_err(|_| wrong_type("randomization key", "a string", &name))?;
-                        let scoped = format!("randomization.{name}");
-                        randomization.set(&name, get_f64(&scoped, &value)?).map_err(|e| match e {
-                            Error::UnknownChoice { value, choices, .. } => Error::UnknownChoice {
-                                name: "randomization key".into(),
-                                value,
-                                choices,
-                            },
-                            other => other.within("randomization"),
-                        })?;
-                    }
-                    randomization_given = true;
-                }
-                _ => return Err(Error::unknown("config key", key, &CONFIG_KEYS)),
-            }
-        }
-    }
-    c.scenario = match scenario.as_str() {
-        "paper" => {
-            if randomization_given {
-                return Err(Error::invalid_value("randomization", "applies only to scenario=\"random\""));
-            }
-            ScenarioSource::Paper { case: case.unwrap_or(1) }
-        }
-        _ => {
-            if case.is_some() {
-                return Err(Error::invalid_value("case", "applies only to scenario=\"paper\""));
-            }
-            ScenarioSource::Random(randomization)
-        }
-    };
-    c.validate()?;
-    Ok(c)
+    config_from_py(config, EnvConfig::validate)
 }
 
 /// The full config dict of `c` (every key; it parses back to `c`).
 fn config_dict<'py>(py: Python<'py>, c: &EnvConfig) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("kind", c.kind.name())?;
-    match &c.scenario {
-        ScenarioSource::Random(r) => {
-            d.set_item("scenario", "random")?;
-            d.set_item("case", py.None())?;
-            let rd = PyDict::new(py);
-            for (k, v) in r.fields() {
-                rd.set_item(k, v)?;
-            }
-            d.set_item("randomization", rd)?;
-        }
-        ScenarioSource::Paper { case } => {
-            d.set_item("scenario", "paper")?;
-            d.set_item("case", case)?;
-            d.set_item("randomization", py.None())?;
-        }
-    }
-    d.set_item("episode_steps", c.episode_steps)?;
-    d.set_item("decision_interval", c.decision_interval)?;
-    d.set_item(
-        "actuator",
-        Actuation::NAMES[if c.actuation == Actuation::RudderMfac { 0 } else { 1 }],
-    )?;
-    let SensorNoise { angle_std, rate_std } = c.sensor_noise;
-    d.set_item("sensor_angle_std", angle_std)?;
-    d.set_item("sensor_rate_std", rate_std)?;
-    d.set_item("delay_steps", c.delay_steps)?;
-    let RewardWeights { ase, tec, divergence } = c.reward;
-    d.set_item("reward_ase", ase)?;
-    d.set_item("reward_tec", tec)?;
-    d.set_item("reward_divergence", divergence)?;
-    d.set_item("residual_limit", c.residual_limit)?;
-    Ok(d)
+    config_to_py(py, c)
 }
 
 fn indices_dict<'py>(py: Python<'py>, i: morphenv_core::indices::Indices) -> PyResult<Bound<'py, PyDict>> {
@@ -353,7 +194,7 @@ impl PyEnv {
     }
 
     /// For rendering: `t` (s), `state` (12 values, `STATE_NAMES` order), `attitude` and
-    /// `reference` (`phi, psi, gamma`, rad), `deflection` and `torque_command` (of the last control
+    /// `reference` (`gamma, psi, phi`: body-axis order roll, yaw, pitch, rad), `deflection` and `torque_command` (of the last control
     /// step, body-axis order roll, yaw, pitch; rad and N m) and `span`.
     fn snapshot<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         use morphenv_core::dynamics::idx;
@@ -362,7 +203,7 @@ impl PyEnv {
         let d = PyDict::new(py);
         d.set_item("t", sim.time())?;
         d.set_item("state", s.to_vec())?;
-        d.set_item("attitude", (s[idx::PHI], s[idx::PSI], s[idx::GAMMA]))?;
+        d.set_item("attitude", (s[idx::GAMMA], s[idx::PSI], s[idx::PHI]))?;
         let r = sim.reference_at(sim.step_index());
         d.set_item("reference", (r[0], r[1], r[2]))?;
         let defl = sim.deflection();
@@ -401,9 +242,16 @@ impl PyEnv {
         self.inner.step_index()
     }
 
+    /// Env steps in an episode that runs to its end (the time limit included).
     #[getter]
     fn episode_steps(&self) -> usize {
-        self.inner.config().episode_steps
+        self.inner.config().env_steps_per_episode()
+    }
+
+    /// Control steps of the current episode's scenario.
+    #[getter]
+    fn episode_control_steps(&self) -> usize {
+        self.inner.simulation().scenario().steps
     }
 
     /// The current episode's seed (drawn from the episode stream at reset).
@@ -437,7 +285,7 @@ impl PyEnv {
     #[getter]
     fn torque_limit(&self) -> (f64, f64, f64) {
         let t = self.inner.torque_limit();
-        (t[0], t[1], t[2])
+        (t.roll, t.yaw, t.pitch)
     }
 
     /// The full config (every key), which `Env(config)` accepts back.
@@ -450,7 +298,7 @@ impl PyEnv {
         format!(
             "Env(kind={:?}, episode_steps={})",
             self.inner.kind().name(),
-            self.inner.config().episode_steps
+            self.inner.config().env_steps_per_episode()
         )
     }
 }
@@ -621,9 +469,10 @@ impl PyEnvBatch {
         self.inner.config().kind.name()
     }
 
+    /// Env steps in an episode that runs to its end (the time limit included).
     #[getter]
     fn episode_steps(&self) -> usize {
-        self.inner.config().episode_steps
+        self.inner.config().env_steps_per_episode()
     }
 
     #[getter]
@@ -654,13 +503,6 @@ pub fn add_constants(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OBS_DIM", OBS_DIM)?;
     m.add("OBS_CLIP", morphenv_core::env::OBS_CLIP)?;
     m.add("TERMINATION_NAMES", TERMINATIONS.iter().map(|t| t.as_str()).collect::<Vec<_>>())?;
-    m.add("ENV_CONFIG_KEYS", CONFIG_KEYS.to_vec())?;
-    m.add("RANDOMIZATION_DEFAULTS", {
-        let d = PyDict::new(m.py());
-        for (k, v) in Randomization::default().fields() {
-            d.set_item(k, v)?;
-        }
-        d
-    })?;
+    m.add("MAX_EPISODE_CONTROL_STEPS", morphenv_core::env::MAX_EPISODE_CONTROL_STEPS)?;
     Ok(())
 }

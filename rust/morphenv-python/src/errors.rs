@@ -16,13 +16,27 @@ fn exception_class<'py>(py: Python<'py>, cell: &'static PyOnceLock<Py<PyType>>, 
     .map(|c| c.bind(py).clone())
 }
 
-/// `morphenv.errors.ParameterError` (a `ValueError`) for every refused request.
+/// `morphenv.errors.ParameterError` (a `ValueError`) for every refused parameter, with `.name`
+/// (the parameter) and `.valid` (its valid range or choices, None where the message says it);
+/// `morphenv.errors.StateError` (a `RuntimeError`) for a call the object's state refuses (a step
+/// before `reset`).
 pub fn to_pyerr(py: Python<'_>, err: Error) -> PyErr {
     static PARAMETER_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
-    match exception_class(py, &PARAMETER_ERROR, "ParameterError") {
-        Some(class) => PyErr::from_type(class, err.to_string()),
-        None => PyValueError::new_err(err.to_string()),
-    }
+    static STATE_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+    let (cell, class_name) = match err {
+        Error::State { .. } => (&STATE_ERROR, "StateError"),
+        _ => (&PARAMETER_ERROR, "ParameterError"),
+    };
+    let Some(class) = exception_class(py, cell, class_name) else {
+        return PyValueError::new_err(err.to_string());
+    };
+    let made = (|| -> PyResult<PyErr> {
+        let exc = class.call1((err.to_string(),))?;
+        exc.setattr("name", err.name())?;
+        exc.setattr("valid", err.valid())?;
+        Ok(PyErr::from_value(exc))
+    })();
+    made.unwrap_or_else(|e| e)
 }
 
 /// `morphenv.errors.InternalError` (a `RuntimeError`) for a panic caught at the boundary: a bug.

@@ -4,6 +4,7 @@
 mod control;
 mod env;
 mod errors;
+mod schema;
 mod sim;
 mod utils;
 
@@ -18,6 +19,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::PyEnv>()?;
     m.add_class::<env::PyEnvBatch>()?;
     env::add_constants(m)?;
+    schema::add_schemas(m)?;
+    m.add_function(wrap_pyfunction!(sim::gain_set, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::integrate_open_loop, m)?)?;
     m.add("COLUMNS", morphenv_core::sim::COLUMNS.to_vec())?;

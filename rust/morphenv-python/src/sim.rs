@@ -1,62 +1,46 @@
 //! `morphenv._core.simulate` and `integrate_open_loop`: whole runs in one call, GIL released.
 
+use morphenv_core::Error;
+use morphenv_core::gains::GainSet;
 use morphenv_core::scenario::Scenario;
-use morphenv_core::sim::{self, Actuation, AttitudeLaw, ControllerConfig, Simulation};
-use morphenv_core::{Error, Result};
+use morphenv_core::schema::{Configurable, Named, Value};
+use morphenv_core::sim::{self, AttitudeLaw, RunOptions, Simulation};
 use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray2};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
-use crate::utils::enter_core;
+use crate::schema::{config_from_py, value_from_py, value_to_py};
+use crate::utils::{enter_core, guard};
 
-/// Scenario and controller overrides, already split into typed fields by the Python layer.
-#[derive(Debug, Clone, FromPyObject)]
-#[pyo3(from_item_all)]
-pub struct RunOptions {
-    pub substeps: Option<usize>,
-    pub steps: Option<usize>,
-    pub actuator: String,
-    pub sensor_angle_std: f64,
-    pub sensor_rate_std: f64,
-    pub delay_steps: usize,
-    pub rudder_limit: Option<f64>,
-    pub rudder_lag: f64,
-    pub rudder_rate_limit: Option<f64>,
-    pub inertia_rate_term: bool,
-    /// `(loop, channel, name, value)`, e.g. `("mmfac", "pitch", "rho1", 0.02)`.
-    pub gains: Vec<(String, String, String, f64)>,
-}
-
-fn build(case: u32, controller: &str, options: &RunOptions) -> Result<(Scenario, ControllerConfig)> {
-    let mut scenario = Scenario::paper(case)?;
-    if let Some(n) = options.substeps {
-        scenario.substeps = n;
-    }
-    if let Some(n) = options.steps {
-        scenario.steps = n;
-    }
-    scenario.sensor_noise.angle_std = options.sensor_angle_std;
-    scenario.sensor_noise.rate_std = options.sensor_rate_std;
-    scenario.delay_steps = options.delay_steps;
-    if let Some(limit) = options.rudder_limit {
-        scenario.actuator.limit = limit;
-    }
-    scenario.actuator.time_constant = options.rudder_lag;
-    if let Some(rate) = options.rudder_rate_limit {
-        scenario.actuator.rate_limit = rate;
-    }
-    scenario.plant.options.inertia_rate_term = options.inertia_rate_term;
-
-    let mut config = ControllerConfig::paper(AttitudeLaw::by_name(controller)?);
-    config.actuation = Actuation::by_name(&options.actuator)?;
-    // The rudder loop's deflection limit follows the actuator's unless a gain sets it.
-    for r in config.rudder.iter_mut() {
-        r.delta_max = scenario.actuator.limit;
-    }
-    for (loop_name, channel, name, value) in &options.gains {
-        config.set_gain(loop_name, channel, name, *value)?;
-    }
-    // `Simulation::new` validates both.
-    Ok((scenario, config))
+/// The paper's gains with `overrides` (a gains table `{loop: {channel: {gain: value}}}`, any
+/// subset; None: none), validated: the whole gain set as a table. How a gains file is checked.
+#[pyfunction]
+#[pyo3(signature = (overrides=None))]
+pub fn gain_set<'py>(py: Python<'py>, overrides: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyAny>> {
+    let gains = guard(py, || {
+        let mut g = GainSet::paper();
+        if let Some(o) = overrides {
+            match value_from_py("gains", o)? {
+                Value::None => {}
+                Value::Table(entries) => {
+                    let mut next = g;
+                    for (k, v) in &entries {
+                        next.set(k, v)?;
+                    }
+                    g = next;
+                }
+                other => {
+                    return Err(Error::invalid_value(
+                        "gains",
+                        format!("expected a table {{loop: {{channel: {{gain: value}}}}}}, got {}", other.type_name()),
+                    ));
+                }
+            }
+        }
+        g.validate()?;
+        Ok(g)
+    })?;
+    value_to_py(py, &morphenv_core::schema::FieldType::to_value(&gains))
 }
 
 /// Runs the paper scenario closed loop. Returns `(data, indices, termination)` where `data` is
@@ -68,10 +52,14 @@ pub fn simulate<'py>(
     case: u32,
     controller: &str,
     seed: u64,
-    options: RunOptions,
+    options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<(Bound<'py, PyArray2<f64>>, (f64, f64, f64), &'static str)> {
+    let (options, law) = guard(py, || {
+        let options: RunOptions = config_from_py(options, |_| Ok(()))?;
+        Ok((options, AttitudeLaw::by_name(controller)?))
+    })?;
     let (data, rows, indices, termination) = enter_core(py, || {
-        let (scenario, config) = build(case, controller, &options)?;
+        let (scenario, config) = options.build(case, law)?;
         let traj = Simulation::new(scenario, config, seed)?.run();
         let (i, rows, termination) = (traj.indices, traj.rows(), traj.termination.as_str());
         Ok((traj.into_column_major(), rows, (i.ase, i.atae, i.tec), termination))

@@ -1,6 +1,17 @@
 //! What stands between the controllers and the plant: sensor noise and the rudder actuators.
 
-use crate::error::{Error, Result, check};
+use crate::error::Result;
+use crate::schema::Valid;
+
+/// Valid rudder deflection limits, rad: up to 1 rad (57 deg), beyond which the linear control
+/// derivatives of the vehicle model mean nothing.
+pub const RUDDER_LIMIT_RANGE: Valid = Valid::left_open(0.0, 1.0);
+/// Valid lag time constants, s (0: no lag).
+pub const RUDDER_LAG_RANGE: Valid = Valid::at_least(0.0);
+/// Valid rate limits, rad/s (infinite: none).
+pub const RUDDER_RATE_LIMIT_RANGE: Valid = Valid::left_open(0.0, f64::INFINITY);
+/// Valid sensor-noise standard deviations (rad or rad/s).
+pub const SENSOR_STD_RANGE: Valid = Valid::at_least(0.0);
 
 /// Gaussian noise on the measured angles and body rates (zero by default: the paper has none).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -34,11 +45,9 @@ impl Default for Actuator {
 
 impl Actuator {
     pub fn validate(&self) -> Result<()> {
-        check::in_left_open("rudder_limit", self.limit, 0.0, 1.0)?;
-        check::non_negative("rudder_lag", self.time_constant)?;
-        if !(self.rate_limit > 0.0) {
-            return Err(Error::invalid("rudder_rate_limit", self.rate_limit, "(0, inf]"));
-        }
+        RUDDER_LIMIT_RANGE.check("rudder_limit", self.limit)?;
+        RUDDER_LAG_RANGE.check("rudder_lag", self.time_constant)?;
+        RUDDER_RATE_LIMIT_RANGE.check("rudder_rate_limit", self.rate_limit)?;
         Ok(())
     }
 

@@ -12,7 +12,7 @@ mod limits;
 mod morphing;
 mod reference;
 
-pub use actuator::{Actuator, SensorNoise};
+pub use actuator::{Actuator, RUDDER_LAG_RANGE, RUDDER_LIMIT_RANGE, RUDDER_RATE_LIMIT_RANGE, SENSOR_STD_RANGE, SensorNoise};
 pub use disturbance::{BandLimitedNoise, DisturbanceTerm};
 pub use limits::{DivergenceLimits, TERMINATIONS, Termination, termination_code};
 pub use morphing::{MorphSegment, MorphingSchedule, RampShape};
@@ -27,6 +27,8 @@ pub const PAPER_DT: f64 = 0.01;
 pub const PAPER_STEPS: usize = 3600;
 /// Longest measurement delay, control steps (1 s): the delay line holds one measurement per step.
 pub const MAX_DELAY_STEPS: usize = 100;
+/// Most RK4 substeps per control step (an integrator accurate to rounding long before).
+pub const MAX_SUBSTEPS: usize = 1000;
 /// RK4 substeps per control step by default: the fewest whose paper-scenario indices differ
 /// from a 10-substep run by under 1e-4 relative (pinned by `tests/substeps.rs`).
 pub const DEFAULT_SUBSTEPS: usize = 1;
@@ -127,8 +129,8 @@ impl Scenario {
         if self.steps == 0 {
             return Err(Error::invalid("steps", 0, "[1, inf)"));
         }
-        if !(1..=1000).contains(&self.substeps) {
-            return Err(Error::invalid("substeps", self.substeps, "[1, 1000]"));
+        if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
+            return Err(Error::invalid("substeps", self.substeps, format!("[1, {MAX_SUBSTEPS}]")));
         }
         for (name, v) in crate::dynamics::STATE_NAMES.iter().zip(&self.initial_state) {
             check::finite(format_args!("initial_state.{name}"), *v)?;
@@ -141,8 +143,8 @@ impl Scenario {
         for (i, d) in self.disturbance.iter().enumerate() {
             d.validate(i)?;
         }
-        check::non_negative("sensor_noise.angle_std", self.sensor_noise.angle_std)?;
-        check::non_negative("sensor_noise.rate_std", self.sensor_noise.rate_std)?;
+        actuator::SENSOR_STD_RANGE.check("sensor_angle_std", self.sensor_noise.angle_std)?;
+        actuator::SENSOR_STD_RANGE.check("sensor_rate_std", self.sensor_noise.rate_std)?;
         if self.delay_steps > MAX_DELAY_STEPS {
             return Err(Error::invalid("delay_steps", self.delay_steps, format!("[0, {MAX_DELAY_STEPS}]")));
         }

@@ -11,13 +11,15 @@
 //!
 //! Channel arrays are in body-axis order: `[roll (x), yaw (y), pitch (z)]`.
 //!
-//! Files: `config` (which controllers fly and their gains), `trajectory` (the recorded rows),
+//! Files: `config` (which controllers fly and their gains), `options` (a paper run's options), `trajectory` (the recorded rows),
 //! `closed_loop` (the [`Simulation`] itself, and open-loop integration).
 
 mod closed_loop;
 mod config;
+mod options;
 mod trajectory;
 
 pub use closed_loop::{Measurement, Simulation, TorqueInput, integrate_open_loop};
 pub use config::{Actuation, AttitudeLaw, ControllerConfig};
+pub use options::RunOptions;
 pub use trajectory::{COLUMNS, Row, Trajectory};

@@ -1,0 +1,104 @@
+//! The options of one paper run (what `morphenv.simulate` takes besides the case and the
+//! controller), declared once with their meaning, unit, default and range.
+
+use super::config::{Actuation, AttitudeLaw, ControllerConfig};
+use crate::env::MAX_EPISODE_CONTROL_STEPS;
+use crate::error::Result;
+use crate::gains::GainSet;
+use crate::scenario::{
+    DEFAULT_SUBSTEPS, MAX_DELAY_STEPS, MAX_SUBSTEPS, PAPER_STEPS, RUDDER_LAG_RANGE, RUDDER_LIMIT_RANGE, RUDDER_RATE_LIMIT_RANGE,
+    SENSOR_STD_RANGE, Scenario,
+};
+use crate::schema::Valid;
+
+crate::config_struct! {
+    /// Overrides of the paper scenario and its controllers for one run.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct RunOptions: "run option" {
+        /// RK4 substeps per control step.
+        substeps: usize = DEFAULT_SUBSTEPS; "1"; Valid::closed(1.0, MAX_SUBSTEPS as f64),
+        /// Number of control steps of 0.01 s (3600: the paper's 36 s).
+        steps: usize = PAPER_STEPS; "control steps"; Valid::closed(1.0, MAX_EPISODE_CONTROL_STEPS as f64),
+        /// How torque commands become moments: `mfac` (the paper's rudder MFAC loop) or
+        /// `ideal` (the command acts directly as a moment; the rudders stay at 0).
+        actuator: Actuation = Actuation::RudderMfac; ""; Valid::Any,
+        /// Standard deviation of the Gaussian noise on each measured Euler angle.
+        sensor_angle_std: f64 = 0.0; "rad"; SENSOR_STD_RANGE,
+        /// Standard deviation of the Gaussian noise on each measured body rate.
+        sensor_rate_std: f64 = 0.0; "rad/s"; SENSOR_STD_RANGE,
+        /// Measurement delay: the controllers see the state of this many control steps ago.
+        delay_steps: usize = 0; "control steps"; Valid::closed(0.0, MAX_DELAY_STEPS as f64),
+        /// Rudder deflection limit; the rudder loop's own limit follows it.
+        rudder_limit: f64 = 0.52; "rad"; RUDDER_LIMIT_RANGE,
+        /// Time constant of a first-order rudder lag (0: none, the paper).
+        rudder_lag: f64 = 0.0; "s"; RUDDER_LAG_RANGE,
+        /// Rudder rate limit (inf: none, the paper).
+        rudder_rate_limit: f64 = f64::INFINITY; "rad/s"; RUDDER_RATE_LIMIT_RANGE,
+        /// Include the `-dJ/dt omega` term of a body whose inertia changes, which the paper omits.
+        inertia_rate_term: bool = false; ""; Valid::Any,
+        /// The controllers' gains (the paper's Tables 3-5 unless overridden).
+        gains: GainSet = GainSet::paper(); ""; Valid::Any,
+    }
+}
+
+impl RunOptions {
+    /// The paper's Case `case` flown by `law` with these options. Refused when the case is
+    /// unknown or an option is out of range.
+    pub fn build(&self, case: u32, law: AttitudeLaw) -> Result<(Scenario, ControllerConfig)> {
+        let mut scenario = Scenario::paper(case)?;
+        scenario.substeps = self.substeps;
+        scenario.steps = self.steps;
+        scenario.sensor_noise.angle_std = self.sensor_angle_std;
+        scenario.sensor_noise.rate_std = self.sensor_rate_std;
+        scenario.delay_steps = self.delay_steps;
+        scenario.actuator.limit = self.rudder_limit;
+        scenario.actuator.time_constant = self.rudder_lag;
+        scenario.actuator.rate_limit = self.rudder_rate_limit;
+        scenario.plant.options.inertia_rate_term = self.inertia_rate_term;
+        let config = ControllerConfig {
+            actuation: self.actuator,
+            gains: self.gains,
+            ..ControllerConfig::paper(law)
+        };
+        scenario.validate()?;
+        config.validate()?;
+        Ok((scenario, config))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Actuator;
+    use crate::schema::{Configurable, Value};
+
+    #[test]
+    fn the_defaults_are_the_paper_scenario() {
+        let (scenario, config) = RunOptions::default().build(2, AttitudeLaw::Mmfac).unwrap();
+        assert_eq!(scenario, Scenario::paper(2).unwrap());
+        assert_eq!(config, ControllerConfig::paper(AttitudeLaw::Mmfac));
+        assert_eq!(RunOptions::default().rudder_limit, Actuator::default().limit);
+    }
+
+    #[test]
+    fn ranges_are_the_scenarios() {
+        let mut o = RunOptions::default();
+        for (name, bad) in [
+            ("substeps", Value::Int(0)),
+            ("substeps", Value::Int(MAX_SUBSTEPS as i128 + 1)),
+            ("delay_steps", Value::Int(MAX_DELAY_STEPS as i128 + 1)),
+            ("rudder_limit", Value::Float(1.5)),
+            ("rudder_lag", Value::Float(-1.0)),
+            ("rudder_rate_limit", Value::Float(0.0)),
+            ("steps", Value::Int(0)),
+            ("steps", Value::Int(i128::from(u64::MAX))),
+        ] {
+            let err = o.set(name, &bad).unwrap_err();
+            assert!(err.to_string().starts_with(name), "{err}");
+        }
+        assert_eq!(o, RunOptions::default());
+        o.set("gains.mmfac.pitch.rho1", &Value::Float(0.02)).unwrap();
+        let (_, config) = o.build(1, AttitudeLaw::Mmfac).unwrap();
+        assert_eq!(config.gains.mmfac.pitch.rho1, 0.02);
+    }
+}
