@@ -28,7 +28,7 @@ from gymnasium import spaces
 from morphenv import _core
 from morphenv.errors import ParameterError
 
-__all__ = ["GainTuningEnv", "MorphEnv", "ResidualEnv", "TorqueEnv", "core_config", "ENV_IDS"]
+__all__ = ["GainTuningEnv", "MorphEnv", "ResidualEnv", "TorqueEnv", "core_config", "ENV_IDS", "resolve_env_id"]
 
 OBS_NAMES: tuple[str, ...] = tuple(_core.OBS_NAMES)
 OBS_DIM: int = _core.OBS_DIM
@@ -99,6 +99,19 @@ def core_config(kind: str, **kwargs: Any) -> dict[str, Any]:
     if kind == "residual":
         config["residual_limit"] = kwargs.get("residual_limit", 50.0)
     return config
+
+
+def resolve_env_id(env_id: str) -> str:
+    """``"morphenv/Torque-v0"`` (or ``"morphenv:morphenv/Torque-v0"``, or ``"Torque-v0"``) as the
+    registered id; :class:`~morphenv.errors.ParameterError` for anything else."""
+    if not isinstance(env_id, str):
+        raise ParameterError(f"env id must be a string, got {env_id!r}")
+    name = env_id.split(":", 1)[1] if env_id.startswith("morphenv:") else env_id
+    if name not in ENV_IDS and f"morphenv/{name}" in ENV_IDS:
+        name = f"morphenv/{name}"
+    if name not in ENV_IDS:
+        raise ParameterError(f"unknown env id {env_id!r}: valid ids are {', '.join(ENV_IDS)}")
+    return name
 
 
 class MorphEnv(gym.Env[np.ndarray, np.ndarray]):

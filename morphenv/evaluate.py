@@ -48,7 +48,7 @@ import numpy as np
 
 from morphenv import _core
 from morphenv.baselines import BASELINES, LABELS, _ControllerPolicy, make_baseline
-from morphenv.envs import ENV_IDS, core_config
+from morphenv.envs import ENV_IDS, core_config, resolve_env_id
 from morphenv.errors import ParameterError
 
 __all__ = [
@@ -189,19 +189,6 @@ def load_policy(policy: Any, env_id: str | None = None, device: str = "cpu") -> 
     if env_id is None:
         raise ParameterError(f"cannot tell which env {policy!r} flies: pass env_id")
     return LoadedPolicy(policy, env_id, getattr(policy, "label", None) or type(policy).__name__, source=repr(policy))
-
-
-def resolve_env_id(env_id: str) -> str:
-    """``"morphenv/Torque-v0"`` (or ``"morphenv:morphenv/Torque-v0"``, or ``"Torque-v0"``) as the
-    registered id; :class:`~morphenv.errors.ParameterError` for anything else."""
-    if not isinstance(env_id, str):
-        raise ParameterError(f"env id must be a string, got {env_id!r}")
-    name = env_id.split(":", 1)[1] if env_id.startswith("morphenv:") else env_id
-    if name not in ENV_IDS and f"morphenv/{name}" in ENV_IDS:
-        name = f"morphenv/{name}"
-    if name not in ENV_IDS:
-        raise ParameterError(f"unknown env id {env_id!r}: valid ids are {', '.join(ENV_IDS)}")
-    return name
 
 
 def _check_spaces(model: Any, env_id: str | None, path: Path) -> None:

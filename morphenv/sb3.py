@@ -24,9 +24,8 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
 from morphenv import _core
-from morphenv.envs import ENV_IDS, OBS_CLIP, OBS_DIM, MorphEnv, core_config
+from morphenv.envs import ENV_IDS, OBS_CLIP, OBS_DIM, MorphEnv, core_config, resolve_env_id
 from morphenv.errors import ParameterError
-from morphenv.evaluate import resolve_env_id
 
 __all__ = ["MorphVecEnv", "resolve_env_id"]
 
