@@ -6,7 +6,7 @@
 writes into ``out``:
 
 - ``model.zip``: the final model (``PPO.load`` / ``SAC.load`` / ``TD3.load`` it, or
-  ``morphenv eval --policy out/model.zip``);
+  ``morphenv score --policy out/model.zip``);
 - ``config.json``: everything needed to rerun it (the command line, algorithm, env id, env and
   algorithm kwargs, timesteps, seed, n_envs, evaluation settings, package versions) plus the
   final evaluation and timing; written before training starts, completed at the end;
@@ -16,7 +16,7 @@ writes into ``out``:
 
 The periodic evaluation (every ``eval_freq`` environment steps, counted over all envs) flies the
 deterministic policy on the paper's two cases and ``eval_episodes`` randomised validation
-episodes (seeds :data:`morphenv.evaluate.VALIDATION_SEED` + i, disjoint from ``morphenv eval``'s
+episodes (seeds :data:`morphenv.rollout.VALIDATION_SEED` + i, disjoint from ``morphenv score``'s
 held-out set), 36 s each, and logs ``eval/ase``, ``eval/atae``, ``eval/tec``,
 ``eval/failure_rate`` and ``eval/mean_reward`` (the validation set) and ``eval/paper_case{1,2}_{ase,atae,tec}``.
 
@@ -86,7 +86,8 @@ def _callbacks(*, out: Path, env_id: str, env_kwargs: Mapping[str, Any], eval_fr
     final one) and, when ``progress == "print"``, a stderr progress line."""
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from morphenv.evaluate import VALIDATION_SEED, eval_kwargs, evaluation_sets, rollout, summarize
+    from morphenv.rollout import VALIDATION_SEED, eval_kwargs, evaluation_sets, rollout
+    from morphenv.statistics import summarize
 
     class IndicesEvalCallback(BaseCallback):
         """Every ``eval_freq`` env steps: the paper's indices on the paper cases and the validation set."""
@@ -109,7 +110,7 @@ def _callbacks(*, out: Path, env_id: str, env_kwargs: Mapping[str, Any], eval_fr
 
         def evaluate(self) -> dict[str, Any]:
             t0 = time.time()
-            # One batch per set, as morphenv eval does (so the paper cases score identically there).
+            # One batch per set, as morphenv score does (so the paper cases score identically there).
             results = [rollout(self.model, env_id, [(s["kwargs"], s["seeds"])], deterministic=True)[0] for s in self.sets]
             entry: dict[str, Any] = {"timesteps": int(self.num_timesteps), "time": time.time()}
             for s, records in zip(self.sets, results):
@@ -223,7 +224,7 @@ def train(
     import torch
     from stable_baselines3.common.logger import configure
 
-    from morphenv.evaluate import HELD_OUT_SEED, VALIDATION_SEED
+    from morphenv.rollout import HELD_OUT_SEED, VALIDATION_SEED
     from morphenv.sb3 import MorphVecEnv, resolve_env_id
 
     env_id = resolve_env_id(env_id)

@@ -13,7 +13,9 @@ import morphenv
 from morphenv.baselines import MmfacPolicy, PdMfacPolicy, make_baseline
 from morphenv.cli import main
 from morphenv.errors import ParameterError
-from morphenv.evaluate import HELD_OUT_SEED, evaluate, format_report, rollout, summarize
+from morphenv.report import format_report
+from morphenv.rollout import HELD_OUT_SEED, evaluate, rollout
+from morphenv.statistics import summarize
 
 INDICES = ("ase", "atae", "tec")
 

@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from morphenv.cli import main
-from morphenv.evaluate import _zip_algo
+from morphenv.policies import _zip_algo
 
 needs_sb3 = pytest.mark.skipif(importlib.util.find_spec("stable_baselines3") is None, reason="stable-baselines3 is not installed")
 

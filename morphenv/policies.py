@@ -1,0 +1,253 @@
+"""Turns what a user names as a policy into something that flies: :func:`load_policy` and its
+registry of loaders.
+
+>>> from morphenv.policies import load_policy
+>>> load_policy("mmfac")                                  # doctest: +SKIP
+LoadedPolicy('MMFAC', env_id='morphenv/Torque-v0')
+>>> load_policy("runs/ppo")                               # doctest: +SKIP
+LoadedPolicy('PPO', env_id='morphenv/GainTuning-v0')
+
+A :class:`LoadedPolicy` is an object with SB3's ``predict(obs, state, episode_start,
+deterministic)``, the env id it flies and the training env kwargs that came with it. The built-in
+loaders, in :data:`REGISTRY`:
+
+============ ====================================================================================
+``baseline`` ``"mmfac"`` / ``"pd-mfac"`` (any case, ``_`` for ``-``): :mod:`morphenv.baselines`
+``sb3``      an SB3 model ``.zip`` or the directory ``morphenv train`` wrote (its ``config.json``
+             gives the algorithm, env id and training env kwargs); needs stable-baselines3
+``object``   any Python object with ``predict`` (its ``env_id`` attribute or action space tells
+             which env it flies)
+============ ====================================================================================
+
+A new kind of policy is one :func:`register_loader` call; ``morphenv score --policy`` and
+:func:`morphenv.rollout.evaluate` accept it from then on::
+
+    from morphenv.policies import LoadedPolicy, register_loader
+
+    def load_gains_file(spec, *, env_id, device):
+        gains = json.loads(Path(spec).read_text())
+        return LoadedPolicy(MyGainsPolicy(gains), "morphenv/Torque-v0", "my gains", source=str(spec))
+
+    register_loader("gains-file", lambda spec: str(spec).endswith(".json"), load_gains_file,
+                    description="a gains file (.json)")
+
+The newest loader whose ``matches`` accepts the spec loads it, so a later registration can claim
+specs a built-in would take (the ``sb3`` loader takes every other string or path).
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from morphenv import _core
+from morphenv.baselines import BASELINES, LABELS, make_baseline
+from morphenv.envs import ENV_IDS, core_config, resolve_env_id
+from morphenv.errors import ParameterError
+
+__all__ = ["ALGOS", "REGISTRY", "LoadedPolicy", "PolicyLoader", "load_policy", "policy_kinds", "register_loader"]
+
+#: SB3 algorithms the ``sb3`` loader recognises, by the name ``morphenv train`` records.
+ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3", "a2c": "A2C", "ddpg": "DDPG"}
+
+
+class LoadedPolicy:
+    """A policy ready to fly: ``policy`` (has ``predict``), its ``env_id``, a display ``label``,
+    the training ``env_kwargs`` (from ``config.json``, else ``{}``), ``source`` (path or name)
+    and ``algo`` (the SB3 algorithm or baseline name, if any)."""
+
+    def __init__(self, policy: Any, env_id: str, label: str, env_kwargs: Mapping[str, Any] | None = None, source: str | None = None, algo: str | None = None) -> None:
+        self.policy = policy
+        self.env_id = env_id
+        self.label = label
+        self.env_kwargs = dict(env_kwargs or {})
+        self.source = source
+        self.algo = algo
+
+    def __repr__(self) -> str:
+        return f"LoadedPolicy({self.label!r}, env_id={self.env_id!r})"
+
+
+#: ``load(spec, *, env_id, device)``: ``env_id`` is the registered id the caller asked for, or None.
+Load = Callable[..., LoadedPolicy]
+
+
+@dataclass(frozen=True)
+class PolicyLoader:
+    """One kind of policy: ``matches(spec)`` says whether ``load`` takes ``spec``;
+    ``description`` completes "a policy is ..." in help texts and errors."""
+
+    name: str
+    matches: Callable[[Any], bool]
+    load: Load
+    description: str
+
+
+#: Loaders by name, in registration order; :func:`load_policy` tries the newest first.
+REGISTRY: dict[str, PolicyLoader] = {}
+
+
+def register_loader(name: str, matches: Callable[[Any], bool], load: Load, *, description: str | None = None, replace: bool = False) -> PolicyLoader:
+    """Registers a kind of policy for :func:`load_policy` (so for ``morphenv score --policy``).
+
+    Args:
+        name: the loader's name, unique unless ``replace``.
+        matches: ``matches(spec) -> bool``, cheap and without side effects: whether ``load``
+            takes ``spec`` (a string from the command line, or any object from Python).
+        load: ``load(spec, *, env_id, device) -> LoadedPolicy``. ``env_id`` is the registered
+            id the caller asked for (None: the loader decides); ``device`` the torch device.
+            Bad input is a :class:`~morphenv.errors.ParameterError`.
+        description: what it loads, e.g. ``"a gains file (.json)"`` (default: ``name``).
+        replace: replace a loader of the same name instead of refusing it.
+    """
+    if not isinstance(name, str) or not name:
+        raise ParameterError(f"a policy loader's name must be a non-empty string, got {name!r}")
+    if not callable(matches) or not callable(load):
+        raise ParameterError(f"policy loader {name!r}: matches and load must be callable")
+    if name in REGISTRY and not replace:
+        raise ParameterError(f"a policy loader named {name!r} is already registered (pass replace=True to replace it)")
+    REGISTRY.pop(name, None)  # a replaced loader moves to the front of the search
+    loader = PolicyLoader(name, matches, load, description or name)
+    REGISTRY[name] = loader
+    return loader
+
+
+def policy_kinds() -> str:
+    """What a policy may be, for help texts and errors: the loaders' descriptions, newest first."""
+    return "; ".join(loader.description for loader in reversed(REGISTRY.values()))
+
+
+def load_policy(policy: Any, env_id: str | None = None, device: str = "cpu") -> LoadedPolicy:
+    """Resolves ``policy`` (a baseline name, an SB3 model path or directory, an object with
+    ``predict``, or whatever a registered loader takes) into a :class:`LoadedPolicy`.
+
+    For an SB3 model the env id comes from ``env_id`` if given, else from the ``config.json``
+    that ``morphenv train`` wrote beside the model, else from the action space (12 values:
+    GainTuning-v0, 3: Torque-v0; a Residual-v0 model without its config needs ``env_id``); the
+    algorithm comes from the config, else from the zip's policy class.
+    """
+    if isinstance(policy, LoadedPolicy):
+        return policy
+    if env_id is not None:
+        env_id = resolve_env_id(env_id)
+    for loader in reversed(list(REGISTRY.values())):
+        if loader.matches(policy):
+            loaded = loader.load(policy, env_id=env_id, device=device)
+            if not isinstance(loaded, LoadedPolicy):
+                raise TypeError(f"policy loader {loader.name!r} returned {type(loaded).__name__}, not a LoadedPolicy")
+            return loaded
+    raise ParameterError(f"a policy must be one of: {policy_kinds()}; got {policy!r}")
+
+
+# --------------------------------------------------------------------------------------------
+# the built-in loaders
+
+
+def _baseline_name(spec: Any) -> str | None:
+    if not isinstance(spec, str):
+        return None
+    name = spec.lower().replace("_", "-")
+    return name if name in BASELINES else None
+
+
+def _load_baseline(spec: str, *, env_id: str | None, device: str) -> LoadedPolicy:
+    name = spec.lower().replace("_", "-")
+    if env_id not in (None, "morphenv/Torque-v0"):
+        raise ParameterError(f"the {name} baseline flies morphenv/Torque-v0, not {env_id}")
+    return LoadedPolicy(make_baseline(name), "morphenv/Torque-v0", LABELS[name], source=name, algo=name)
+
+
+def _env_id_for_action_dim(dim: int) -> str | None:
+    return {12: "morphenv/GainTuning-v0", 3: "morphenv/Torque-v0"}.get(int(dim))
+
+
+def _model_files(path: Path) -> tuple[Path, Path | None]:
+    """``(model.zip, config.json or None)`` for a model file or a ``morphenv train`` directory."""
+    if path.is_dir():
+        model = path / "model.zip"
+        if not model.is_file():
+            raise ParameterError(f"{path} holds no model.zip (a `morphenv train --out` directory has one)")
+        path = model
+    elif not path.is_file():
+        if path.suffix != ".zip" and path.with_suffix(".zip").is_file():
+            path = path.with_suffix(".zip")
+        else:
+            raise ParameterError(f"no such policy file: {path} (give an SB3 model .zip, a train directory, or one of {', '.join(BASELINES)})")
+    config = path.parent / "config.json"
+    return path, (config if config.is_file() else None)
+
+
+def _zip_algo(path: Path) -> str | None:
+    """The algorithm of an SB3 zip, from its policy class's module (``stable_baselines3.sac.policies``)."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            data = json.loads(z.read("data"))
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
+        raise ParameterError(f"{path} is not a stable-baselines3 model .zip: {exc}") from None
+    module = str(data.get("policy_class", {}).get("__module__", ""))
+    for name in ALGOS:
+        if f".{name}." in f".{module}.":
+            return name
+    # On-policy actor-critic policies live in common.policies (PPO, A2C): tell them apart by keys.
+    if "n_epochs" in data or "clip_range" in data:
+        return "ppo"
+    if "n_steps" in data:
+        return "a2c"
+    return None
+
+
+def _check_spaces(model: Any, env_id: str | None, path: Path) -> None:
+    if env_id is None:
+        raise ParameterError(f"cannot tell which env {path} was trained on (action shape {model.action_space.shape}): pass --env")
+    act_dim = _core.Env(core_config(ENV_IDS[env_id][0])).act_dim
+    if tuple(model.observation_space.shape) != (_core.OBS_DIM,) or tuple(model.action_space.shape) != (act_dim,):
+        raise ParameterError(
+            f"{path} has observation shape {model.observation_space.shape} and action shape {model.action_space.shape}; "
+            f"{env_id} has ({_core.OBS_DIM},) and ({act_dim},)"
+        )
+
+
+def _load_sb3(spec: str | Path, *, env_id: str | None, device: str) -> LoadedPolicy:
+    model_path, config_path = _model_files(Path(spec))
+    config: dict[str, Any] = {}
+    if config_path is not None:
+        try:
+            config = json.loads(config_path.read_text())
+        except (OSError, ValueError) as exc:
+            raise ParameterError(f"cannot read {config_path}: {exc}") from None
+    algo = str(config.get("algo") or _zip_algo(model_path) or "")
+    if algo not in ALGOS:
+        raise ParameterError(f"cannot tell which SB3 algorithm saved {model_path}: give a config.json with \"algo\" (one of {', '.join(ALGOS)})")
+    try:
+        import stable_baselines3 as sb3
+    except ImportError:
+        raise ParameterError("scoring an SB3 model needs stable-baselines3: pip install 'morphenv[sb3]'") from None
+    model = getattr(sb3, ALGOS[algo]).load(str(model_path), device=device)
+    if env_id is None and config.get("env_id"):
+        env_id = resolve_env_id(config["env_id"])
+    if env_id is None:
+        env_id = _env_id_for_action_dim(model.action_space.shape[0])
+    _check_spaces(model, env_id, model_path)
+    train_kwargs = config.get("env_kwargs") or {}
+    return LoadedPolicy(model, env_id, ALGOS[algo], env_kwargs=train_kwargs, source=str(model_path), algo=algo)
+
+
+def _load_object(policy: Any, *, env_id: str | None, device: str) -> LoadedPolicy:
+    if env_id is None:
+        env_id = getattr(policy, "env_id", None)
+        env_id = resolve_env_id(env_id) if isinstance(env_id, str) else None
+    if env_id is None and getattr(policy, "action_space", None) is not None:
+        env_id = _env_id_for_action_dim(policy.action_space.shape[0])
+    if env_id is None:
+        raise ParameterError(f"cannot tell which env {policy!r} flies: pass env_id")
+    return LoadedPolicy(policy, env_id, getattr(policy, "label", None) or type(policy).__name__, source=repr(policy))
+
+
+# Registered oldest first: the search runs newest first, so a baseline name wins over a path.
+register_loader("object", lambda spec: not isinstance(spec, (str, Path)) and hasattr(spec, "predict"), _load_object, description="an object with SB3's predict()")
+register_loader("sb3", lambda spec: isinstance(spec, (str, Path)), _load_sb3, description="an SB3 model .zip or a `morphenv train --out` directory")
+register_loader("baseline", lambda spec: _baseline_name(spec) is not None, _load_baseline, description=f"a baseline: {' or '.join(BASELINES)}")

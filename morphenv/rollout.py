@@ -1,0 +1,246 @@
+"""Flies policies over sets of episodes: :func:`rollout`, the benchmark sets, and
+:func:`evaluate`, which scores a policy beside MMFAC and PD-MFAC (``morphenv score``).
+
+>>> from morphenv.report import format_report
+>>> from morphenv.rollout import evaluate
+>>> result = evaluate("runs/ppo/model.zip")             # doctest: +SKIP
+>>> print(format_report(result))                         # doctest: +SKIP
+>>> evaluate("mmfac")["sets"][0]["scores"]["policy"]    # doctest: +SKIP
+
+A policy is anything :func:`morphenv.policies.load_policy` takes (an SB3 model ``.zip`` or the
+directory ``morphenv train`` wrote, ``"mmfac"`` / ``"pd-mfac"``, an object with SB3's
+``predict``, or a kind a registered loader adds). It is flown on three fixed sets:
+
+=================== =====================================================================
+set                 episodes
+=================== =====================================================================
+``paper case 1``    the paper's scenario, no disturbance (1 episode, 36 s, seed 0)
+``paper case 2``    the paper's scenario with the eq. 43 disturbance (1 episode, seed 0)
+``held-out random`` :data:`HELD_OUT_EPISODES` = 20 randomised scenarios (default ranges),
+                    episode ``i`` reset with seed :data:`HELD_OUT_SEED` + ``i`` = 10 000 + i
+=================== =====================================================================
+
+each through the policy's env (``Torque-v0``, ``GainTuning-v0`` or ``Residual-v0``), and MMFAC and
+PD-MFAC through ``Torque-v0`` on the very same scenarios (a sub-env's scenario depends only on its
+seed and episode length, not on the env kind). Every episode is the default 36 s; of the policy's
+training env kwargs only those that change the vehicle, the sensors or the action's meaning
+(:data:`CARRIED_KWARGS`) carry over, so every policy meets the same benchmark. Each set is flown as one
+batch (one ``predict`` per step for all its episodes), so a paper case's score does not depend on
+the size of the random set. ``morphenv train`` validates on seeds :data:`VALIDATION_SEED` + i (20 000 + i), disjoint from the held-out set.
+
+Per set and controller the scores are :func:`morphenv.statistics.summarize`'s, plus the
+per-episode records (a diverged episode's indices run up to its divergence).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from morphenv import _core
+from morphenv.baselines import BASELINES, LABELS, _ControllerPolicy, make_baseline
+from morphenv.envs import ENV_IDS, core_config
+from morphenv.errors import ParameterError
+from morphenv.policies import load_policy
+from morphenv.statistics import summarize
+
+__all__ = [
+    "CARRIED_KWARGS",
+    "HELD_OUT_EPISODES",
+    "HELD_OUT_SEED",
+    "PAPER_SEED",
+    "VALIDATION_SEED",
+    "eval_kwargs",
+    "evaluate",
+    "evaluation_sets",
+    "rollout",
+]
+
+#: First seed of the held-out randomised set: episode ``i`` is reset with ``HELD_OUT_SEED + i``.
+HELD_OUT_SEED = 10_000
+#: Number of episodes of the held-out randomised set.
+HELD_OUT_EPISODES = 20
+#: First seed of the validation set ``morphenv train`` evaluates on (disjoint from the held-out set).
+VALIDATION_SEED = 20_000
+#: Seed of the paper-scenario episodes (noise-free unless ``sensor_noise`` is set).
+PAPER_SEED = 0
+#: Env kwargs a policy's training config passes on to its evaluation (the rest define the episodes).
+CARRIED_KWARGS = ("actuator", "decision_interval", "residual_limit", "sensor_noise", "delay_steps", "reward_weights")
+
+_KIND_ONLY = {"actuator": "torque", "decision_interval": "gain_tuning", "residual_limit": "residual"}
+
+
+def rollout(policy: Any, env_id: str, groups: Sequence[tuple[Mapping[str, Any], Sequence[int]]], deterministic: bool = True, threads: int = 0) -> list[list[dict[str, Any]]]:
+    """Flies ``policy`` for one episode per seed of each group ``(env_kwargs, seeds)``.
+
+    All groups step together (one ``predict`` on every group's observations at once, so a
+    stateful policy sees a fixed batch), each group in one Rust ``EnvBatch`` whose sub-env ``i``
+    is reset with ``seeds[i]``. Returns per group a list of episode records: ``seed``, ``ase``,
+    ``atae``, ``tec``, ``termination`` (``"none"`` at the time limit), ``diverged``, ``length``
+    (env steps) and ``return``.
+    """
+    kind = ENV_IDS[env_id][0]
+    batches = []
+    for kwargs, seeds in groups:
+        batch = _core.EnvBatch(core_config(kind, **kwargs), num_envs=len(seeds), threads=threads, autoreset="same_step")
+        batches.append((batch, batch.reset_each([int(s) for s in seeds])))
+    sizes = [len(s) for _, s in groups]
+    bounds = np.cumsum([0, *sizes])
+    total = int(bounds[-1])
+    obs = np.concatenate([o for _, o in batches])
+    starts = np.ones(total, dtype=bool)
+    lengths = np.zeros(total, dtype=np.int64)
+    done = np.zeros(total, dtype=bool)
+    records: list[dict[str, Any] | None] = [None] * total
+    if isinstance(policy, _ControllerPolicy):
+        policy.reset()  # (episode_start resets it too; this also frees a previous batch)
+    while not done.all():
+        actions, _ = policy.predict(obs, episode_start=starts, deterministic=deterministic)
+        actions = np.asarray(actions, dtype=np.float32).reshape(total, -1)
+        new_obs = []
+        ended_now = np.zeros(total, dtype=bool)
+        for g, (batch, _) in enumerate(batches):
+            lo, hi = bounds[g], bounds[g + 1]
+            o, _, term, trunc = batch.step(actions[lo:hi])
+            new_obs.append(o)
+            ended = term | trunc
+            lengths[lo:hi] += ~done[lo:hi]
+            first = np.flatnonzero(ended & ~done[lo:hi])
+            if first.size:
+                indices, returns = batch.episode_indices(), batch.episode_returns()
+                reasons = dict(zip(np.flatnonzero(ended).tolist(), batch.terminations()))
+                for i in first.tolist():
+                    ase, atae, tec = (float(v) for v in indices[i])
+                    records[lo + i] = {
+                        "seed": int(groups[g][1][i]),
+                        "ase": ase,
+                        "atae": atae,
+                        "tec": tec,
+                        "termination": reasons[i],
+                        "diverged": bool(term[i]),
+                        "length": int(lengths[lo + i]),
+                        "return": float(returns[i]),
+                    }
+            ended_now[lo:hi] = ended
+        done |= ended_now
+        starts = ended_now
+        obs = np.concatenate(new_obs)
+    return [records[bounds[g] : bounds[g + 1]] for g in range(len(groups))]  # type: ignore[misc]
+
+
+# --------------------------------------------------------------------------------------------
+# the benchmark sets
+
+
+def eval_kwargs(env_id: str, train_kwargs: Mapping[str, Any] | None = None, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The env kwargs a policy is evaluated with: :data:`CARRIED_KWARGS` of its training kwargs
+    that apply to ``env_id``, then ``overrides`` (which may set anything, e.g. ``randomization``)."""
+    kind = ENV_IDS[env_id][0]
+    out = {k: v for k, v in (train_kwargs or {}).items() if k in CARRIED_KWARGS and _KIND_ONLY.get(k, kind) == kind}
+    out.update(overrides or {})
+    for key in ("scenario", "case"):
+        if key in out:
+            raise ParameterError(f"{key!r} is set by the evaluation sets (the paper's cases and the randomised held-out set); leave it out")
+    core_config(kind, **out)  # validates
+    return out
+
+
+def _torque_kwargs(env_id: str, kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    """Torque-v0 kwargs flying the same scenarios as ``kwargs`` of ``env_id``: the common keys,
+    with the episode length in control steps (a GainTuning step is ``decision_interval`` of them)."""
+    kind = ENV_IDS[env_id][0]
+    out = {k: v for k, v in kwargs.items() if k not in ("decision_interval", "residual_limit")}
+    if kind == "gain_tuning":
+        steps = core_config(kind, **kwargs)["episode_steps"]
+        out["max_episode_steps"] = steps
+    elif "max_episode_steps" not in out:
+        out["max_episode_steps"] = ENV_IDS[env_id][1]
+    return out
+
+
+def evaluation_sets(kwargs: Mapping[str, Any], episodes: int = HELD_OUT_EPISODES, seed: int = HELD_OUT_SEED, paper: bool = True) -> list[dict[str, Any]]:
+    """The sets of :func:`evaluate`: ``name``, ``kwargs`` (env kwargs) and ``seeds``."""
+    sets = []
+    if paper:
+        for case in (1, 2):
+            sets.append({"name": f"paper case {case}", "key": f"paper_case{case}", "kwargs": {**kwargs, "scenario": "paper", "case": case}, "seeds": [PAPER_SEED]})
+    if episodes > 0:
+        sets.append({"name": "held-out random", "key": "random", "kwargs": {**kwargs, "scenario": "random"}, "seeds": [seed + i for i in range(episodes)]})
+    return sets
+
+
+# --------------------------------------------------------------------------------------------
+# scoring a policy
+
+
+def evaluate(
+    policy: Any,
+    env_id: str | None = None,
+    *,
+    env_kwargs: Mapping[str, Any] | None = None,
+    episodes: int = HELD_OUT_EPISODES,
+    seed: int = HELD_OUT_SEED,
+    baselines: Sequence[str] = ("pd-mfac", "mmfac"),
+    deterministic: bool = True,
+    device: str = "cpu",
+) -> dict[str, Any]:
+    """Scores ``policy`` (see :func:`morphenv.policies.load_policy`) on the paper's two cases and
+    the held-out randomised set, beside the ``baselines`` on the same scenarios.
+
+    Args:
+        policy: anything :func:`~morphenv.policies.load_policy` takes, or a
+            :class:`~morphenv.policies.LoadedPolicy`.
+        env_id: the env the policy flies (default: the loader's choice, e.g. from the model).
+        env_kwargs: overrides of the evaluation env kwargs (see :func:`eval_kwargs`).
+        episodes: size of the held-out randomised set (default 20; 0 skips it).
+        seed: its first seed (default :data:`HELD_OUT_SEED`).
+        baselines: the baselines to score beside it (``()`` for none).
+        deterministic: passed to ``predict``.
+        device: the torch device an SB3 model is loaded on.
+
+    Returns:
+        A JSON-serialisable dict: ``command`` (``"eval"``), ``policy`` (label), ``source``,
+        ``algo``, ``env_id``, ``env_kwargs`` (as evaluated), ``held_out`` (``{"seed",
+        "episodes"}``), ``controllers`` (row order: the baselines, then ``"policy"``), ``labels``,
+        ``sets``: per set ``name``, ``key``, ``seeds`` and ``scores`` (``{controller: summary +
+        "records"}``, see :func:`morphenv.statistics.summarize`), and ``version``.
+    """
+    loaded = load_policy(policy, env_id=env_id, device=device)
+    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 0:
+        raise ParameterError(f"episodes must be an int >= 0, got {episodes!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ParameterError(f"seed must be an int >= 0, got {seed!r}")
+    for b in baselines:
+        if b not in BASELINES:
+            raise ParameterError(f"unknown baseline {b!r}: valid baselines are {', '.join(BASELINES)}")
+    kwargs = eval_kwargs(loaded.env_id, loaded.env_kwargs, env_kwargs)
+    sets = evaluation_sets(kwargs, episodes=int(episodes), seed=int(seed))
+    scores: list[dict[str, Any]] = [{} for _ in sets]
+
+    runs = [("policy", loaded.policy, loaded.env_id, [(s["kwargs"], s["seeds"]) for s in sets])]
+    for b in baselines:
+        runs.append((b, make_baseline(b), "morphenv/Torque-v0", [(_torque_kwargs(loaded.env_id, s["kwargs"]), s["seeds"]) for s in sets]))
+    for name, pol, run_env, groups in runs:
+        # One batch per set: a paper case's score does not depend on the size of the random set
+        # (a neural policy's float rounding can depend on its batch size, at the 1e-10 level).
+        for j, group in enumerate(groups):
+            (records,) = rollout(pol, run_env, [group], deterministic=deterministic)
+            scores[j][name] = {**summarize(records), "records": records}
+
+    controllers = [*baselines, "policy"]
+    labels = {**{b: LABELS[b] for b in baselines}, "policy": loaded.label}
+    return {
+        "command": "eval",
+        "policy": loaded.label,
+        "source": loaded.source,
+        "algo": loaded.algo,
+        "env_id": loaded.env_id,
+        "env_kwargs": kwargs,
+        "held_out": {"seed": int(seed), "episodes": int(episodes)},
+        "controllers": controllers,
+        "labels": labels,
+        "sets": [{"name": s["name"], "key": s["key"], "seeds": s["seeds"], "scores": scores[j]} for j, s in enumerate(sets)],
+        "version": _core.__version__,
+    }
