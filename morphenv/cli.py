@@ -2,10 +2,12 @@
 
 ``morphenv eval`` reproduces the paper's Table 6 (Cases 1 and 2, MMFAC and PD-MFAC) on the
 calibrated ``paper-surrogate`` vehicle and prints ours | paper | ratio for ASE, ATAE and TEC.
-``morphenv eval --policy P`` scores a policy (an SB3 model, ``mmfac`` or ``pd-mfac``) on the
-paper's cases and a held-out randomised set beside MMFAC and PD-MFAC (:mod:`morphenv.evaluate`).
-``morphenv train`` trains one with stable-baselines3 (:mod:`morphenv.train`; needs
-``pip install 'morphenv[sb3]'``, imported only by that subcommand and by ``eval --policy`` of a model).
+``morphenv score --policy P`` scores a policy (an SB3 model, ``mmfac`` or ``pd-mfac``, or a kind
+a registered loader adds: :mod:`morphenv.policies`) on the paper's cases and a held-out randomised
+set beside MMFAC and PD-MFAC (:mod:`morphenv.rollout`); ``morphenv eval --policy P`` is its
+deprecated alias, kept for one release. ``morphenv train`` trains a policy with stable-baselines3
+(:mod:`morphenv.train`; needs ``pip install 'morphenv[sb3]'``, imported only by that subcommand
+and by ``score`` of a model).
 
 Each subcommand is one ``add_<name>_parser(subparsers)`` that registers its options and sets
 ``func`` to one ``cmd_<name>(args) -> int``; :func:`main` dispatches. To add a subcommand, write
@@ -36,6 +38,9 @@ from morphenv.paper import (
     evaluate_paper,
     tec_steps,
 )
+from morphenv.policies import policy_kinds
+from morphenv.report import fmt, format_report, to_json
+from morphenv.rollout import HELD_OUT_EPISODES, HELD_OUT_SEED, evaluate
 from morphenv.simulation import CASES
 
 PROG = "morphenv"
@@ -45,32 +50,28 @@ PROG = "morphenv"
 # helpers
 
 
-def _jsonable(value: Any) -> Any:
-    """Turns NaN and inf into ``None`` (strict JSON) and paths/tuples into strings/lists."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, Path):
-        return str(value)
-    return value
-
-
-def _fmt(value: float | None, spec: str) -> str:
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "n/a"
-    return format(value, spec)
-
-
 def _signed(value: float | None) -> str:
     """``+0.1234`` style, with no ``-0.0000``."""
-    return _fmt(value, "+.4f").replace("-0.0000", "+0.0000")
+    return fmt(value, "+.4f").replace("-0.0000", "+0.0000")
 
 
 def _error(command: str, message: str) -> None:
     print(f"{PROG} {command}: error: {message}", file=sys.stderr)
+
+
+def _json_arg(command: str, flag: str, text: str | None) -> dict[str, Any] | None:
+    """Parses a ``--x-kwargs`` JSON object; prints the error and returns None when it is not one."""
+    if text is None:
+        return {}
+    try:
+        value = json.loads(text)
+    except ValueError as exc:
+        _error(command, f"{flag} is not valid JSON: {exc}")
+        return None
+    if not isinstance(value, dict):
+        _error(command, f"{flag} must be a JSON object, got {text!r}")
+        return None
+    return value
 
 
 # --------------------------------------------------------------------------------------------
@@ -110,8 +111,8 @@ def format_table(results, substeps: int | None = None) -> str:
         for k in INDICES:
             _, f_ours, f_paper = _TABLE_FORMATS[k]
             row += (
-                f" {_fmt(r['ours'][k], f_ours):>{cell[0]}}{_fmt(r['paper'][k], f_paper):>{cell[1]}}"
-                f"{_fmt(r['ratio'][k], '.2f'):>{cell[2]}}  |"
+                f" {fmt(r['ours'][k], f_ours):>{cell[0]}}{fmt(r['paper'][k], f_paper):>{cell[1]}}"
+                f"{fmt(r['ratio'][k], '.2f'):>{cell[2]}}  |"
             )
         row += " complete" if r["termination"] == "none" else f" DIVERGED: {r['termination']}"
         lines.append(row)
@@ -124,8 +125,8 @@ def format_table(results, substeps: int | None = None) -> str:
         for controller, s in steps.items():
             ratio = s["ours"] / s["paper"] if s["paper"] else math.nan
             lines.append(
-                f"  {CONTROLLER_LABELS[controller]:<10} ours {_fmt(s['ours'], '.4f')}   paper {_fmt(s['paper'], '.4f')}"
-                f"   ratio {_fmt(ratio, '.2f')}"
+                f"  {CONTROLLER_LABELS[controller]:<10} ours {fmt(s['ours'], '.4f')}   paper {fmt(s['paper'], '.4f')}"
+                f"   ratio {fmt(ratio, '.2f')}"
             )
 
     lines.append("")
@@ -153,12 +154,12 @@ def _phase_end(name: str) -> float:
 
 def cmd_eval(args: argparse.Namespace) -> int:
     """``morphenv eval``: runs the paper scenario and reports it against Table 6 (or, with
-    ``--policy``, scores a policy: :func:`cmd_eval_policy`)."""
+    ``--policy``, the deprecated alias of ``morphenv score``: :func:`cmd_eval_policy`)."""
     if args.policy is not None:
         return cmd_eval_policy(args)
-    policy_only = [f"--{name.replace('_', '-')}" for name in ("env", "env_kwargs", "episodes", "seed", "device") if getattr(args, name) is not None]
+    policy_only = [f"--{name.replace('_', '-')}" for name in _SCORE_OPTIONS if getattr(args, name) is not None]
     if policy_only:
-        _error("eval", f"{', '.join(policy_only)} {'applies' if len(policy_only) == 1 else 'apply'} only with --policy")
+        _error("eval", f"{', '.join(policy_only)} {'applies' if len(policy_only) == 1 else 'apply'} only with --policy (to score a policy: {PROG} score --policy P)")
         return 2
     overrides: dict[str, Any] = {}
     if args.substeps is not None:
@@ -203,7 +204,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
             "tec_step": tec_steps(results),
             "files": files,
         }
-        print(json.dumps(_jsonable(payload), indent=2, allow_nan=False))
+        print(to_json(payload))
     else:
         print(format_table(results, substeps=args.substeps))
         for kind, paths in files.items():
@@ -217,6 +218,20 @@ def cmd_eval(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
     return 0
+
+
+def cmd_eval_policy(args: argparse.Namespace) -> int:
+    """``morphenv eval --policy P``: the deprecated alias of :func:`cmd_score`."""
+    print(
+        f"{PROG} eval: warning: `{PROG} eval --policy` is deprecated and will be removed in the next release; "
+        f"use `{PROG} score --policy {args.policy}` (same options)",
+        file=sys.stderr,
+    )
+    clash = [f"--{name}" for name in ("case", "controller", "plot", "export", "substeps") if getattr(args, name) is not None]
+    if clash:
+        _error("eval", f"{', '.join(clash)} {'applies' if len(clash) == 1 else 'apply'} to the paper reproduction, not to --policy")
+        return 2
+    return cmd_score(args)
 
 
 def add_eval_parser(subparsers) -> argparse.ArgumentParser:
@@ -245,46 +260,39 @@ def add_eval_parser(subparsers) -> argparse.ArgumentParser:
         help=f"RK4 substeps per 0.01 s control step, 1-1000 (default {_core.DEFAULT_SUBSTEPS})",
     )
     g = p.add_argument_group(
-        "scoring a policy",
-        "With --policy: the paper's two cases and a held-out set of randomised scenarios (20 episodes, "
-        "seeds 10000+i), MMFAC and PD-MFAC beside the policy; see morphenv.evaluate.",
+        "scoring a policy (deprecated)",
+        f"`{PROG} eval --policy P ...` is a deprecated alias of `{PROG} score --policy P ...`, kept for one "
+        f"release; the options are those of `{PROG} score`.",
     )
-    g.add_argument("--policy", metavar="P", help="an SB3 model .zip, a `morphenv train --out` directory, or mmfac / pd-mfac")
-    g.add_argument("--env", metavar="ID", help="the env the policy flies (default: from DIR/config.json or the model's action space)")
-    g.add_argument("--env-kwargs", metavar="JSON", help="env keyword overrides for every set, e.g. '{\"sensor_noise\": 0.001}'")
-    g.add_argument("--episodes", type=int, metavar="N", help="held-out randomised episodes (default 20; 0 skips the set)")
-    g.add_argument("--seed", type=int, metavar="S", help="first held-out seed (default 10000)")
-    g.add_argument("--device", metavar="DEV", help="torch device to load an SB3 model on (default cpu)")
+    _add_score_options(g, policy_required=False)
     p.set_defaults(func=cmd_eval)
     return p
 
 
-def _json_arg(command: str, flag: str, text: str | None) -> dict[str, Any] | None:
-    """Parses a ``--x-kwargs`` JSON object; prints the error and returns None when it is not one."""
-    if text is None:
-        return {}
-    try:
-        value = json.loads(text)
-    except ValueError as exc:
-        _error(command, f"{flag} is not valid JSON: {exc}")
-        return None
-    if not isinstance(value, dict):
-        _error(command, f"{flag} must be a JSON object, got {text!r}")
-        return None
-    return value
+# --------------------------------------------------------------------------------------------
+# score
+
+#: Options of ``morphenv score`` besides ``--policy`` and ``--json`` (argparse dests).
+_SCORE_OPTIONS = ("env", "env_kwargs", "episodes", "seed", "device")
 
 
-def cmd_eval_policy(args: argparse.Namespace) -> int:
-    """``morphenv eval --policy P``: scores a policy beside MMFAC and PD-MFAC."""
-    clash = [f"--{name}" for name in ("case", "controller", "plot", "export", "substeps") if getattr(args, name) is not None]
-    if clash:
-        _error("eval", f"{', '.join(clash)} {'applies' if len(clash) == 1 else 'apply'} to the paper reproduction, not to --policy")
-        return 2
-    env_kwargs = _json_arg("eval", "--env-kwargs", args.env_kwargs)
+def _add_score_options(group, *, policy_required: bool) -> None:
+    """``--policy`` and the options of :data:`_SCORE_OPTIONS`, all defaulting to None (so
+    ``morphenv eval`` can tell whether one was given)."""
+    group.add_argument("--policy", metavar="P", required=policy_required, help="the policy: " + policy_kinds().replace("%", "%%"))
+    group.add_argument("--env", metavar="ID", help="the env the policy flies (default: from DIR/config.json or the model's action space)")
+    group.add_argument("--env-kwargs", metavar="JSON", help="env keyword overrides for every set, e.g. '{\"sensor_noise\": 0.001}'")
+    group.add_argument("--episodes", type=int, metavar="N", help=f"held-out randomised episodes (default {HELD_OUT_EPISODES}; 0 skips the set)")
+    group.add_argument("--seed", type=int, metavar="S", help=f"first held-out seed (default {HELD_OUT_SEED})")
+    group.add_argument("--device", metavar="DEV", help="torch device to load an SB3 model on (default cpu)")
+
+
+def cmd_score(args: argparse.Namespace) -> int:
+    """``morphenv score --policy P``: scores a policy beside MMFAC and PD-MFAC."""
+    command = args.command  # "score", or "eval" for the deprecated alias
+    env_kwargs = _json_arg(command, "--env-kwargs", args.env_kwargs)
     if env_kwargs is None:
         return 2
-    from morphenv.evaluate import HELD_OUT_EPISODES, HELD_OUT_SEED, evaluate, format_report
-
     try:
         result = evaluate(
             args.policy,
@@ -295,13 +303,28 @@ def cmd_eval_policy(args: argparse.Namespace) -> int:
             device=args.device or "cpu",
         )
     except ParameterError as exc:
-        _error("eval", str(exc))
+        _error(command, str(exc))
         return 2
-    if args.json:
-        print(json.dumps(_jsonable(result), indent=2, allow_nan=False))
-    else:
-        print(format_report(result))
+    print(to_json(result) if args.json else format_report(result))
     return 0
+
+
+def add_score_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "score",
+        help="score a policy (an SB3 model, mmfac, pd-mfac, ...) beside MMFAC and PD-MFAC",
+        description=(
+            f"Flies a policy on the paper's two cases and a held-out set of randomised scenarios ({HELD_OUT_EPISODES} "
+            f"episodes, episode i reset with seed {HELD_OUT_SEED} + i), MMFAC and PD-MFAC on the same scenarios, "
+            "and prints per set and controller the mean ASE, ATAE and TEC over the episodes that did not diverge, "
+            "the diverged episodes and the worst-decile ASE (morphenv.rollout, morphenv.statistics). Kinds of policy "
+            "come from a registry of loaders (morphenv.policies.register_loader)."
+        ),
+    )
+    _add_score_options(p, policy_required=True)
+    p.add_argument("--json", action="store_true", help="print the result as JSON on stdout, nothing else")
+    p.set_defaults(func=cmd_score)
+    return p
 
 
 # --------------------------------------------------------------------------------------------
@@ -357,10 +380,10 @@ def cmd_train(args: argparse.Namespace) -> int:
         if key in final:
             sc = final[key]
             print(
-                f"  {label:<22} ASE {_fmt(sc['ase'], '.6f')}  ATAE {_fmt(sc['atae'], '.3f')}  TEC {_fmt(sc['tec'], '.4f')}"
+                f"  {label:<22} ASE {fmt(sc['ase'], '.6f')}  ATAE {fmt(sc['atae'], '.3f')}  TEC {fmt(sc['tec'], '.4f')}"
                 f"  failed {sc['failures']}/{sc['episodes']}"
             )
-    print(f"wrote {out / 'model.zip'} and {out / 'config.json'}; score it with: {PROG} eval --policy {out / 'model.zip'}")
+    print(f"wrote {out / 'model.zip'} and {out / 'config.json'}; score it with: {PROG} score --policy {out / 'model.zip'}")
     return 0
 
 
@@ -408,6 +431,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {_core.__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     add_eval_parser(subparsers)
+    add_score_parser(subparsers)
     add_train_parser(subparsers)
     return parser
 

@@ -8,16 +8,17 @@ LoadedPolicy('MMFAC', env_id='morphenv/Torque-v0')
 LoadedPolicy('PPO', env_id='morphenv/GainTuning-v0')
 
 A :class:`LoadedPolicy` is an object with SB3's ``predict(obs, state, episode_start,
-deterministic)``, the env id it flies and the training env kwargs that came with it. The built-in
-loaders, in :data:`REGISTRY`:
+deterministic)``, the env id it flies and the training env kwargs that came with it. A policy is
+named (on the command line, or in Python) as anything a loader of :data:`REGISTRY` takes:
 
 ============ ====================================================================================
 ``baseline`` ``"mmfac"`` / ``"pd-mfac"`` (any case, ``_`` for ``-``): :mod:`morphenv.baselines`
 ``sb3``      an SB3 model ``.zip`` or the directory ``morphenv train`` wrote (its ``config.json``
              gives the algorithm, env id and training env kwargs); needs stable-baselines3
-``object``   any Python object with ``predict`` (its ``env_id`` attribute or action space tells
-             which env it flies)
 ============ ====================================================================================
+
+From Python it may also be an object with ``predict`` that no loader claims (its ``env_id``
+attribute or action space tells which env it flies), or a :class:`LoadedPolicy`.
 
 A new kind of policy is one :func:`register_loader` call; ``morphenv score --policy`` and
 :func:`morphenv.rollout.evaluate` accept it from then on::
@@ -117,13 +118,13 @@ def register_loader(name: str, matches: Callable[[Any], bool], load: Load, *, de
 
 
 def policy_kinds() -> str:
-    """What a policy may be, for help texts and errors: the loaders' descriptions, newest first."""
+    """What a policy may be named as, for help texts and errors: the loaders' descriptions, newest first."""
     return "; ".join(loader.description for loader in reversed(REGISTRY.values()))
 
 
 def load_policy(policy: Any, env_id: str | None = None, device: str = "cpu") -> LoadedPolicy:
-    """Resolves ``policy`` (a baseline name, an SB3 model path or directory, an object with
-    ``predict``, or whatever a registered loader takes) into a :class:`LoadedPolicy`.
+    """Resolves ``policy`` (whatever a registered loader takes: a baseline name, an SB3 model path
+    or directory, ...; else an object with ``predict``) into a :class:`LoadedPolicy`.
 
     For an SB3 model the env id comes from ``env_id`` if given, else from the ``config.json``
     that ``morphenv train`` wrote beside the model, else from the action space (12 values:
@@ -140,7 +141,9 @@ def load_policy(policy: Any, env_id: str | None = None, device: str = "cpu") -> 
             if not isinstance(loaded, LoadedPolicy):
                 raise TypeError(f"policy loader {loader.name!r} returned {type(loaded).__name__}, not a LoadedPolicy")
             return loaded
-    raise ParameterError(f"a policy must be one of: {policy_kinds()}; got {policy!r}")
+    if hasattr(policy, "predict"):
+        return _wrap_object(policy, env_id)
+    raise ParameterError(f"cannot load policy {policy!r}: give {policy_kinds()}; or an object with SB3's predict()")
 
 
 # --------------------------------------------------------------------------------------------
@@ -236,7 +239,7 @@ def _load_sb3(spec: str | Path, *, env_id: str | None, device: str) -> LoadedPol
     return LoadedPolicy(model, env_id, ALGOS[algo], env_kwargs=train_kwargs, source=str(model_path), algo=algo)
 
 
-def _load_object(policy: Any, *, env_id: str | None, device: str) -> LoadedPolicy:
+def _wrap_object(policy: Any, env_id: str | None) -> LoadedPolicy:
     if env_id is None:
         env_id = getattr(policy, "env_id", None)
         env_id = resolve_env_id(env_id) if isinstance(env_id, str) else None
@@ -248,6 +251,5 @@ def _load_object(policy: Any, *, env_id: str | None, device: str) -> LoadedPolic
 
 
 # Registered oldest first: the search runs newest first, so a baseline name wins over a path.
-register_loader("object", lambda spec: not isinstance(spec, (str, Path)) and hasattr(spec, "predict"), _load_object, description="an object with SB3's predict()")
 register_loader("sb3", lambda spec: isinstance(spec, (str, Path)), _load_sb3, description="an SB3 model .zip or a `morphenv train --out` directory")
-register_loader("baseline", lambda spec: _baseline_name(spec) is not None, _load_baseline, description=f"a baseline: {' or '.join(BASELINES)}")
+register_loader("baseline", lambda spec: _baseline_name(spec) is not None, _load_baseline, description=f"{' or '.join(BASELINES)} (a baseline)")

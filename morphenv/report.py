@@ -55,7 +55,7 @@ def format_report(result: Mapping[str, Any]) -> str:
         return fmt(value, spec, infinite="diverged")
 
     lines = [
-        f"morphenv eval --policy {result['source']}: {result['policy']} on {result['env_id']}"
+        f"morphenv score --policy {result['source']}: {result['policy']} on {result['env_id']}"
         + (f", env kwargs {json.dumps(result['env_kwargs'], sort_keys=True)}" if result["env_kwargs"] else ""),
         "Baselines fly morphenv/Torque-v0 on the same scenarios. Vehicle: paper-surrogate (spec/plant.md), "
         "a calibrated surrogate, not the paper's data.",

@@ -201,7 +201,7 @@ def evaluate(
         device: the torch device an SB3 model is loaded on.
 
     Returns:
-        A JSON-serialisable dict: ``command`` (``"eval"``), ``policy`` (label), ``source``,
+        A JSON-serialisable dict: ``command`` (``"score"``), ``policy`` (label), ``source``,
         ``algo``, ``env_id``, ``env_kwargs`` (as evaluated), ``held_out`` (``{"seed",
         "episodes"}``), ``controllers`` (row order: the baselines, then ``"policy"``), ``labels``,
         ``sets``: per set ``name``, ``key``, ``seeds`` and ``scores`` (``{controller: summary +
@@ -232,7 +232,7 @@ def evaluate(
     controllers = [*baselines, "policy"]
     labels = {**{b: LABELS[b] for b in baselines}, "policy": loaded.label}
     return {
-        "command": "eval",
+        "command": "score",
         "policy": loaded.label,
         "source": loaded.source,
         "algo": loaded.algo,

@@ -1,5 +1,6 @@
 """The baseline policies (MMFAC, PD-MFAC flying Torque-v0 from its observations) and the policy
-scoring harness (morphenv.evaluate, `morphenv eval --policy`). None of this needs SB3."""
+scoring harness (morphenv.rollout, morphenv.statistics, morphenv.report, `morphenv score`). None
+of this needs SB3."""
 
 import json
 import subprocess
@@ -128,9 +129,9 @@ def test_evaluate_baseline_structure_and_report():
         assert label in text
 
 
-def test_cli_eval_policy_json_without_sb3_imports():
+def test_cli_score_json_without_sb3_imports():
     code = (
-        "import sys, json; from morphenv.cli import main; rc = main(['eval', '--policy', 'pd-mfac', '--episodes', '2', '--json']);"
+        "import sys, json; from morphenv.cli import main; rc = main(['score', '--policy', 'pd-mfac', '--episodes', '2', '--json']);"
         "assert rc == 0 and 'torch' not in sys.modules and 'stable_baselines3' not in sys.modules"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
@@ -145,13 +146,13 @@ def test_cli_eval_policy_json_without_sb3_imports():
     [
         (["eval", "--policy", "mmfac", "--case", "1"], "--case applies to the paper reproduction"),
         (["eval", "--episodes", "3"], "--episodes applies only with --policy"),
-        (["eval", "--policy", "/no/such/model.zip"], "no such policy file"),
-        (["eval", "--policy", "mmfac", "--env", "morphenv/GainTuning-v0"], "flies morphenv/Torque-v0"),
-        (["eval", "--policy", "mmfac", "--env-kwargs", "{bad"], "not valid JSON"),
-        (["eval", "--policy", "mmfac", "--env-kwargs", '{"case": 2}'], "set by the evaluation sets"),
-        (["eval", "--policy", "mmfac", "--env-kwargs", '{"bogus": 2}'], "bogus"),
+        (["score", "--policy", "/no/such/model.zip"], "no such policy file"),
+        (["score", "--policy", "mmfac", "--env", "morphenv/GainTuning-v0"], "flies morphenv/Torque-v0"),
+        (["score", "--policy", "mmfac", "--env-kwargs", "{bad"], "not valid JSON"),
+        (["score", "--policy", "mmfac", "--env-kwargs", '{"case": 2}'], "set by the evaluation sets"),
+        (["score", "--policy", "mmfac", "--env-kwargs", '{"bogus": 2}'], "bogus"),
     ],
 )
-def test_cli_eval_policy_bad_input(argv, message, capsys):
+def test_cli_score_bad_input(argv, message, capsys):
     assert main(argv) == 2
     assert message in capsys.readouterr().err

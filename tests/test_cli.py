@@ -1,6 +1,8 @@
-"""The ``morphenv eval`` command line, the paper module behind it and its figures."""
+"""The ``morphenv`` command line: ``eval`` (the paper module behind it and its figures) and
+``score`` (with its deprecated alias ``eval --policy`` and the registry of policy loaders)."""
 
 import csv
+import importlib.util
 import json
 import math
 import subprocess
@@ -10,8 +12,10 @@ import numpy as np
 import pytest
 
 import morphenv
-from morphenv import paper
+from morphenv import paper, policies
+from morphenv.baselines import MmfacPolicy
 from morphenv.cli import main
+from morphenv.report import fmt
 
 
 def run_json(capsys, *args):
@@ -181,3 +185,131 @@ def test_phases_table():
     assert all(a.end == b.start for a, b in zip(paper.PHASES, paper.PHASES[1:]))
     assert paper.PHASES[0].start == 0 and paper.PHASES[-1].end == 36
     assert paper.phase("C").desired_deg == (15.0, 2.0, 2.0)
+
+
+# --------------------------------------------------------------------------------------------
+# morphenv score
+
+
+def score_json(capsys, *args):
+    capsys.readouterr()
+    code = main(["score", "--json", *args])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    return json.loads(captured.out), captured.err
+
+
+def test_score_is_a_subcommand_with_its_options(capsys):
+    assert main(["--help"]) == 0
+    assert "score" in capsys.readouterr().out
+    assert main(["score", "--help"]) == 0
+    out = capsys.readouterr().out
+    for option in ("--policy P", "--env ID", "--env-kwargs JSON", "--episodes N", "--seed S", "--device DEV", "--json"):
+        assert option in out
+    assert "mmfac or pd-mfac" in out and "register_loader" in out
+
+
+def test_score_text_report(capsys):
+    assert main(["score", "--policy", "mmfac", "--episodes", "2"]) == 0
+    captured = capsys.readouterr()
+    assert captured.out.startswith("morphenv score --policy mmfac: MMFAC on morphenv/Torque-v0")
+    assert "held-out random (2)" in captured.out and "MMFAC *" in captured.out
+    assert captured.err == ""
+
+
+def test_eval_policy_is_a_deprecated_alias_of_score(capsys):
+    data, err = score_json(capsys, "--policy", "pd-mfac", "--episodes", "1", "--seed", "7")
+    assert err == "" and data["command"] == "score" and data["held_out"] == {"seed": 7, "episodes": 1}
+    assert main(["eval", "--policy", "pd-mfac", "--episodes", "1", "--seed", "7", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out) == data  # the same run, the same document
+    assert "deprecated" in captured.err and "morphenv score --policy pd-mfac" in captured.err
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["score"], "the following arguments are required: --policy"),
+        (["score", "--policy", "mmfac", "--case", "1"], "unrecognized arguments: --case"),
+        (["score", "--policy", "mmfac", "--episodes", "-1"], "episodes must be an int >= 0"),
+        (["score", "--policy", "mmfac", "--seed", "x"], "invalid int value"),
+        (["score", "--policy", "mmfac", "--env-kwargs", "[1]"], "--env-kwargs must be a JSON object"),
+        (["eval", "--seed", "3"], "morphenv score --policy"),
+    ],
+)
+def test_score_bad_input(argv, message, capsys):
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and message in captured.err
+
+
+@pytest.fixture
+def registry(monkeypatch):
+    """A copy of the loader registry, so a test's registrations do not outlive it."""
+    monkeypatch.setattr(policies, "REGISTRY", dict(policies.REGISTRY))
+    return policies.REGISTRY
+
+
+def test_a_registered_loader_makes_score_accept_its_policies(registry, tmp_path, capsys):
+    spec = tmp_path / "my.gains"
+    spec.write_text("{}")
+    assert main(["score", "--policy", str(spec), "--episodes", "0"]) == 2  # before: the SB3 loader takes it
+    assert "is not a stable-baselines3 model .zip" in capsys.readouterr().err
+    calls = []
+
+    def load(spec, *, env_id, device):
+        calls.append((spec, env_id, device))
+        return policies.LoadedPolicy(MmfacPolicy(), "morphenv/Torque-v0", "MMFAC from a file", source=spec, algo="gains")
+
+    loader = policies.register_loader("gains-stand-in", lambda s: isinstance(s, str) and s.endswith(".gains"), load, description="a .gains file")
+    assert registry["gains-stand-in"] is loader
+    data, _ = score_json(capsys, "--policy", str(spec), "--episodes", "2", "--env", "Torque-v0", "--device", "meta")
+    assert calls == [(str(spec), "morphenv/Torque-v0", "meta")]
+    assert (data["policy"], data["source"], data["algo"]) == ("MMFAC from a file", str(spec), "gains")
+    for s in data["sets"]:
+        assert s["scores"]["policy"]["records"] == s["scores"]["mmfac"]["records"]
+    assert main(["score", "--help"]) == 0
+    assert "a .gains file" in capsys.readouterr().out
+    # the built-in loaders still answer for theirs
+    assert policies.load_policy("MMFAC").label == "MMFAC"
+
+
+def test_register_loader_refuses_bad_loaders(registry):
+    with pytest.raises(morphenv.ParameterError, match="already registered"):
+        policies.register_loader("sb3", lambda s: False, lambda s, **kw: None)
+    with pytest.raises(morphenv.ParameterError, match="callable"):
+        policies.register_loader("x", "not callable", lambda s, **kw: None)
+    with pytest.raises(morphenv.ParameterError, match="non-empty string"):
+        policies.register_loader("", lambda s: False, lambda s, **kw: None)
+    policies.register_loader("bad", lambda s: s == "bad", lambda s, **kw: "not a policy")
+    with pytest.raises(TypeError, match="'bad' returned str"):
+        policies.load_policy("bad")
+    policies.register_loader("bad", lambda s: s == "bad", lambda s, **kw: policies.load_policy("mmfac"), replace=True)
+    assert policies.load_policy("bad").label == "MMFAC"
+    with pytest.raises(morphenv.ParameterError, match="cannot load policy 42"):
+        policies.load_policy(42)
+
+
+def test_one_number_formatter():
+    assert fmt(0.5, ".2f") == "0.50" and fmt(3, "d") == "3"
+    assert fmt(None, ".2f") == fmt(math.nan, ".2f") == fmt(math.inf, ".2f") == fmt(-math.inf, ".2f") == "n/a"
+    assert fmt(math.inf, ".2f", infinite="diverged") == "diverged" and fmt(math.nan, ".2f", infinite="diverged") == "n/a"
+
+
+def test_evaluate_module_reexports_the_names_from_their_homes():
+    from morphenv import evaluate, report, rollout, statistics
+
+    homes = (policies, rollout, statistics, report, morphenv.envs)
+    for name in evaluate.__all__:
+        assert any(getattr(home, name, None) is getattr(evaluate, name) for home in homes), name
+
+
+@pytest.mark.skipif(importlib.util.find_spec("stable_baselines3") is None, reason="stable-baselines3 is not installed")
+def test_sb3_adapter_does_not_import_the_scoring_code():
+    code = (
+        "import sys, morphenv.sb3; "
+        "print([m for m in ('morphenv.evaluate', 'morphenv.policies', 'morphenv.rollout', 'morphenv.statistics', 'morphenv.report') if m in sys.modules])"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"

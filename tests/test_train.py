@@ -1,5 +1,5 @@
 """Smoke tests of `morphenv train` (PPO on GainTuning-v0, SAC on Torque-v0, tiny nets, a few
-thousand steps on CPU) and of `morphenv eval --policy` on what it wrote. Skipped without SB3."""
+thousand steps on CPU) and of `morphenv score --policy` on what it wrote. Skipped without SB3."""
 
 import csv
 import importlib.util
@@ -25,9 +25,9 @@ def train_argv(out, env, algo, timesteps, n_envs, env_kwargs, algo_kwargs, *extr
     ]
 
 
-def eval_json(capsys, *args):
+def score_json(capsys, *args):
     capsys.readouterr()
-    assert main(["eval", "--json", *args]) == 0
+    assert main(["score", "--json", *args]) == 0
     return json.loads(capsys.readouterr().out)
 
 
@@ -38,7 +38,7 @@ def test_train_ppo_gain_tuning_then_eval(tmp_path, capsys):
                       {"n_steps": 64, "batch_size": 64, "n_epochs": 2}, "--eval-freq", "1024", "--eval-episodes", "2")
     assert main(argv) == 0
     captured = capsys.readouterr()
-    assert "morphenv eval --policy" in captured.out and "paper case 1" in captured.out
+    assert "morphenv score --policy" in captured.out and "paper case 1" in captured.out
     if importlib.util.find_spec("tqdm") is None or importlib.util.find_spec("rich") is None:
         assert "morphenv train: 2048/2048 steps (100 %)" in captured.err  # the plain progress line
     assert {p.name for p in out.iterdir()} >= {"model.zip", "config.json", "progress.csv", "evaluations.jsonl", "best_model.zip"}
@@ -64,7 +64,7 @@ def test_train_ppo_gain_tuning_then_eval(tmp_path, capsys):
     assert main(argv) == 2
     assert "--overwrite" in capsys.readouterr().err
 
-    data = eval_json(capsys, "--policy", str(out / "model.zip"), "--episodes", "2")
+    data = score_json(capsys, "--policy", str(out / "model.zip"), "--episodes", "2")
     assert data["env_id"] == "morphenv/GainTuning-v0" and data["policy"] == "PPO" and data["algo"] == "ppo"
     assert data["env_kwargs"] == {}  # max_episode_steps is not carried: the benchmark is 36 s episodes
     assert [s["key"] for s in data["sets"]] == ["paper_case1", "paper_case2", "random"]
@@ -74,10 +74,10 @@ def test_train_ppo_gain_tuning_then_eval(tmp_path, capsys):
         assert s["scores"]["policy"]["ase"] < 2 * s["scores"]["mmfac"]["ase"]
     # without its config.json, the algorithm and env come from the zip (PPO, 12 actions: GainTuning)
     shutil.copy(out / "model.zip", tmp_path / "bare.zip")
-    bare = eval_json(capsys, "--policy", str(tmp_path / "bare.zip"), "--episodes", "0")
+    bare = score_json(capsys, "--policy", str(tmp_path / "bare.zip"), "--episodes", "0")
     assert (bare["algo"], bare["env_id"]) == ("ppo", "morphenv/GainTuning-v0")
     # a train directory works as well as its model.zip
-    assert eval_json(capsys, "--policy", str(out), "--episodes", "0")["sets"][0]["scores"]["policy"]["records"] == data["sets"][0]["scores"]["policy"]["records"]
+    assert score_json(capsys, "--policy", str(out), "--episodes", "0")["sets"][0]["scores"]["policy"]["records"] == data["sets"][0]["scores"]["policy"]["records"]
 
 
 @needs_sb3
@@ -92,7 +92,7 @@ def test_train_sac_torque_then_eval(tmp_path, capsys):
     assert not (out / "best_model.zip").exists()  # no periodic evaluation
 
     assert _zip_algo(out / "model.zip") == "sac"
-    data = eval_json(capsys, "--policy", str(out / "model.zip"), "--episodes", "2")
+    data = score_json(capsys, "--policy", str(out / "model.zip"), "--episodes", "2")
     assert data["env_id"] == "morphenv/Torque-v0" and data["policy"] == "SAC"
     random = data["sets"][2]["scores"]
     assert len(random["policy"]["records"]) == 2 and random["mmfac"]["failures"] == 0
