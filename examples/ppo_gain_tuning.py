@@ -11,7 +11,8 @@ import sys
 
 from stable_baselines3 import PPO
 
-from morphenv.evaluate import evaluate, format_report
+from morphenv.report import format_report
+from morphenv.rollout import evaluate
 from morphenv.sb3 import MorphVecEnv
 
 timesteps = int(sys.argv[1]) if len(sys.argv) > 1 else 200_000

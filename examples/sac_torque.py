@@ -13,7 +13,8 @@ import gymnasium as gym
 from stable_baselines3 import SAC
 
 import morphenv  # noqa: F401  (registers the morphenv/ ids)
-from morphenv.evaluate import evaluate, format_report
+from morphenv.report import format_report
+from morphenv.rollout import evaluate
 
 timesteps = int(sys.argv[1]) if len(sys.argv) > 1 else 100_000
 
