@@ -2,7 +2,7 @@
 
 :class:`MmfacPolicy` (the paper's method) and :class:`PdMfacPolicy` (its baseline) have
 stable-baselines3's ``predict(observation, state=None, episode_start=None, deterministic=False)``
-signature, so one harness (:mod:`morphenv.evaluate`, SB3's ``evaluate_policy``) scores them and
+signature, so one harness (:mod:`morphenv.rollout`, SB3's ``evaluate_policy``) scores them and
 learned agents alike:
 
 >>> import gymnasium as gym, morphenv
@@ -203,7 +203,7 @@ class PdMfacPolicy(_ControllerPolicy):
         return out
 
 
-#: Baseline names (as ``morphenv eval --policy`` takes them) and their classes.
+#: Baseline names (as ``morphenv score --policy`` takes them) and their classes.
 BASELINES: dict[str, type[_ControllerPolicy]] = {"mmfac": MmfacPolicy, "pd-mfac": PdMfacPolicy}
 
 #: Display names, Table 6 style.
