@@ -87,7 +87,7 @@ def plot_dir(tmp_path_factory):
 
 def test_plot_writes_nonempty_pngs(plot_dir):
     names = sorted(p.name for p in plot_dir.iterdir())
-    expected = {f"case{c}_{w}.png" for c in (1, 2) for w in ("attitude", "torque", "rudder")}
+    expected = {f"case{c}_{w}.png" for c in (1, 2) for w in ("attitude", "error", "torque", "rudder")}
     assert expected | {"case2_disturbance.png", "phases.png"} == set(names)
     for p in plot_dir.iterdir():
         data = p.read_bytes()
