@@ -36,6 +36,7 @@ from morphenv.paper import (
     evaluate_paper,
     tec_steps,
 )
+from morphenv.plots import DPI, DPI_RANGE, FORMATS, check_dpi, plot_paper
 from morphenv.simulation import CASES
 
 PROG = "morphenv"
@@ -154,6 +155,10 @@ def _phase_end(name: str) -> float:
 def cmd_eval(args: argparse.Namespace) -> int:
     """``morphenv eval``: runs the paper scenario and reports it against Table 6 (or, with
     ``--policy``, scores a policy: :func:`cmd_eval_policy`)."""
+    figure_only = [f"--{name}" for name in ("format", "dpi") if getattr(args, name) is not None]
+    if figure_only and args.plot is None:
+        _error("eval", f"{', '.join(figure_only)} {'applies' if len(figure_only) == 1 else 'apply'} only with --plot")
+        return 2
     if args.policy is not None:
         return cmd_eval_policy(args)
     policy_only = [f"--{name.replace('_', '-')}" for name in ("env", "env_kwargs", "episodes", "seed", "device") if getattr(args, name) is not None]
@@ -184,9 +189,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
                     written.append(str(path))
             files["export"] = written
         if args.plot is not None:
-            from morphenv.plots import plot_paper  # matplotlib is only imported when plotting
-
-            files["plots"] = [str(p) for p in plot_paper(results.trajectories, args.plot)]
+            figures = plot_paper(results.trajectories, args.plot, fmt=args.format or "png", dpi=args.dpi or DPI)
+            files["plots"] = [str(p) for p in figures]
     except OSError as exc:
         _error("eval", f"cannot write to {exc.filename or 'the output directory'}: {exc.strerror or exc}")
         return 1
@@ -219,6 +223,15 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _dpi(text: str) -> int:
+    """``--dpi``'s type: argparse names the flag when this refuses."""
+    try:
+        return check_dpi(int(text))
+    except ValueError as exc:  # int()'s and ParameterError
+        lo, hi = DPI_RANGE
+        raise argparse.ArgumentTypeError(f"{text!r} is not an int in [{lo}, {hi}]") from exc
+
+
 def add_eval_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "eval",
@@ -238,7 +251,15 @@ def add_eval_parser(subparsers) -> argparse.ArgumentParser:
         help="controller(s); repeatable (default: both)",
     )
     p.add_argument("--json", action="store_true", help="print the results as JSON on stdout, nothing else")
-    p.add_argument("--plot", metavar="DIR", help="write PNG figures like the paper's Figs. 3-10 into DIR")
+    p.add_argument(
+        "--plot", metavar="DIR",
+        help="write figures like the paper's Figs. 3-10, plus attitude errors on a log scale, into DIR (docs/figures.md)",
+    )
+    p.add_argument("--format", choices=FORMATS, help="figure file format with --plot (default png)")
+    p.add_argument(
+        "--dpi", type=_dpi, metavar="N",
+        help=f"figure resolution with --plot, dots per inch, int in [{DPI_RANGE[0]}, {DPI_RANGE[1]}] (default {DPI})",
+    )
     p.add_argument("--export", metavar="DIR", help="write each trajectory as DIR/case<N>_<controller>.npz and .csv")
     p.add_argument(
         "--substeps", type=int, metavar="N",
