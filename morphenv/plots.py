@@ -2,7 +2,7 @@
 
 :func:`plot_paper` takes ``{(case, controller): Trajectory}`` (e.g.
 ``morphenv.paper.evaluate_paper().trajectories``) and writes, per case present (``EXT`` is the
-format: ``png``, ``pdf`` or ``svg``):
+format: ``png``, ``pdf`` or ``svg``); :func:`paper_figures` returns the same figures unsaved:
 
 ================================ ==========================================================
 file                             what it shows (paper figure)
@@ -16,13 +16,14 @@ file                             what it shows (paper figure)
 ================================ ==========================================================
 
 Every channel figure has one panel per channel in body-axis order x, y, z (roll, yaw, pitch), the
-phase letters A-E along the top and the phase boundaries as dotted lines. The y-range of a panel is
-set by the data from :data:`START_TRANSIENT` on (and the references): the start-up transient from
-the initial attitude may leave the axes, and the panel's top-right note then says how far it goes.
-A limit outside that range is named in the same note instead of stretching the scale. Legends sit
-below the panels, never over the data. Columns are read by name, so the column order does not
-matter. ``docs/figures.md`` explains what the figures show, including the one-step jump of
-MMFAC's yaw torque at t = 32.31 s in Case 2.
+phase letters A-E along the top and the phase boundaries as dotted lines. A panel's y-range is set
+by the data from :data:`START_TRANSIENT` on (and the references); the start-up transient from the
+initial attitude joins it only if it widens it by :data:`TRANSIENT_WIDENING` at most, else it
+leaves the axes and the panel's top-right note says how far it goes. The limits are drawn as
+dash-dotted red lines; one outside the data's range is named in that note instead of stretching
+the scale. The legend sits below the panels, never over the data. Columns are read by name, so
+their order does not matter. ``docs/figures.md`` explains what the figures show, including the
+one-step jump of MMFAC's yaw torque between t = 32.30 s and 32.31 s in Case 2.
 
 Figures are drawn on :class:`matplotlib.figure.Figure` objects with the Agg canvas, so nothing
 needs a display and pyplot's global backend is left untouched. matplotlib is imported only when a
@@ -234,13 +235,12 @@ def _legend(fig: Figure, handles: list) -> None:
     fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), fontsize=8.5, frameon=False)
 
 
-def _finish(fig: Figure, axes, path: Path, fmt: str, dpi: int) -> Path:
+def _finish(fig: Figure, axes) -> Figure:
     for ax in axes:
         ax.grid(True, alpha=0.3)
         ax.set_xlim(0, PHASES[-1].end)
     axes[-1].set_xlabel("time $t$ (s)")
-    fig.savefig(path, format=fmt, dpi=dpi)
-    return path
+    return fig
 
 
 def _ordered(trajs: Mapping[str, Trajectory]):
@@ -262,7 +262,7 @@ def _controller_handles(trajs) -> list:
 # figures
 
 
-def _channel_figure(case: int, trajs: Mapping[str, Trajectory], kind: str, path: Path, fmt: str, dpi: int) -> Path:
+def _channel_figure(case: int, trajs: Mapping[str, Trajectory], kind: str) -> Figure:
     figure = PAPER_FIGURE.get((case, kind))
     cf = f"cf. paper Fig. {figure}; " if figure else ""
     fig, axes = _new(3, f"{CASE_TITLE.get(case, f'Case {case}')}: {KIND_TITLE[kind]}  ({cf}vehicle {VEHICLE})")
@@ -309,10 +309,10 @@ def _channel_figure(case: int, trajs: Mapping[str, Trajectory], kind: str, path:
         values = sorted({math.degrees(rudder_limit(tr, name)) for _, tr in _ordered(trajs) for _, _, name in ROWS})
         handles.append(_line(label=f"deflection limit \u00b1{', '.join(f'{v:.3g}' for v in values)}\u00b0", **LIMIT_STYLE))
     _legend(fig, handles)
-    return _finish(fig, axes, path, fmt, dpi)
+    return _finish(fig, axes)
 
 
-def _disturbance_figure(case: int, tr: Trajectory, path: Path, fmt: str, dpi: int) -> Path:
+def _disturbance_figure(case: int, tr: Trajectory) -> Figure:
     fig, axes = _new(3, f"Case {case}: disturbance torques applied to the vehicle (paper eq. 43)", height=1.8)
     for i, (ax, (_, axis, name)) in enumerate(zip(axes, ROWS)):
         _phase_marks(ax, letters=i == 0)
@@ -321,10 +321,10 @@ def _disturbance_figure(case: int, tr: Trajectory, path: Path, fmt: str, dpi: in
         ax.set_ylabel(f"{name} $d_{{M{axis}}}$ (N m)")
         ax.set_ylim(*_padded(min(0.0, float(np.min(d))), float(np.max(d))))
         ax.set_title(f"$d_{{M{axis}}} = {EQ43[axis]}$ N m", loc="right", fontsize=8, pad=3)
-    return _finish(fig, axes, path, fmt, dpi)
+    return _finish(fig, axes)
 
 
-def _phases_figure(tr: Trajectory, path: Path, fmt: str, dpi: int) -> Path:
+def _phases_figure(tr: Trajectory) -> Figure:
     fig, axes = _new(2, "Paper scenario: morphing state and desired attitude per phase (cf. paper Figs. 3, 4)",
                      height=2.4)
     ax = axes[0]
@@ -362,7 +362,23 @@ def _phases_figure(tr: Trajectory, path: Path, fmt: str, dpi: int) -> Path:
     spelled = ", ".join(name for _, _, name in ROWS)
     ax.set_title(f"numbers: ({order}) = ({spelled}) in deg", loc="right", fontsize=7.5, color="0.3", pad=3)
     _legend(fig, handles)
-    return _finish(fig, axes, path, fmt, dpi)
+    return _finish(fig, axes)
+
+
+def paper_figures(trajectories: Mapping[tuple[int, str], Trajectory]) -> dict[str, Figure]:
+    """The figures for ``{(case, controller): Trajectory}``, by file name without its extension
+    (``"case1_attitude"``, ..., ``"phases"``; see the module docstring), in order, unsaved: to
+    adjust one before saving it, or to show it in a notebook."""
+    figures: dict[str, Figure] = {}
+    for case in sorted({case for case, _ in trajectories}):
+        trajs = {ctl: tr for (c, ctl), tr in trajectories.items() if c == case}
+        for kind in ("attitude", "error", "torque", "rudder"):
+            figures[f"case{case}_{kind}"] = _channel_figure(case, trajs, kind)
+        if case == 2:
+            figures[f"case{case}_disturbance"] = _disturbance_figure(case, _ordered(trajs)[0][1])
+    if trajectories:
+        figures["phases"] = _phases_figure(next(iter(trajectories.values())))
+    return figures
 
 
 def plot_paper(
@@ -371,10 +387,9 @@ def plot_paper(
     fmt: str = "png",
     dpi: int = DPI,
 ) -> list[Path]:
-    """Writes the figures for ``{(case, controller): Trajectory}`` into ``outdir`` (created if
-    missing) as ``fmt`` files (one of :data:`FORMATS`) at ``dpi`` dots per inch (in
-    :data:`DPI_RANGE`) and returns the written paths, in order. See the module docstring for the
-    files.
+    """Writes the figures of :func:`paper_figures` into ``outdir`` (created if missing) as
+    ``<name>.<fmt>`` files (``fmt`` one of :data:`FORMATS`) at ``dpi`` dots per inch (in
+    :data:`DPI_RANGE`) and returns the written paths, in order.
 
     Raises:
         ParameterError: for an unknown ``fmt`` or a ``dpi`` out of range, before anything is written.
@@ -384,14 +399,8 @@ def plot_paper(
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
-    cases = sorted({case for case, _ in trajectories})
-    for case in cases:
-        trajs = {ctl: tr for (c, ctl), tr in trajectories.items() if c == case}
-        for kind in ("attitude", "error", "torque", "rudder"):
-            written.append(_channel_figure(case, trajs, kind, outdir / f"case{case}_{kind}.{fmt}", fmt, dpi))
-        if case == 2:
-            first = _ordered(trajs)[0][1]
-            written.append(_disturbance_figure(case, first, outdir / f"case{case}_disturbance.{fmt}", fmt, dpi))
-    if trajectories:
-        written.append(_phases_figure(next(iter(trajectories.values())), outdir / f"phases.{fmt}", fmt, dpi))
+    for name, fig in paper_figures(trajectories).items():
+        path = outdir / f"{name}.{fmt}"
+        fig.savefig(path, format=fmt, dpi=dpi)
+        written.append(path)
     return written
