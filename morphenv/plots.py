@@ -205,14 +205,14 @@ def _linear_panel(ax, curves, limits: Sequence[float], unit: str, extra: Sequenc
 def _log_panel(ax, curves) -> None:
     """Log y-range in whole decades: the top from the data after the start transient, the bottom
     at the decade below the lowest 1 % of them (the dips where an error changes sign go below)."""
+    from matplotlib.ticker import LogLocator
+
     kept = np.concatenate([_after_transient(t, y) for t, y in curves])
     positive = kept[kept > 0]
     if positive.size == 0:
         return
     top = 10.0 ** math.ceil(math.log10(float(positive.max())))
     bottom = 10.0 ** math.floor(math.log10(float(np.percentile(positive, 1))))
-    from matplotlib.ticker import LogLocator
-
     ax.set_yscale("log")
     ax.set_ylim(max(bottom, top * 1e-9), top)
     ax.yaxis.set_major_locator(LogLocator(base=10, numticks=12))

@@ -8,6 +8,7 @@ import sys
 
 import numpy as np
 import pytest
+from matplotlib.text import Text
 
 import morphenv
 from morphenv import control, plots
@@ -15,12 +16,12 @@ from morphenv.cli import main
 from morphenv.errors import ParameterError
 from morphenv.paper import PHASES, evaluate_paper
 from morphenv.trajectory import Trajectory
-from matplotlib.text import Text
 
 CHANNEL_NAMES = ["roll", "yaw", "pitch"]
-FIGURE_NAMES = [f"case{c}_{k}" for c in (1, 2) for k in ("attitude", "error", "torque", "rudder")]
-FIGURE_NAMES.insert(8, "case2_disturbance")
-FIGURE_NAMES.append("phases")
+CHANNEL_FIGURES = ("attitude", "error", "torque", "rudder")
+FIGURE_NAMES = (
+    [f"case1_{k}" for k in CHANNEL_FIGURES] + [f"case2_{k}" for k in CHANNEL_FIGURES] + ["case2_disturbance", "phases"]
+)
 
 
 @pytest.fixture(scope="module")
