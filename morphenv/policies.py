@@ -47,7 +47,7 @@ from typing import Any
 
 from morphenv import _core
 from morphenv.baselines import BASELINES, LABELS, make_baseline
-from morphenv.envs import ENV_IDS, core_config, resolve_env_id
+from morphenv.envs import ENV_IDS, env_info, resolve_env_id
 from morphenv.errors import ParameterError
 
 __all__ = ["ALGOS", "REGISTRY", "LoadedPolicy", "PolicyLoader", "load_policy", "policy_kinds", "register_loader"]
@@ -206,7 +206,7 @@ def _zip_algo(path: Path) -> str | None:
 def _check_spaces(model: Any, env_id: str | None, path: Path) -> None:
     if env_id is None:
         raise ParameterError(f"cannot tell which env {path} was trained on (action shape {model.action_space.shape}): pass --env")
-    act_dim = _core.Env(core_config(ENV_IDS[env_id][0])).act_dim
+    act_dim = env_info(ENV_IDS[env_id])["act_dim"]
     if tuple(model.observation_space.shape) != (_core.OBS_DIM,) or tuple(model.action_space.shape) != (act_dim,):
         raise ParameterError(
             f"{path} has observation shape {model.observation_space.shape} and action shape {model.action_space.shape}; "

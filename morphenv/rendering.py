@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-_CHANNELS = (("pitch", 0, 2), ("yaw", 1, 1), ("roll", 2, 0))  # name, index in (phi, psi, gamma), body axis
+_CHANNELS = (("roll", 0, 0), ("yaw", 1, 1), ("pitch", 2, 2))  # name, index in (gamma, psi, phi), body axis
 
 
 def render_history(history: list[dict[str, Any]], title: str = "morphenv", size: tuple[int, int] = (640, 480)) -> np.ndarray:

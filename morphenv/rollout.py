@@ -41,7 +41,7 @@ import numpy as np
 
 from morphenv import _core
 from morphenv.baselines import BASELINES, LABELS, _ControllerPolicy, make_baseline
-from morphenv.envs import ENV_IDS, core_config
+from morphenv.envs import ENV_IDS, core_config, env_info
 from morphenv.errors import ParameterError
 from morphenv.policies import load_policy
 from morphenv.statistics import summarize
@@ -81,7 +81,7 @@ def rollout(policy: Any, env_id: str, groups: Sequence[tuple[Mapping[str, Any], 
     ``atae``, ``tec``, ``termination`` (``"none"`` at the time limit), ``diverged``, ``length``
     (env steps) and ``return``.
     """
-    kind = ENV_IDS[env_id][0]
+    kind = ENV_IDS[env_id]
     batches = []
     for kwargs, seeds in groups:
         batch = _core.EnvBatch(core_config(kind, **kwargs), num_envs=len(seeds), threads=threads, autoreset="same_step")
@@ -137,7 +137,7 @@ def rollout(policy: Any, env_id: str, groups: Sequence[tuple[Mapping[str, Any], 
 def eval_kwargs(env_id: str, train_kwargs: Mapping[str, Any] | None = None, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The env kwargs a policy is evaluated with: :data:`CARRIED_KWARGS` of its training kwargs
     that apply to ``env_id``, then ``overrides`` (which may set anything, e.g. ``randomization``)."""
-    kind = ENV_IDS[env_id][0]
+    kind = ENV_IDS[env_id]
     out = {k: v for k, v in (train_kwargs or {}).items() if k in CARRIED_KWARGS and _KIND_ONLY.get(k, kind) == kind}
     out.update(overrides or {})
     for key in ("scenario", "case"):
@@ -148,15 +148,17 @@ def eval_kwargs(env_id: str, train_kwargs: Mapping[str, Any] | None = None, over
 
 
 def _torque_kwargs(env_id: str, kwargs: Mapping[str, Any]) -> dict[str, Any]:
-    """Torque-v0 kwargs flying the same scenarios as ``kwargs`` of ``env_id``: the common keys,
+    """Torque-v1 kwargs flying the same scenarios as ``kwargs`` of ``env_id``: the common keys,
     with the episode length in control steps (a GainTuning step is ``decision_interval`` of them)."""
-    kind = ENV_IDS[env_id][0]
+    kind = ENV_IDS[env_id]
     out = {k: v for k, v in kwargs.items() if k not in ("decision_interval", "residual_limit")}
     if kind == "gain_tuning":
-        steps = core_config(kind, **kwargs)["episode_steps"]
-        out["max_episode_steps"] = steps
-    elif "max_episode_steps" not in out:
-        out["max_episode_steps"] = ENV_IDS[env_id][1]
+        # The core says how many control steps the episode and its time limit are.
+        info = env_info(kind, **kwargs)
+        per_step = info["control_steps_per_env_step"]
+        out["episode_steps"] = info["episode_control_steps"]
+        if out.get("max_episode_steps") is not None:
+            out["max_episode_steps"] = out["max_episode_steps"] * per_step
     return out
 
 

@@ -25,7 +25,8 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 
 from morphenv import _core
 from morphenv.envs import ENV_IDS, OBS_CLIP, OBS_DIM, MorphEnv, core_config, resolve_env_id
-from morphenv.errors import ParameterError
+from morphenv._checks import check_int, check_seed
+from morphenv.errors import ParameterError, StateError
 
 __all__ = ["MorphVecEnv", "resolve_env_id"]
 
@@ -34,7 +35,7 @@ class MorphVecEnv(VecEnv):
     """``n_envs`` copies of a morphenv env as one stable-baselines3 ``VecEnv``, stepped in Rust.
 
     Args:
-        env_id: ``"morphenv/Torque-v0"``, ``"morphenv/GainTuning-v0"`` or ``"morphenv/Residual-v0"``.
+        env_id: ``"morphenv/Torque-v1"``, ``"morphenv/GainTuning-v1"`` or ``"morphenv/Residual-v1"``.
         n_envs: number of sub-environments.
         seed: if given, the first :meth:`reset` seeds sub-env ``i`` with ``seed + i`` (as
             :meth:`seed` does); otherwise the first reset draws a random base seed.
@@ -67,23 +68,21 @@ class MorphVecEnv(VecEnv):
       returns ``None``: use a single env to render) and ``get_episode_seed``.
     """
 
-    def __init__(self, env_id: str = "morphenv/Torque-v0", n_envs: int = 1, seed: int | None = None, threads: int = 0, **env_kwargs: Any) -> None:
+    def __init__(self, env_id: str = "morphenv/Torque-v1", n_envs: int = 1, seed: int | None = None, threads: int = 0, **env_kwargs: Any) -> None:
         self.env_id = resolve_env_id(env_id)
-        self.kind = ENV_IDS[self.env_id][0]
+        self.kind = ENV_IDS[self.env_id]
         render_mode = env_kwargs.pop("render_mode", None)
         if render_mode is not None:
-            raise ParameterError(f"MorphVecEnv does not render (render_mode={render_mode!r}); render a single env instead")
-        if isinstance(n_envs, bool) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
-            raise ParameterError(f"n_envs must be an int >= 1, got {n_envs!r}")
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
-            raise ParameterError(f"seed must be None or an int >= 0, got {seed!r}")
+            raise ParameterError(f"MorphVecEnv does not render (render_mode={render_mode!r}); render a single env instead", name="render_mode")
+        check_int("n_envs", n_envs, 1)
+        check_seed("seed", seed)
         self.env_kwargs = dict(env_kwargs)
         self.config = core_config(self.kind, **env_kwargs)
         self._batch = _core.EnvBatch(self.config, num_envs=int(n_envs), threads=threads, autoreset="same_step")
         n = int(n_envs)
         self._attrs: list[dict[str, Any]] = [{} for _ in range(n)]
         self.spec = gym.spec(self.env_id)
-        self.max_episode_steps = int(env_kwargs.get("max_episode_steps") or ENV_IDS[self.env_id][1])
+        self.max_episode_steps = self._batch.episode_steps
         observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, shape=(OBS_DIM,), dtype=np.float32)
         action_space = spaces.Box(-1.0, 1.0, shape=(self._batch.act_dim,), dtype=np.float32)
         self.num_envs = n  # get_attr("render_mode") runs inside VecEnv.__init__
@@ -123,7 +122,7 @@ class MorphVecEnv(VecEnv):
 
     def step_wait(self) -> VecEnvStepReturn:
         if not self._started:
-            raise ParameterError("MorphVecEnv.step before reset: call reset() first")
+            raise StateError("MorphVecEnv.step before reset: call reset() first")
         actions, self._actions = self._actions, None
         if actions is None:
             raise ParameterError("step_wait without step_async")

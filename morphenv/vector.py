@@ -19,6 +19,7 @@ from gymnasium.vector.utils import batch_space
 
 from morphenv import _core
 from morphenv.envs import OBS_CLIP, OBS_DIM, GainTuningEnv, MorphEnv, ResidualEnv, TorqueEnv, core_config
+from morphenv._checks import check_int
 from morphenv.errors import ParameterError
 
 _AUTORESET = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}
@@ -61,8 +62,7 @@ class MorphVectorEnv(VectorEnv):
             raise ParameterError(f"unknown autoreset_mode {autoreset_mode!r}: valid choices are 'NextStep', 'SameStep'") from None
         if mode not in _AUTORESET:
             raise ParameterError(f"autoreset_mode {mode} is not supported: use NEXT_STEP or SAME_STEP")
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ParameterError(f"num_envs must be an int >= 1, got {num_envs!r}")
+        check_int("num_envs", num_envs, 1)
         self.env_class = env_class
         self._kwargs = dict(kwargs)
         self._batch = _core.EnvBatch(core_config(env_class.kind, **kwargs), num_envs=int(num_envs), threads=threads, autoreset=_AUTORESET[mode])
@@ -127,15 +127,15 @@ class MorphVectorEnv(VectorEnv):
 
 
 def make_torque(num_envs: int = 1, **kwargs: Any) -> MorphVectorEnv:
-    """Vector entry point of ``morphenv/Torque-v0``."""
+    """Vector entry point of ``morphenv/Torque-v1``."""
     return MorphVectorEnv(TorqueEnv, num_envs=num_envs, **kwargs)
 
 
 def make_gain_tuning(num_envs: int = 1, **kwargs: Any) -> MorphVectorEnv:
-    """Vector entry point of ``morphenv/GainTuning-v0``."""
+    """Vector entry point of ``morphenv/GainTuning-v1``."""
     return MorphVectorEnv(GainTuningEnv, num_envs=num_envs, **kwargs)
 
 
 def make_residual(num_envs: int = 1, **kwargs: Any) -> MorphVectorEnv:
-    """Vector entry point of ``morphenv/Residual-v0``."""
+    """Vector entry point of ``morphenv/Residual-v1``."""
     return MorphVectorEnv(ResidualEnv, num_envs=num_envs, **kwargs)
