@@ -117,7 +117,9 @@ impl Plant {
     }
 
     /// The right-hand side given the angles' sines and cosines, the air at `s` and the vehicle's
-    /// terms at the stage's span ratio.
+    /// terms at the stage's span ratio. Equation numbers are those of `docs/model.md`; `sa, ca`
+    /// are the sine and cosine of `alpha`, `sb, cb` of `beta`, `sg, cg` of `gamma`, `sp, cp` of
+    /// `psi`, `sf, cf` of `phi`.
     #[inline(always)]
     fn rhs(&self, s: &State, trig: &AngleTrig, air: Air, span: &SpanTerms, stage: &StageInputs, delta: [f64; 3]) -> Evaluation {
         let Air {
@@ -134,15 +136,19 @@ impl Plant {
         let omega = [s[idx::OMEGA_X], s[idx::OMEGA_Y], s[idx::OMEGA_Z]];
         let [wx, wy, wz] = omega;
 
-        // Launch-to-body direction cosines: rows are the body axes in launch components.
+        // Launch-to-body direction cosines: rows are the body axes in launch components (1.2).
+        // x1 = (cphi cpsi, sphi cpsi, -spsi)
         let x1 = [cf * cp, sf * cp, -sp];
         let (cf_sp, sf_sp) = (cf * sp, sf * sp);
+        // y1 = (cphi spsi sgam - sphi cgam, sphi spsi sgam + cphi cgam, cpsi sgam)
         let y1 = [cf_sp.mul_add(sg, -(sf * cg)), sf_sp.mul_add(sg, cf * cg), cp * sg];
+        // z1 = (cphi spsi cgam + sphi sgam, sphi spsi cgam - cphi sgam, cpsi cgam)
         let z1 = [cf_sp.mul_add(cg, sf * sg), sf_sp.mul_add(cg, -(cf * sg)), cp * cg];
 
         // Reciprocals once: a division costs several multiplications, and each is used twice or more.
         let inv_speed = 1.0 / speed;
         let inv_mass = 1.0 / v.mass;
+        // q = rho V^2 / 2, Ma = V / a (2.1)
         let q = 0.5 * density * speed * speed;
         let mach = speed / speed_of_sound;
         let qs = q * v.reference_area;
@@ -151,15 +157,21 @@ impl Plant {
         let mut force = [0.0; 3];
         let mut moment = stage.disturbance;
         if self.options.aerodynamics {
+            // L / (2V), which makes the body rates non-dimensional (7.1)
             let rate_scale = 0.5 * v.reference_length * inv_speed;
+            // C_A, C_N, C_Z, C_l, C_n, C_m (7.2)-(7.7)
             let c = v.coefficients_with(span, s[idx::ALPHA], s[idx::BETA], omega, rate_scale, delta);
+            // F_aero = q S (-C_A, C_N, C_Z) (2.2)
             force = [-c.axial * qs, c.normal * qs, c.lateral * qs];
+            // M = q S L (C_l, C_n, C_m) + d (7.8)
             moment[0] = c.roll.mul_add(qsl, moment[0]);
             moment[1] = c.yaw.mul_add(qsl, moment[1]);
             moment[2] = c.pitch.mul_add(qsl, moment[2]);
         }
         if self.options.gravity {
-            // Weight (0, -m g, 0) in body axes: minus m g times the launch-y column of the DCM.
+            // Weight (0, -m g, 0) in body axes: minus m g times the launch-y column of the DCM,
+            // F_grav = -m g (sphi cpsi, sphi spsi sgam + cphi cgam, sphi spsi cgam - cphi sgam) (2.3);
+            // F = F_aero + F_grav (2.4).
             let w = v.mass * gravity;
             force[0] = (-w).mul_add(x1[1], force[0]);
             force[1] = (-w).mul_add(y1[1], force[1]);
@@ -170,25 +182,32 @@ impl Plant {
         let inv_mass_speed = inv_mass * inv_speed;
 
         let mut d = [0.0; 12];
-        // The force along the wind axes' x, in the body's symmetry plane.
+        // The force along the wind axes' x, in the body's symmetry plane: F_x ca - F_y sa.
         let f_plane = fx.mul_add(ca, -(fy * sa));
+        // dV/dt = (F_x ca cb - F_y sa cb + F_z sb) / m (3.1)
         d[idx::V] = fz.mul_add(sb, f_plane * cb) * inv_mass;
+        // dalpha/dt = w_z + tan b (w_y sa - w_x ca) - (F_y ca + F_x sa) / (m V cb) (3.2)
         d[idx::ALPHA] = (sb * inv_cb).mul_add(wy.mul_add(sa, -(wx * ca)), wz) - fy.mul_add(ca, fx * sa) * (inv_mass_speed * inv_cb);
+        // dbeta/dt = w_x sa + w_y ca + (F_z cb - sb (F_x ca - F_y sa)) / (m V) (3.3)
         d[idx::BETA] = wx.mul_add(sa, wy * ca) + fz.mul_add(cb, -(sb * f_plane)) * inv_mass_speed;
 
-        // Launch-frame velocity = DCM^T V_b with V_b = V (ca cb, -sa cb, sb).
+        // Launch-frame velocity = DCM^T V_b with V_b = V (ca cb, -sa cb, sb) (1.3):
+        // d(X, Y, Z)/dt = V (ca cb x1 - sa cb y1 + sb z1) (3.4).
         let vb = [speed * ca * cb, -speed * sa * cb, speed * sb];
         for i in 0..3 {
             d[idx::X + i] = z1[i].mul_add(vb[2], x1[i].mul_add(vb[0], y1[i] * vb[1]));
         }
 
+        // J_x, J_y, J_z at the stage's span (6.2).
         let [jx, jy, jz] = span.inertia;
+        // Euler's equations (4.1): J_x dw_x/dt = M_x - (J_z - J_y) w_y w_z, and cyclically.
         let mut torque = [
             (-(jz - jy) * wz).mul_add(wy, moment[0]),
             (-(jx - jz) * wx).mul_add(wz, moment[1]),
             (-(jy - jx) * wx).mul_add(wy, moment[2]),
         ];
         if self.options.inertia_rate_term {
+            // - (dJ_i/dt) w_i (4.2), with dJ/dt from (6.3).
             let jd = v.inertia_rate(stage.span, stage.span_rate);
             for i in 0..3 {
                 torque[i] -= jd[i] * omega[i];
@@ -198,6 +217,7 @@ impl Plant {
         d[idx::OMEGA_Y] = torque[1] / jy;
         d[idx::OMEGA_Z] = torque[2] / jz;
 
+        // Euler-angle rates (5.1)-(5.3).
         let [phi_dot, psi_dot, gamma_dot] = euler_rates_trig(sg, cg, sp, cp, omega);
         d[idx::GAMMA] = gamma_dot;
         d[idx::PSI] = psi_dot;
@@ -335,11 +355,14 @@ impl Plant {
         trig1: AngleTrig,
     ) -> Evaluation {
         let [start, mid, end] = inputs;
+        // k1 = f(x, t) (9.1)
         let e1 = self.rhs(x, &trig1, start_air, start_span, start, delta);
         let k1 = e1.derivative;
+        // k2 = f(x + h/2 k1, t + h/2), k3 = f(x + h/2 k2, t + h/2), k4 = f(x + h k3, t + h) (9.1)
         let k2 = self.later_stage(x, &trig1, local, 0.5 * h, &k1, mid_span, mid, delta);
         let k3 = self.later_stage(x, &trig1, local, 0.5 * h, &k2, mid_span, mid, delta);
         let k4 = self.later_stage(x, &trig1, local, h, &k3, end_span, end, delta);
+        // x(t + h) = x + h/6 (k1 + 2 k2 + 2 k3 + k4) (9.1)
         for i in 0..12 {
             x[i] = (h / 6.0).mul_add(2.0f64.mul_add(k2[i] + k3[i], k1[i]) + k4[i], x[i]);
         }
@@ -361,6 +384,8 @@ impl Plant {
         inputs: &StageInputs,
         delta: [f64; 3],
     ) -> State {
+        // The stage's state x + a k, its angles' sines and cosines by angle addition, and
+        // rho (8.4) and g (8.6) at its altitude as series about the step's start.
         let xs = axpy(x, a, k);
         let trig = trig.advanced(&xs, a, k);
         let (density, gravity) = local.near(xs[idx::Y]);
@@ -465,7 +490,10 @@ pub fn euler_rates(gamma: f64, psi: f64, omega: [f64; 3]) -> [f64; 3] {
 #[inline(always)]
 fn euler_rates_trig(sg: f64, cg: f64, sp: f64, cp: f64, omega: [f64; 3]) -> [f64; 3] {
     let [wx, wy, wz] = omega;
+    // w_y sgam + w_z cgam, shared by (5.1) and (5.3).
     let lateral = wy.mul_add(sg, wz * cg);
     let inv_cp = 1.0 / cp;
+    // dphi/dt = (w_y sgam + w_z cgam) / cpsi (5.3), dpsi/dt = w_y cgam - w_z sgam (5.2),
+    // dgamma/dt = w_x + tan psi (w_y sgam + w_z cgam) (5.1)
     [lateral * inv_cp, wy.mul_add(cg, -(wz * sg)), (sp * inv_cp).mul_add(lateral, wx)]
 }
