@@ -7,7 +7,7 @@
 
 use crate::atmosphere::{Air, LocalAtmosphere, us76};
 use crate::trig::{shifted_lanes, sin_cos, sin_cos_lanes};
-use crate::vehicle::{SpanTerms, Vehicle};
+use crate::vehicle::{AeroCoefficients, SpanTerms, Vehicle};
 
 /// The 12-element state vector; see the module docs for the order and units.
 pub type State = [f64; 12];
@@ -148,25 +148,20 @@ impl Plant {
         // Reciprocals once: a division costs several multiplications, and each is used twice or more.
         let inv_speed = 1.0 / speed;
         let inv_mass = 1.0 / v.mass;
-        // q = rho V^2 / 2, Ma = V / a (2.1)
-        let q = 0.5 * density * speed * speed;
+        // Ma = V / a (2.1); q (2.1), the coefficients (7.2)-(7.7) and the moment (7.8) come from
+        // `loads`, which the moment sensor shares.
         let mach = speed / speed_of_sound;
+        let Loads {
+            dynamic_pressure: q,
+            coefficients,
+            moment,
+        } = self.loads(s, span, stage.disturbance, delta, density);
         let qs = q * v.reference_area;
-        let qsl = qs * v.reference_length;
 
         let mut force = [0.0; 3];
-        let mut moment = stage.disturbance;
-        if self.options.aerodynamics {
-            // L / (2V), which makes the body rates non-dimensional (7.1)
-            let rate_scale = 0.5 * v.reference_length * inv_speed;
-            // C_A, C_N, C_Z, C_l, C_n, C_m (7.2)-(7.7)
-            let c = v.coefficients_with(span, s[idx::ALPHA], s[idx::BETA], omega, rate_scale, delta);
+        if let Some(c) = coefficients {
             // F_aero = q S (-C_A, C_N, C_Z) (2.2)
             force = [-c.axial * qs, c.normal * qs, c.lateral * qs];
-            // M = q S L (C_l, C_n, C_m) + d (7.8)
-            moment[0] = c.roll.mul_add(qsl, moment[0]);
-            moment[1] = c.yaw.mul_add(qsl, moment[1]);
-            moment[2] = c.pitch.mul_add(qsl, moment[2]);
         }
         if self.options.gravity {
             // Weight (0, -m g, 0) in body axes: minus m g times the launch-y column of the DCM,
@@ -413,21 +408,51 @@ impl Plant {
     /// [`Plant::moment_in`] with the vehicle's terms at the stage's span ratio given.
     #[inline(always)]
     pub(crate) fn moment_with(&self, s: &State, span: &SpanTerms, stage: &StageInputs, delta: [f64; 3], density: f64) -> [f64; 3] {
-        let mut moment = stage.disturbance;
-        if self.options.aerodynamics {
-            let v = &self.vehicle;
-            let speed = s[idx::V];
-            let q = 0.5 * density * speed * speed;
-            let qsl = q * v.reference_area * v.reference_length;
-            let rate_scale = v.reference_length / (2.0 * speed);
-            let omega = [s[idx::OMEGA_X], s[idx::OMEGA_Y], s[idx::OMEGA_Z]];
-            let c = v.coefficients_with(span, s[idx::ALPHA], s[idx::BETA], omega, rate_scale, delta);
-            moment[0] += c.roll * qsl;
-            moment[1] += c.yaw * qsl;
-            moment[2] += c.pitch * qsl;
-        }
-        moment
+        self.loads(s, span, stage.disturbance, delta, density).moment
     }
+
+    /// The dynamic pressure, the aerodynamic coefficients and the total moment at `s` with
+    /// deflections `delta` held, air density `density` and disturbance torque `disturbance`.
+    // The one computation of the moment: the integrator's stages, the recorded `M_*` columns and
+    // the rudder loop's measured moment all come from here, so they agree to the last bit (two
+    // copies once rounded differently).
+    #[inline(always)]
+    fn loads(&self, s: &State, span: &SpanTerms, disturbance: [f64; 3], delta: [f64; 3], density: f64) -> Loads {
+        let v = &self.vehicle;
+        let speed = s[idx::V];
+        // q = rho V^2 / 2 (2.1)
+        let q = 0.5 * density * speed * speed;
+        let mut moment = disturbance;
+        let mut coefficients = None;
+        if self.options.aerodynamics {
+            let qsl = q * v.reference_area * v.reference_length;
+            // L / (2V), which makes the body rates non-dimensional (7.1)
+            let rate_scale = 0.5 * v.reference_length * (1.0 / speed);
+            let omega = [s[idx::OMEGA_X], s[idx::OMEGA_Y], s[idx::OMEGA_Z]];
+            // C_A, C_N, C_Z, C_l, C_n, C_m (7.2)-(7.7)
+            let c = v.coefficients_with(span, s[idx::ALPHA], s[idx::BETA], omega, rate_scale, delta);
+            // M = q S L (C_l, C_n, C_m) + d (7.8)
+            moment[0] = c.roll.mul_add(qsl, moment[0]);
+            moment[1] = c.yaw.mul_add(qsl, moment[1]);
+            moment[2] = c.pitch.mul_add(qsl, moment[2]);
+            coefficients = Some(c);
+        }
+        Loads {
+            dynamic_pressure: q,
+            coefficients,
+            moment,
+        }
+    }
+}
+
+/// What [`Plant::loads`] yields.
+struct Loads {
+    /// Pa.
+    dynamic_pressure: f64,
+    /// `None` when the aerodynamics are switched off.
+    coefficients: Option<AeroCoefficients>,
+    /// Total moment `(M_x, M_y, M_z)`, N m.
+    moment: [f64; 3],
 }
 
 /// Sines and cosines of `alpha, beta, gamma, psi, phi`, lane by lane (the layout lets the
@@ -496,4 +521,45 @@ fn euler_rates_trig(sg: f64, cg: f64, sp: f64, cp: f64, omega: [f64; 3]) -> [f64
     // dphi/dt = (w_y sgam + w_z cgam) / cpsi (5.3), dpsi/dt = w_y cgam - w_z sgam (5.2),
     // dgamma/dt = w_x + tan psi (w_y sgam + w_z cgam) (5.1)
     [lateral * inv_cp, wy.mul_add(cg, -(wz * sg)), (sp * inv_cp).mul_add(lateral, wx)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    use crate::rng::StableRng;
+
+    #[test]
+    fn the_moment_sensor_reads_the_moment_the_integrator_applies_bit_for_bit() {
+        let mut rng = StableRng::seed_from_u64(9);
+        for aerodynamics in [true, false] {
+            let plant = Plant {
+                options: PlantOptions {
+                    aerodynamics,
+                    ..PlantOptions::default()
+                },
+                ..Plant::default()
+            };
+            for _ in 0..200 {
+                let mut s = crate::scenario::paper_initial_state();
+                s[idx::V] = rng.uniform_in(500.0, 4000.0);
+                s[idx::Y] = rng.uniform_in(0.0, 80_000.0);
+                for i in [idx::ALPHA, idx::BETA, idx::GAMMA, idx::PSI, idx::PHI] {
+                    s[i] = rng.uniform_in(-0.6, 0.6);
+                }
+                for i in [idx::OMEGA_X, idx::OMEGA_Y, idx::OMEGA_Z] {
+                    s[i] = rng.uniform_in(-2.0, 2.0);
+                }
+                let stage = StageInputs {
+                    span: rng.uniform_in(1.0, 1.5),
+                    span_rate: 0.0,
+                    disturbance: [0; 3].map(|_| rng.uniform_in(-20.0, 20.0)),
+                };
+                let delta = [0; 3].map(|_| rng.uniform_in(-0.5, 0.5));
+                let sensed = plant.moment(&s, &stage, delta);
+                let applied = plant.evaluate(&s, &stage, delta).moment;
+                assert_eq!(sensed.map(f64::to_bits), applied.map(f64::to_bits), "{s:?}");
+            }
+        }
+    }
 }
