@@ -43,7 +43,7 @@ class Mmfac:
 
 class PdMfac:
     """PD-MFAC, one channel. eta in (0, 1], mu > 0, rho in (0, 1], lam > 0, k_y >= 0, k_dy >= 0,
-    |xi_init| > eps, u_max > 0 (N m), dt > 0 (s), eps >= 0 (default 1e-4: see plant.md)."""
+    |xi_init| > eps, u_max > 0 (N m), dt > 0 (s), eps >= 0 (default 1e-4: see docs/model.md#112-pd-mfac)."""
 
     def __init__(
         self, eta: float, mu: float, rho: float, lam: float, k_y: float, k_dy: float, xi_init: float,

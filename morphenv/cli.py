@@ -93,7 +93,7 @@ def format_table(results, substeps: int | None = None) -> str:
         f"morphenv eval: the paper scenario (Che et al., Drones 2023, Sec. 4): {PHASES[-1].end:g} s, "
         f"phases {PHASES[0].name}-{PHASES[-1].name}, RK4 substeps {sub}"
     )
-    lines.append(f"Vehicle: {VEHICLE}, a CALIBRATED SURROGATE (spec/plant.md), NOT the paper's data.")
+    lines.append(f"Vehicle: {VEHICLE}, a CALIBRATED SURROGATE (docs/vehicle.md), NOT the paper's data.")
     lines += textwrap.wrap(SURROGATE_NOTE, width=100, initial_indent="  ", subsequent_indent="  ")
     lines.append("")
 

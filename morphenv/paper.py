@@ -4,7 +4,7 @@ Che et al., Drones 2023, 7(8), 495, Section 4. :data:`TABLE6` holds the paper's 
 indices (eqs. 44-46), :data:`PHASES` its five flight phases, and :func:`evaluate_paper` runs the
 paper scenario on morphenv and sets each index beside the paper's.
 
-The vehicle is the calibrated ``paper-surrogate`` of ``spec/plant.md``: the paper publishes no
+The vehicle is the calibrated ``paper-surrogate`` of ``docs/vehicle.md``: the paper publishes no
 mass, inertia or aerodynamic data, so our numbers are expected to be of the paper's order, not
 equal to it.
 
@@ -25,12 +25,12 @@ from morphenv.errors import ParameterError
 from morphenv.simulation import CASES, simulate
 from morphenv.trajectory import Trajectory
 
-#: The vehicle every paper reproduction uses (a calibrated surrogate, see spec/plant.md).
+#: The vehicle every paper reproduction uses (a calibrated surrogate, see docs/vehicle.md).
 VEHICLE = "paper-surrogate"
 
 #: One line to print wherever the reproduction's numbers are shown.
 SURROGATE_NOTE = (
-    "The vehicle is the calibrated 'paper-surrogate' (spec/plant.md), not the paper's vehicle: the paper "
+    "The vehicle is the calibrated 'paper-surrogate' (docs/vehicle.md), not the paper's vehicle: the paper "
     "publishes no mass, inertia or aerodynamic data. 'paper' values are the paper's Table 6; expect the "
     "same order of magnitude, not equality."
 )
@@ -54,7 +54,7 @@ CHANNELS: dict[str, str] = {"phi": "pitch", "psi": "yaw", "gamma": "roll"}
 
 
 class Phase(NamedTuple):
-    """One phase of the paper scenario (spec section 5)."""
+    """One phase of the paper scenario (docs/model.md#13-the-paper-scenario)."""
 
     name: str
     start: float  #: s

@@ -1,10 +1,10 @@
 """Independent pure-NumPy reference of the morphing-vehicle 6-DOF simulation.
 
 This module is a second, deliberately plain implementation of
-``shared/spec/equations.md`` (equations of motion, controllers, indices) with
-the ``paper-surrogate`` vehicle of ``shared/spec/plant.md``.  It exists so the
-Rust implementation can be checked against something written separately from
-the same spec.  It depends on ``numpy`` and ``math`` only and can be imported
+``docs/model.md`` (equations of motion, controllers, indices) with the
+``paper-surrogate`` vehicle of ``docs/vehicle.md``.  It exists so the Rust
+implementation can be checked against something written separately from the
+same equations.  It depends on ``numpy`` and ``math`` only and can be imported
 standalone by path, e.g.::
 
     import importlib.util
@@ -53,7 +53,7 @@ GAMMA_AIR = 1.4
 P_SEA = 101325.0          # Pa
 T_SEA = 288.15            # K
 
-# paper-surrogate vehicle (plant.md)
+# paper-surrogate vehicle (docs/vehicle.md)
 MASS = 1000.0             # kg
 S_REF = 6.0               # m^2
 L_REF = 3.0               # m
@@ -184,7 +184,7 @@ def inertia(xi):
 
 
 def _moment_coeffs(V, alpha, beta, wx, wy, wz, xi, dx, dy, dz):
-    """(C_l, C_n, C_m) of plant.md."""
+    """(C_l, C_n, C_m) of docs/vehicle.md (docs/model.md (7.5)-(7.7))."""
     e = (xi - 1.0) / 0.5
     k = L_REF / (2.0 * V)                      # rate non-dimensionalisation
     c_m = (-0.0006 * e + (-0.013 + 0.002 * e) * alpha
@@ -211,7 +211,7 @@ def aero_moments(state, xi, delta, dist):
 
 
 # --------------------------------------------------------------------------
-# Equations of motion (equations.md sections 2-4)
+# Equations of motion (docs/model.md sections 2-5, from docs/model.md#2-forces on)
 # --------------------------------------------------------------------------
 
 def _deriv(s, t, dx, dy, dz, case):
@@ -269,7 +269,7 @@ def _deriv(s, t, dx, dy, dz, case):
           + (sphi * spsi * cgam - cphi * sgam) * vz1)
     dZ = -spsi * vx1 + cpsi * sgam * vy1 + cpsi * cgam * vz1
 
-    # rotational dynamics, section 4 (no dJ/dt term)
+    # rotational dynamics, section 4 (no dJ/dt term); moments (7.8)
     qsl = qs * L_REF
     c_l, c_nn, c_m = _moment_coeffs(V, al, be, wx, wy, wz, xi, dx, dy, dz)
     mx = c_l * qsl + dmx
@@ -353,13 +353,13 @@ def _euler_rates(s):
 
 
 def euler_rates(state):
-    """(dphi/dt, dpsi/dt, dgamma/dt) from the body rates (section 4)."""
+    """(dphi/dt, dpsi/dt, dgamma/dt) from the body rates (section 5)."""
     r = _euler_rates([float(v) for v in state])
     return float(r[0]), float(r[1]), float(r[2])
 
 
 # --------------------------------------------------------------------------
-# Controllers (equations.md section 6)
+# Controllers (docs/model.md#11-controllers)
 # --------------------------------------------------------------------------
 
 def _clamp(v, lo, hi):

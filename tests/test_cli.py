@@ -71,7 +71,7 @@ def test_substeps_passthrough(capsys):
 def test_text_table_states_surrogate(capsys):
     assert main(["eval"]) == 0
     out = capsys.readouterr().out
-    assert "SURROGATE" in out and "plant.md" in out and "not the paper's data" in out.lower()
+    assert "SURROGATE" in out and "docs/vehicle.md" in out and "not the paper's data" in out.lower()
     for label in ("PD-MFAC", "MMFAC", "ASE", "ATAE", "TEC", "ours", "paper", "ratio", "TEC step", "end of A"):
         assert label in out
     assert "25.3916" in out and "21.2048" in out

@@ -1,4 +1,5 @@
-//! US Standard Atmosphere 1976, 0 to 86 km geometric altitude, and gravity with altitude.
+//! US Standard Atmosphere 1976, 0 to 86 km geometric altitude, and gravity with altitude
+//! (`docs/model.md#8-atmosphere-and-gravity`).
 //!
 //! The seven layers are defined in geopotential altitude; base pressures are derived from
 //! sea level by the standard's own hydrostatic formulas (not the rounded published values),

@@ -1,5 +1,6 @@
-//! The 12-state 6-DOF equations of motion (`shared/spec/equations.md` sections 1-4) and their
-//! fixed-step RK4 integration.
+//! The 12-state 6-DOF equations of motion (`docs/model.md` sections 1-7, from
+//! `docs/model.md#1-conventions-frames-state-channels` on) and their fixed-step RK4 integration
+//! (`docs/model.md#9-integration`). Equation numbers `(n.m)` in the comments are that file's.
 //!
 //! State order: `V, alpha, beta, X, Y, Z, omega_x, omega_y, omega_z, gamma, psi, phi`
 //! (m/s, rad, rad, m, m, m, rad/s x3, rad x3). `X, Y, Z` are launch-frame coordinates with `Y` up,
@@ -393,7 +394,8 @@ impl Plant {
         self.rhs(&xs, &trig, air, span, inputs, delta).derivative
     }
 
-    /// The total moment `(M_x, M_y, M_z)` at `s` with deflections `delta`: what a moment sensor reads.
+    /// The total moment `(M_x, M_y, M_z)` at `s` with deflections `delta`: what a moment sensor reads
+    /// (`docs/model.md` (7.8)).
     #[inline]
     pub fn moment(&self, s: &State, stage: &StageInputs, delta: [f64; 3]) -> [f64; 3] {
         self.moment_in(s, stage, delta, us76(s[idx::Y]).density)
@@ -504,7 +506,8 @@ fn axpy(x: &State, a: f64, d: &State) -> State {
 }
 
 /// Euler-angle rates `(dphi/dt, dpsi/dt, dgamma/dt)` from body rates `omega` and the roll and yaw
-/// angles: the kinematics of equations.md section 4, which the controllers use as `x2`.
+/// angles: the kinematics (5.1)-(5.3) of `docs/model.md#5-attitude-kinematics`, which the
+/// controllers use as `x2`.
 #[inline(always)]
 pub fn euler_rates(gamma: f64, psi: f64, omega: [f64; 3]) -> [f64; 3] {
     let (sg, cg) = sin_cos(gamma);

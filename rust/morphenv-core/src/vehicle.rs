@@ -2,7 +2,7 @@
 //!
 //! The default, [`Vehicle::paper_surrogate`], is **our assumption, not the paper's data**: the paper
 //! gives no mass, inertia or aerodynamics, so this surrogate is calibrated to what the paper's own
-//! gains imply (`shared/spec/plant.md`): `phi_hat(1) ~ T/J` fixes the inertias, Table 4's
+//! gains imply (`docs/vehicle.md#why-these-numbers`): `phi_hat(1) ~ T/J` fixes the inertias, Table 4's
 //! `phi_c(1)` fixes the control power, and the paper's TEC fixes the trim moments.
 
 /// Aerodynamic force and moment coefficients at one flight condition.
@@ -110,7 +110,7 @@ impl Default for Vehicle {
 }
 
 impl Vehicle {
-    /// The `paper-surrogate` vehicle of `shared/spec/plant.md` (calibrated, not the paper's data).
+    /// The `paper-surrogate` vehicle of `docs/vehicle.md#numbers` (calibrated, not the paper's data).
     pub fn paper_surrogate() -> Self {
         Vehicle {
             mass: 1000.0,
@@ -156,7 +156,7 @@ impl Vehicle {
         }
     }
 
-    /// Principal inertias `(J_x, J_y, J_z)` at span ratio `xi`, kg m^2.
+    /// Principal inertias `(J_x, J_y, J_z)` at span ratio `xi`, kg m^2 (`docs/model.md` (6.2)).
     #[inline]
     pub fn inertia(&self, xi: f64) -> [f64; 3] {
         let xi2 = xi * xi;
@@ -167,14 +167,15 @@ impl Vehicle {
         ]
     }
 
-    /// Time derivative of the principal inertias given `d xi / dt`, kg m^2/s.
+    /// Time derivative of the principal inertias given `d xi / dt`, kg m^2/s (`docs/model.md` (6.3)).
     #[inline]
     pub fn inertia_rate(&self, xi: f64, span_rate: f64) -> [f64; 3] {
         let d = 2.0 * xi * span_rate;
         [self.jx_span2 * d, self.jy_span2 * d, self.jz_span2 * d]
     }
 
-    /// Moment per radian of rudder deflection, `(dM_x, dM_y, dM_z) / d delta`, at dynamic pressure `q`.
+    /// Moment per radian of rudder deflection, `(dM_x, dM_y, dM_z) / d delta`, at dynamic pressure `q`
+    /// (`docs/model.md` (7.9)).
     #[inline]
     pub fn control_power(&self, q: f64) -> [f64; 3] {
         let qsl = q * self.reference_area * self.reference_length;
@@ -222,7 +223,7 @@ impl Vehicle {
     }
 
     /// [`Vehicle::coefficients_at_rate_scale`] with the span ratio's terms given: the same values,
-    /// bit for bit.
+    /// bit for bit. The model is `docs/model.md` (7.2)-(7.7).
     #[inline(always)]
     pub fn coefficients_with(
         &self,

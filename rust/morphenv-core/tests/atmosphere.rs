@@ -101,7 +101,7 @@ fn temperature_at_layer_bases_is_the_standard_base_temperature() {
 }
 
 #[test]
-fn paper_flight_condition_matches_plant_md() {
+fn paper_flight_condition_matches_the_vehicle_docs() {
     let a = us76(45_000.0);
     assert!((a.temperature - 264.164).abs() < 1e-3, "T = {}", a.temperature);
     assert!((a.pressure - 149.10).abs() < 0.01, "p = {}", a.pressure);

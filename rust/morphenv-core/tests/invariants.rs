@@ -1,4 +1,4 @@
-//! Conservation laws of the rotational dynamics (equations.md section 4).
+//! Conservation laws of the rotational dynamics (`docs/model.md#4-rotational-dynamics`).
 //!
 //! With aerodynamics, gravity and disturbances off the moment is zero, so Euler's equations
 //! `J dw/dt = -w x (J w)` (constant `J`) conserve the rotational kinetic energy

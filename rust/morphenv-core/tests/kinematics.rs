@@ -1,8 +1,8 @@
-//! The Euler-angle kinematics of equations.md section 4 (`dgamma/dt`, `dpsi/dt`, `dphi/dt` as
-//! `Plant::evaluate` returns them) against an independent attitude representation: the
-//! launch-to-body DCM `C` (rows = body axes in launch components, equations.md section 1),
-//! built from elementary rotations and propagated with `dC/dt = -[w]x C` under a prescribed
-//! body-rate history `w(t)`.
+//! The Euler-angle kinematics (5.1)-(5.3) of `docs/model.md#5-attitude-kinematics` (`dgamma/dt`,
+//! `dpsi/dt`, `dphi/dt` as `Plant::evaluate` returns them) against an independent attitude
+//! representation: the launch-to-body DCM `C` (rows = body axes in launch components, (1.2) of
+//! `docs/model.md#1-conventions-frames-state-channels`), built from elementary rotations and
+//! propagated with `dC/dt = -[w]x C` under a prescribed body-rate history `w(t)`.
 //!
 //! Both are integrated with classic RK4 at h = 1e-3 s over 5 s, so each carries a truncation
 //! error ~1e-13 rad; the angles extracted from `C` must match the integrated Euler angles to
@@ -122,8 +122,8 @@ fn random_case(seed: u64) -> (RateHistory, [f64; 3]) {
 }
 
 #[test]
-fn elementary_rotation_dcm_matches_equations_md_table() {
-    // Guards the test's own reference: R_x(gamma) R_y(psi) R_z(phi) is the table of section 1.
+fn elementary_rotation_dcm_matches_the_table_of_the_docs() {
+    // Guards the test's own reference: R_x(gamma) R_y(psi) R_z(phi) is the table (1.2) of docs/model.md.
     for seed in SEEDS {
         let mut rng = StableRng::seed_from_u64(seed);
         let [phi, psi, gam] = [0; 3].map(|_| rng.uniform_in(-1.2, 1.2));

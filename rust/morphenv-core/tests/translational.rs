@@ -1,8 +1,8 @@
-//! The paper-form translational equations (equations.md section 3: `V, alpha, beta` and
-//! `X, Y, Z` from body-axis forces) against an independent formulation: the launch-frame velocity
-//! `v_L` integrated from `dv_L/dt = C^T F_aero / m + (0, -g(h), 0)`, the position from
-//! `dr/dt = v_L`, the launch-to-body DCM from `dC/dt = -[w]x C` and the body rates from the
-//! vector form `J dw/dt = M - w x (J w)`. `V, alpha, beta` are recovered from
+//! The paper-form translational equations ((3.1)-(3.4) of `docs/model.md#3-translational-dynamics`:
+//! `V, alpha, beta` and `X, Y, Z` from body-axis forces) against an independent formulation: the
+//! launch-frame velocity `v_L` integrated from `dv_L/dt = C^T F_aero / m + (0, -g(h), 0)`, the
+//! position from `dr/dt = v_L`, the launch-to-body DCM from `dC/dt = -[w]x C` and the body rates
+//! from the vector form `J dw/dt = M - w x (J w)`. `V, alpha, beta` are recovered from
 //! `v_b = C v_L = V (cos a cos b, -sin a cos b, sin b)`.
 //!
 //! What is shared with the plant: the aerodynamic coefficients (`Vehicle::coefficients`), the

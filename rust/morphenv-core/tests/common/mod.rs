@@ -26,9 +26,10 @@ pub fn rot_z(a: f64) -> Matrix3<f64> {
     Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0)
 }
 
-/// Launch-to-body DCM for the z-y-x sequence of equations.md section 1: pitch `phi` about z, then
-/// yaw `psi` about the new y, then roll `gamma` about x1. Rows are the body axes in launch
-/// components, so `v_body = C v_launch`.
+/// Launch-to-body DCM for the z-y-x sequence (1.1) of
+/// `docs/model.md#1-conventions-frames-state-channels`: pitch `phi` about z, then yaw `psi` about
+/// the new y, then roll `gamma` about x1. Rows are the body axes in launch components, so
+/// `v_body = C v_launch`.
 pub fn dcm(phi: f64, psi: f64, gamma: f64) -> Matrix3<f64> {
     rot_x(gamma) * rot_y(psi) * rot_z(phi)
 }
