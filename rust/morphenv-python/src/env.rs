@@ -497,6 +497,24 @@ impl PyEnvBatch {
     }
 }
 
+/// What a config dict means for an env, without building one: `config` (every field, validated),
+/// `act_dim`, `action_names`, `episode_control_steps` (of its scenario),
+/// `control_steps_per_env_step` and `env_steps_per_episode` (an episode that runs to its end,
+/// the time limit included).
+#[pyfunction]
+#[pyo3(signature = (config=None))]
+pub fn env_info<'py>(py: Python<'py>, config: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyDict>> {
+    let c = guard(py, || parse_config(config))?;
+    let d = PyDict::new(py);
+    d.set_item("config", config_dict(py, &c)?)?;
+    d.set_item("act_dim", c.kind.act_dim())?;
+    d.set_item("action_names", c.kind.action_names().to_vec())?;
+    d.set_item("episode_control_steps", guard(py, || c.episode_control_steps())?)?;
+    d.set_item("control_steps_per_env_step", c.control_steps_per_env_step())?;
+    d.set_item("env_steps_per_episode", c.env_steps_per_episode())?;
+    Ok(d)
+}
+
 /// Module constants of the env API.
 pub fn add_constants(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OBS_NAMES", morphenv_core::env::OBS_NAMES.to_vec())?;

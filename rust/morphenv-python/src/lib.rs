@@ -21,6 +21,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     env::add_constants(m)?;
     schema::add_schemas(m)?;
     m.add_function(wrap_pyfunction!(sim::gain_set, m)?)?;
+    m.add_function(wrap_pyfunction!(env::env_info, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::integrate_open_loop, m)?)?;
     m.add("COLUMNS", morphenv_core::sim::COLUMNS.to_vec())?;

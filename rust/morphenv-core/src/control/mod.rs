@@ -1,8 +1,8 @@
-//! The paper's controllers (equations.md section 6): CFDL-MFAC, PD-MFAC, MMFAC and the
+//! The paper's controllers (docs/model.md section 11): CFDL-MFAC, PD-MFAC, MMFAC and the
 //! rudder-deflection MFAC loop. Each is a SISO loop with a parameter struct that validates its
 //! ranges and carries the paper's Tables 3-5 as presets per channel.
 //!
-//! Start-up (section 6.0): at the first step there is no history, so every difference is 0, no
+//! Start-up (docs/model.md section 11): at the first step there is no history, so every difference is 0, no
 //! estimate update happens and the previous input is 0. A `step` whose inputs are not finite is
 //! refused with [`Error::NonFinite`] and changes nothing.
 //!

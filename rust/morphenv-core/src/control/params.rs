@@ -9,7 +9,7 @@ use crate::gains::{MmfacGains, PdMfacGains, RudderGains, validate_gain_fields};
 pub const DEFAULT_EPS: f64 = 1e-10;
 /// PD-MFAC's default reset threshold. The paper never states it; read literally (`eps ~ 0`) the
 /// estimate collapses in yaw and roll, the integral action dies and ATAE reaches ~80, whereas 1e-4
-/// gives results close to the paper's (shared/spec/plant.md).
+/// gives results close to the paper's (docs/model.md, section 11.2).
 pub const PD_MFAC_DEFAULT_EPS: f64 = 1e-4;
 /// The paper's torque limit `kappa`, N m.
 pub const PAPER_TORQUE_LIMIT: f64 = 200.0;

@@ -3,7 +3,7 @@
 //!
 //! Per control step `k` (time `t_k = k T`):
 //! 1. the measurement of step `k` (sensor noise and delay applied) gives each channel's angle
-//!    `x1` and Euler-angle rate `x2` (from the measured body rates, equations.md section 4);
+//!    `x1` and Euler-angle rate `x2` (from the measured body rates, docs/model.md section 5);
 //! 2. MMFAC or PD-MFAC per channel, against the reference at `t_{k+1}`, gives the torque command;
 //! 3. the rudder loop turns the command into a deflection from the moment measured at `t_k` with
 //!    the previous deflection still applied;
