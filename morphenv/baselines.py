@@ -1,4 +1,4 @@
-"""The paper's controllers as policies of ``morphenv/Torque-v0``, flying from its observations alone.
+"""The paper's controllers as policies of ``morphenv/Torque-v1``, flying from its observations alone.
 
 :class:`MmfacPolicy` (the paper's method) and :class:`PdMfacPolicy` (its baseline) have
 stable-baselines3's ``predict(observation, state=None, episode_start=None, deterministic=False)``
@@ -7,13 +7,13 @@ learned agents alike:
 
 >>> import gymnasium as gym, morphenv
 >>> from morphenv.baselines import MmfacPolicy
->>> env = gym.make("morphenv/Torque-v0", scenario="paper", case=1).unwrapped
+>>> env = gym.make("morphenv/Torque-v1", scenario="paper", case=1).unwrapped
 >>> policy = MmfacPolicy()
 >>> obs, _ = env.reset(seed=0)
 >>> action, _ = policy.predict(obs, episode_start=True)
 
-They run one controller triple (pitch, yaw, roll, the paper's gains: ``morphenv.control.Mmfac.paper``
-/ ``PdMfac.paper``) per env of the batch they are given. The controllers keep history (the
+They run one controller triple (roll, yaw, pitch; the paper's gains unless ``gains=`` names others:
+any form :mod:`morphenv.gains` takes, e.g. a tuned gains file) per env of the batch they are given. The controllers keep history (the
 previous input and output, the pseudo-gradient estimate), so call ``predict`` once per env step, in
 order, and pass ``episode_start`` (True for an env whose episode just began, as SB3 does) to reset
 that env's controllers. ``state`` is returned as ``None``: the history lives in the policy.
@@ -50,36 +50,36 @@ import numpy as np
 from gymnasium import spaces
 
 from morphenv import _core
+from morphenv import gains as gains_module
+from morphenv._checks import check_choice
 from morphenv.control import Mmfac, PdMfac
 from morphenv.envs import OBS_CLIP, OBS_DIM
 from morphenv.errors import ParameterError
 
 __all__ = ["BASELINES", "MmfacPolicy", "PdMfacPolicy", "make_baseline"]
 
-#: Channels in the observation's order (pitch, yaw, roll); the action is the reverse (roll, yaw, pitch).
-CHANNELS = ("pitch", "yaw", "roll")
+#: Channels in the order of the observation's triplets and of the action (body axes x, y, z).
+CHANNELS = gains_module.CHANNELS
 #: Control step, s.
-DT = 0.01
+DT = _core.CONTROL_STEP
+# The observation's scales (morphenv.envs.MorphEnv's table).
 ERROR_SCALE = 0.1
 RATE_SCALE = 0.5
 REFERENCE_RATE_SCALE = 0.1
 
 
-def _torque_limit() -> np.ndarray:
-    """Torque-v0's limit per action entry (roll, yaw, pitch), N m."""
-    return np.asarray(_core.Env({"kind": "torque"}).torque_limit, dtype=np.float64)
-
-
 class _ControllerPolicy:
     """Common machinery: batching, episode starts, the observation and action conventions."""
 
-    env_id = "morphenv/Torque-v0"
+    env_id = "morphenv/Torque-v1"
     name = ""
 
-    def __init__(self) -> None:
+    def __init__(self, gains: Any = None) -> None:
+        self.gains = gains_module.resolve(gains)
+        self.gains.attitude_loop_for(self.name)
         self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, shape=(OBS_DIM,), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
-        self._torque_limit = _torque_limit()
+        self._torque_limit = _core.TORQUE_LIMIT
         self._controllers: list[list[Any]] = []
 
     def _new_controllers(self) -> list[Any]:
@@ -128,8 +128,8 @@ class _ControllerPolicy:
             starts = np.broadcast_to(np.asarray(episode_start, dtype=bool), (n,))
             for i in np.flatnonzero(starts):
                 self._reset_env(int(i))
-        torque = self._torques(obs)  # (n, 3), channel order pitch, yaw, roll, N m
-        actions = (torque[:, ::-1] / self._torque_limit).astype(np.float32)
+        torque = self._torques(obs)  # (n, 3), body-axis order, N m
+        actions = (torque / self._torque_limit).astype(np.float32)
         return (actions[0] if single else actions), None
 
     def _torques(self, obs: np.ndarray) -> np.ndarray:
@@ -139,11 +139,12 @@ class _ControllerPolicy:
         return self.predict(observation, episode_start=episode_start)[0]
 
     def __repr__(self) -> str:
-        return f"{type(self).__name__}()"
+        changed = self.gains.overrides()
+        return f"{type(self).__name__}(gains={changed!r})" if changed else f"{type(self).__name__}()"
 
 
 class MmfacPolicy(_ControllerPolicy):
-    """MMFAC (the paper's method, Table 3 gains) flying ``Torque-v0`` from its observations.
+    """MMFAC (the paper's method, Table 3 gains) flying ``Torque-v1`` from its observations.
 
     Reproduces ``morphenv.simulate(case, "mmfac")`` on ``scenario="paper"`` up to float32
     observation rounding (see the module docs)."""
@@ -151,7 +152,7 @@ class MmfacPolicy(_ControllerPolicy):
     name = "mmfac"
 
     def _new_controllers(self) -> list[Mmfac]:
-        return [Mmfac.paper(c) for c in CHANNELS]
+        return [Mmfac(**self.gains["mmfac"][c], u_max=self._torque_limit, dt=DT) for c in CHANNELS]
 
     def _torques(self, obs: np.ndarray) -> np.ndarray:
         x1 = obs[:, 0:3] * -ERROR_SCALE  # relative to x1_ref_next = 0
@@ -164,7 +165,7 @@ class MmfacPolicy(_ControllerPolicy):
 
 
 class PdMfacPolicy(_ControllerPolicy):
-    """PD-MFAC (the paper's baseline, Table 5 gains) flying ``Torque-v0`` from its observations.
+    """PD-MFAC (the paper's baseline, Table 5 gains) flying ``Torque-v1`` from its observations.
 
     The angle increment PD-MFAC needs is reconstructed from the observation (see the module docs);
     agrees with ``morphenv.simulate(case, "pd-mfac")`` to ~1e-3 on the paper's indices."""
@@ -172,7 +173,7 @@ class PdMfacPolicy(_ControllerPolicy):
     name = "pd-mfac"
 
     def _new_controllers(self) -> list[PdMfac]:
-        return [PdMfac.paper(c) for c in CHANNELS]
+        return [PdMfac(**self.gains["pd-mfac"][c], u_max=self._torque_limit, dt=DT) for c in CHANNELS]
 
     def _new_batch(self, n: int) -> None:
         super()._new_batch(n)
@@ -210,9 +211,7 @@ BASELINES: dict[str, type[_ControllerPolicy]] = {"mmfac": MmfacPolicy, "pd-mfac"
 LABELS = {"mmfac": "MMFAC", "pd-mfac": "PD-MFAC"}
 
 
-def make_baseline(name: str) -> _ControllerPolicy:
-    """A fresh :class:`MmfacPolicy` (``"mmfac"``) or :class:`PdMfacPolicy` (``"pd-mfac"``)."""
-    key = name.lower().replace("_", "-")
-    if key not in BASELINES:
-        raise ParameterError(f"unknown baseline {name!r}: valid baselines are {', '.join(BASELINES)}")
-    return BASELINES[key]()
+def make_baseline(name: str, gains: Any = None) -> _ControllerPolicy:
+    """A fresh :class:`MmfacPolicy` (``"mmfac"``) or :class:`PdMfacPolicy` (``"pd-mfac"``),
+    flying ``gains`` (the paper's by default)."""
+    return BASELINES[check_choice("baseline", name, BASELINES)](gains)

@@ -421,7 +421,7 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
             "when tensorboard is installed, TensorBoard logs. Needs: pip install 'morphenv[sb3]'."
         ),
     )
-    p.add_argument("--env", default="morphenv/GainTuning-v0", choices=tuple(ENV_IDS), metavar="ID", help=f"env id: {', '.join(ENV_IDS)} (default morphenv/GainTuning-v0)")
+    p.add_argument("--env", default="morphenv/GainTuning-v1", choices=tuple(ENV_IDS), metavar="ID", help=f"env id: {', '.join(ENV_IDS)} (default morphenv/GainTuning-v1)")
     p.add_argument("--algo", default="ppo", choices=("ppo", "sac", "td3"), help="algorithm (default ppo)")
     p.add_argument("--timesteps", type=int, default=100_000, metavar="N", help="total env steps over all envs (default 100000)")
     p.add_argument("--n-envs", type=int, default=8, metavar="K", help="parallel envs, one Rust batch (default 8)")

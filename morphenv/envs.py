@@ -30,7 +30,7 @@ from gymnasium import spaces
 from morphenv import _core
 from morphenv import gains as gains_module
 from morphenv._checks import check_choice
-from morphenv.errors import ParameterError
+from morphenv.errors import ParameterError, UnknownArgumentError
 from morphenv.schema import defaults, describe, fields
 
 __all__ = ["ENV_IDS", "GainTuningEnv", "MorphEnv", "ResidualEnv", "TorqueEnv", "core_config", "env_info", "resolve_env_id"]
@@ -82,7 +82,7 @@ def core_config(kind: str, **kwargs: Any) -> dict[str, Any]:
     allowed = COMMON_KWARGS + KIND_KWARGS[kind]
     unknown = sorted(set(kwargs) - set(allowed))
     if unknown:
-        raise ParameterError(
+        raise UnknownArgumentError(
             f"unknown keyword argument {unknown[0]!r} for kind {kind!r}: valid arguments are {', '.join(allowed)}",
             name=unknown[0],
             valid=", ".join(allowed),
@@ -226,7 +226,10 @@ class MorphEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ParameterError(f"unknown render_mode {render_mode!r}: valid choices are None, 'rgb_array'", name="render_mode", valid="None, 'rgb_array'")
         self.render_mode = render_mode
         self._kwargs = {k: v for k, v in kwargs.items() if k != "render_mode"}
-        self._core = _core.Env(core_config(self.kind, **self._kwargs))
+        from morphenv.simulation import shorthand_names
+
+        with shorthand_names(self._kwargs):
+            self._core = _core.Env(core_config(self.kind, **self._kwargs))
         self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, shape=(OBS_DIM,), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self._core.act_dim,), dtype=np.float32)
         self._seeded = False

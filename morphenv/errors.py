@@ -25,6 +25,11 @@ class ParameterError(MorphenvError, ValueError):
         self.valid = valid
 
 
+class UnknownArgumentError(ParameterError, TypeError):
+    """A keyword argument the callee does not take: a :class:`ParameterError` that is also the
+    ``TypeError`` Python raises for an unexpected keyword, so either ``except`` catches it."""
+
+
 class StateError(MorphenvError, RuntimeError):
     """A call the object's current state does not allow, such as a step before ``reset`` or
     after the episode ended. No parameter is wrong; call ``reset`` first. Nothing changed."""

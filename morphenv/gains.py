@@ -144,14 +144,14 @@ class GainSet(Mapping[str, Any]):
         check_choice("controller", controller, CONTROLLERS)
         if self.controller is not None and self.controller != controller:
             raise ParameterError(
-                f"gains: the gains file is for controller {self.controller!r}, not {controller!r}",
+                f"gains: the gains file is for controller {self.controller!r}; it must be {controller!r} to fly with controller={controller!r}",
                 name="gains.controller",
                 valid=repr(controller),
             )
         foreign = [loop for loop in self.overrides() if loop in CONTROLLERS.values() and loop != CONTROLLERS[controller]]
         if foreign:
             raise ParameterError(
-                f"gains: overrides {foreign[0]!r} gains, but {controller!r} flies the {CONTROLLERS[controller]!r} loop",
+                f"gains: overrides {foreign[0]!r} gains, but {controller!r} flies the {CONTROLLERS[controller]!r} loop: valid loops are {CONTROLLERS[controller]!r} and 'rudder'",
                 name=f"gains.{foreign[0]}",
                 valid=f"{CONTROLLERS[controller]!r} and 'rudder'",
             )

@@ -40,6 +40,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from morphenv import _core
 from morphenv import control
 from morphenv.errors import ParameterError
 from morphenv.paper import CONTROLLER_LABELS, PHASES, VEHICLE
@@ -82,8 +83,6 @@ KIND_TITLE = {
     "rudder": "rudder deflections",
 }
 #: the gains loop of each controller, as simulate's ``gains`` override spells it
-GAINS_LOOP = {"mmfac": "mmfac", "pd-mfac": "pd_mfac"}
-PAPER_CONTROLLER = {"mmfac": control.Mmfac, "pd-mfac": control.PdMfac}
 
 
 def check_format(fmt: str) -> str:
@@ -112,13 +111,9 @@ def _overrides(tr: Trajectory) -> dict:
 
 
 def torque_limit(tr: Trajectory, channel: str) -> float:
-    """The attitude controller's torque limit ``u_max`` (N m) for ``channel`` in run ``tr``: the
-    ``gains`` override if it sets one, else the paper controller's."""
-    controller = tr.meta.get("controller", "mmfac")
-    override = _overrides(tr).get("gains", {}).get(GAINS_LOOP.get(controller, controller), {})
-    if "u_max" in override.get(channel, {}):
-        return float(override[channel]["u_max"])
-    return float(PAPER_CONTROLLER.get(controller, control.Mmfac).paper(channel).params["u_max"])
+    """The attitude controller's torque limit ``u_max`` (N m) for ``channel`` in run ``tr``: a
+    limit of the controller config, not a gain, so the paper's (200 N m) in every run."""
+    return float(_core.TORQUE_LIMIT)
 
 
 def rudder_limit(tr: Trajectory, channel: str) -> float:

@@ -3,9 +3,9 @@ registry of loaders.
 
 >>> from morphenv.policies import load_policy
 >>> load_policy("mmfac")                                  # doctest: +SKIP
-LoadedPolicy('MMFAC', env_id='morphenv/Torque-v0')
+LoadedPolicy('MMFAC', env_id='morphenv/Torque-v1')
 >>> load_policy("runs/ppo")                               # doctest: +SKIP
-LoadedPolicy('PPO', env_id='morphenv/GainTuning-v0')
+LoadedPolicy('PPO', env_id='morphenv/GainTuning-v1')
 
 A :class:`LoadedPolicy` is an object with SB3's ``predict(obs, state, episode_start,
 deterministic)``, the env id it flies and the training env kwargs that came with it. A policy is
@@ -27,7 +27,7 @@ A new kind of policy is one :func:`register_loader` call; ``morphenv score --pol
 
     def load_gains_file(spec, *, env_id, device):
         gains = json.loads(Path(spec).read_text())
-        return LoadedPolicy(MyGainsPolicy(gains), "morphenv/Torque-v0", "my gains", source=str(spec))
+        return LoadedPolicy(MyGainsPolicy(gains), "morphenv/Torque-v1", "my gains", source=str(spec))
 
     register_loader("gains-file", lambda spec: str(spec).endswith(".json"), load_gains_file,
                     description="a gains file (.json)")
@@ -128,7 +128,7 @@ def load_policy(policy: Any, env_id: str | None = None, device: str = "cpu") -> 
 
     For an SB3 model the env id comes from ``env_id`` if given, else from the ``config.json``
     that ``morphenv train`` wrote beside the model, else from the action space (12 values:
-    GainTuning-v0, 3: Torque-v0; a Residual-v0 model without its config needs ``env_id``); the
+    GainTuning-v1, 3: Torque-v1; a Residual-v1 model without its config needs ``env_id``); the
     algorithm comes from the config, else from the zip's policy class.
     """
     if isinstance(policy, LoadedPolicy):
@@ -159,13 +159,13 @@ def _baseline_name(spec: Any) -> str | None:
 
 def _load_baseline(spec: str, *, env_id: str | None, device: str) -> LoadedPolicy:
     name = spec.lower().replace("_", "-")
-    if env_id not in (None, "morphenv/Torque-v0"):
-        raise ParameterError(f"the {name} baseline flies morphenv/Torque-v0, not {env_id}")
-    return LoadedPolicy(make_baseline(name), "morphenv/Torque-v0", LABELS[name], source=name, algo=name)
+    if env_id not in (None, "morphenv/Torque-v1"):
+        raise ParameterError(f"the {name} baseline flies morphenv/Torque-v1, not {env_id}")
+    return LoadedPolicy(make_baseline(name), "morphenv/Torque-v1", LABELS[name], source=name, algo=name)
 
 
 def _env_id_for_action_dim(dim: int) -> str | None:
-    return {12: "morphenv/GainTuning-v0", 3: "morphenv/Torque-v0"}.get(int(dim))
+    return {12: "morphenv/GainTuning-v1", 3: "morphenv/Torque-v1"}.get(int(dim))
 
 
 def _model_files(path: Path) -> tuple[Path, Path | None]:

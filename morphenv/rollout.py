@@ -20,8 +20,8 @@ set                 episodes
                     episode ``i`` reset with seed :data:`HELD_OUT_SEED` + ``i`` = 10 000 + i
 =================== =====================================================================
 
-each through the policy's env (``Torque-v0``, ``GainTuning-v0`` or ``Residual-v0``), and MMFAC and
-PD-MFAC through ``Torque-v0`` on the very same scenarios (a sub-env's scenario depends only on its
+each through the policy's env (``Torque-v1``, ``GainTuning-v1`` or ``Residual-v1``), and MMFAC and
+PD-MFAC through ``Torque-v1`` on the very same scenarios (a sub-env's scenario depends only on its
 seed and episode length, not on the env kind). Every episode is the default 36 s; of the policy's
 training env kwargs only those that change the vehicle, the sensors or the action's meaning
 (:data:`CARRIED_KWARGS`) carry over, so every policy meets the same benchmark. Each set is flown as one
@@ -223,7 +223,7 @@ def evaluate(
 
     runs = [("policy", loaded.policy, loaded.env_id, [(s["kwargs"], s["seeds"]) for s in sets])]
     for b in baselines:
-        runs.append((b, make_baseline(b), "morphenv/Torque-v0", [(_torque_kwargs(loaded.env_id, s["kwargs"]), s["seeds"]) for s in sets]))
+        runs.append((b, make_baseline(b), "morphenv/Torque-v1", [(_torque_kwargs(loaded.env_id, s["kwargs"]), s["seeds"]) for s in sets]))
     for name, pol, run_env, groups in runs:
         # One batch per set: a paper case's score does not depend on the size of the random set
         # (a neural policy's float rounding can depend on its batch size, at the 1e-10 level).

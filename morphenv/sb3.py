@@ -2,7 +2,7 @@
 
 >>> from stable_baselines3 import PPO
 >>> from morphenv.sb3 import MorphVecEnv
->>> venv = MorphVecEnv("morphenv/GainTuning-v0", n_envs=8, seed=0)
+>>> venv = MorphVecEnv("morphenv/GainTuning-v1", n_envs=8, seed=0)
 >>> model = PPO("MlpPolicy", venv, seed=0).learn(100_000)      # doctest: +SKIP
 
 All ``n_envs`` sub-environments live in one :class:`morphenv._core.EnvBatch` (autoreset

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import secrets
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 from morphenv import _core
@@ -49,8 +50,25 @@ def split_sensor_noise(noise: Any) -> dict[str, Any]:
     return {"sensor_angle_std": noise}
 
 
+@contextlib.contextmanager
+def shorthand_names(given: Mapping[str, Any]) -> Iterator[None]:
+    """Re-raises a core refusal of a field set through the ``sensor_noise`` shorthand under the
+    name the caller used (``sensor_noise``, ``sensor_noise[1]``)."""
+    try:
+        yield
+    except ParameterError as exc:
+        if "sensor_noise" not in given or exc.name not in ("sensor_angle_std", "sensor_rate_std"):
+            raise
+        pair = isinstance(given["sensor_noise"], (tuple, list))
+        name = f"sensor_noise[{0 if exc.name == 'sensor_angle_std' else 1}]" if pair else "sensor_noise"
+        raise ParameterError(str(exc).replace(exc.name, name, 1), name=name, valid=exc.valid) from None
+
+
 def run_options(overrides: Mapping[str, Any], controller: str | None = None) -> dict[str, Any]:
-    """``overrides`` as the core's run options (the core checks every name, type and range)."""
+    """``overrides`` as the core's run options (the core checks every type and range)."""
+    unknown = sorted(set(overrides) - set(OVERRIDES))
+    if unknown:
+        raise ParameterError(f"unknown override {unknown[0]!r}: valid overrides are {', '.join(OVERRIDES)}", name=unknown[0], valid=", ".join(OVERRIDES))
     options = dict(overrides)
     if "sensor_noise" in options:
         clash = [k for k in ("sensor_angle_std", "sensor_rate_std") if k in options]
@@ -87,7 +105,8 @@ def simulate(scenario: str = "paper", case: int = 1, controller: str = "mmfac", 
     check_choice("controller", controller, CONTROLLERS)
     seed = resolve_seed(seed)
     options = run_options(overrides, controller)
-    data, (ase, atae, tec), termination = _core.simulate(case, controller, seed, options)
+    with shorthand_names(overrides):
+        data, (ase, atae, tec), termination = _core.simulate(case, controller, seed, options)
     columns = dict(zip(_core.COLUMNS, data))
     meta = {"scenario": scenario, "case": case, "controller": controller, "seed": seed, "overrides": dict(overrides)}
     return Trajectory(columns=columns, indices={"ase": ase, "atae": atae, "tec": tec}, termination=termination, meta=meta)

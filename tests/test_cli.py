@@ -212,7 +212,7 @@ def test_score_is_a_subcommand_with_its_options(capsys):
 def test_score_text_report(capsys):
     assert main(["score", "--policy", "mmfac", "--episodes", "2"]) == 0
     captured = capsys.readouterr()
-    assert captured.out.startswith("morphenv score --policy mmfac: MMFAC on morphenv/Torque-v0")
+    assert captured.out.startswith("morphenv score --policy mmfac: MMFAC on morphenv/Torque-v1")
     assert "held-out random (2)" in captured.out and "MMFAC *" in captured.out
     assert captured.err == ""
 
@@ -259,12 +259,12 @@ def test_a_registered_loader_makes_score_accept_its_policies(registry, tmp_path,
 
     def load(spec, *, env_id, device):
         calls.append((spec, env_id, device))
-        return policies.LoadedPolicy(MmfacPolicy(), "morphenv/Torque-v0", "MMFAC from a file", source=spec, algo="gains")
+        return policies.LoadedPolicy(MmfacPolicy(), "morphenv/Torque-v1", "MMFAC from a file", source=spec, algo="gains")
 
     loader = policies.register_loader("gains-stand-in", lambda s: isinstance(s, str) and s.endswith(".gains"), load, description="a .gains file")
     assert registry["gains-stand-in"] is loader
-    data, _ = score_json(capsys, "--policy", str(spec), "--episodes", "2", "--env", "Torque-v0", "--device", "meta")
-    assert calls == [(str(spec), "morphenv/Torque-v0", "meta")]
+    data, _ = score_json(capsys, "--policy", str(spec), "--episodes", "2", "--env", "Torque-v1", "--device", "meta")
+    assert calls == [(str(spec), "morphenv/Torque-v1", "meta")]
     assert (data["policy"], data["source"], data["algo"]) == ("MMFAC from a file", str(spec), "gains")
     for s in data["sets"]:
         assert s["scores"]["policy"]["records"] == s["scores"]["mmfac"]["records"]

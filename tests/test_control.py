@@ -109,7 +109,7 @@ def test_bad_parameter_names_itself_and_its_range(cls, ok, name, value, valid):
 
 
 def test_unknown_channel_lists_choices():
-    with pytest.raises(ValueError, match="pitch, yaw, roll"):
+    with pytest.raises(ValueError, match="roll, yaw, pitch"):
         control.Mmfac.paper("elevator")
 
 

@@ -10,9 +10,9 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 
 import morphenv
-from morphenv.errors import ParameterError
+from morphenv.errors import ParameterError, StateError
 
-IDS = ["morphenv/Torque-v0", "morphenv/GainTuning-v0", "morphenv/Residual-v0"]
+IDS = ["morphenv/Torque-v1", "morphenv/GainTuning-v1", "morphenv/Residual-v1"]
 
 
 def single(env_id, **kwargs):
@@ -47,7 +47,7 @@ def test_gymnasium_checker_passes_without_warnings(env_id):
 
 
 def test_module_prefixed_id_imports_the_package():
-    env = gym.make("morphenv:morphenv/Torque-v0")
+    env = gym.make("morphenv:morphenv/Torque-v1")
     assert isinstance(env.unwrapped, morphenv.envs.TorqueEnv)
 
 
@@ -62,13 +62,13 @@ def test_same_seed_same_rollout_bitwise_different_seed_differs(env_id):
 
 
 def test_paper_scenario_is_the_paper_for_every_seed():
-    a = rollout(gym.make("morphenv/Residual-v0", scenario="paper", case=2).unwrapped, 1, 40, np.zeros((40, 3)))
-    b = rollout(gym.make("morphenv/Residual-v0", scenario="paper", case=2).unwrapped, 2, 40, np.zeros((40, 3)))
+    a = rollout(gym.make("morphenv/Residual-v1", scenario="paper", case=2).unwrapped, 1, 40, np.zeros((40, 3)))
+    b = rollout(gym.make("morphenv/Residual-v1", scenario="paper", case=2).unwrapped, 2, 40, np.zeros((40, 3)))
     np.testing.assert_array_equal(a, b)
 
 
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
-@pytest.mark.parametrize("env_id", ["morphenv/Torque-v0", "morphenv/GainTuning-v0"])
+@pytest.mark.parametrize("env_id", ["morphenv/Torque-v1", "morphenv/GainTuning-v1"])
 def test_vector_sub_env_i_is_the_single_env_seeded_s_plus_i(env_id, mode):
     n, seed, steps, T = 5, 100, 90, 25
     vec = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", autoreset_mode=mode, max_episode_steps=T)
@@ -124,7 +124,7 @@ def test_vector_result_does_not_depend_on_thread_count():
 
 
 def test_vector_infos_report_ended_episodes():
-    vec = gym.make_vec("morphenv/Torque-v0", num_envs=3, vectorization_mode="vector_entry_point", max_episode_steps=10)
+    vec = gym.make_vec("morphenv/Torque-v1", num_envs=3, vectorization_mode="vector_entry_point", max_episode_steps=10)
     vec.reset(seed=0)
     for _ in range(9):
         *_, info = vec.step(np.zeros((3, 3)))
@@ -154,13 +154,13 @@ def test_pickle_round_trips_mid_episode_and_continues_identically(env_id):
 
 
 def test_async_vector_env_over_gym_make_works():
-    vec = gym.make_vec("morphenv/Torque-v0", num_envs=2, vectorization_mode="async", max_episode_steps=20)
+    vec = gym.make_vec("morphenv/Torque-v1", num_envs=2, vectorization_mode="async", max_episode_steps=20)
     try:
         obs, _ = vec.reset(seed=0)
         for _ in range(25):
             obs, *_ = vec.step(vec.action_space.sample())
         assert obs.shape == (2, 18) and np.isfinite(obs).all()
-        single_env = single("morphenv/Torque-v0", max_episode_steps=20)
+        single_env = single("morphenv/Torque-v1", max_episode_steps=20)
         np.testing.assert_array_equal(vec.reset(seed=7)[0][1], single_env.reset(seed=8)[0])
     finally:
         vec.close()
@@ -168,7 +168,7 @@ def test_async_vector_env_over_gym_make_works():
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_non_finite_action_raises_and_leaves_the_env_untouched(bad):
-    a, b = gym.make("morphenv/Torque-v0").unwrapped, gym.make("morphenv/Torque-v0").unwrapped
+    a, b = gym.make("morphenv/Torque-v1").unwrapped, gym.make("morphenv/Torque-v1").unwrapped
     a.reset(seed=1), b.reset(seed=1)
     a.step([0.1, 0.2, 0.3]), b.step([0.1, 0.2, 0.3])
     with pytest.raises(ValueError, match="action"):
@@ -194,13 +194,12 @@ def test_vector_env_refuses_a_nan_anywhere_and_changes_nothing():
 
 
 def test_out_of_range_finite_actions_are_clipped():
-    a, b = gym.make("morphenv/Torque-v0").unwrapped, gym.make("morphenv/Torque-v0").unwrapped
+    a, b = gym.make("morphenv/Torque-v1").unwrapped, gym.make("morphenv/Torque-v1").unwrapped
     a.reset(seed=2), b.reset(seed=2)
     np.testing.assert_array_equal(a.step([5.0, -7.0, 1.0])[0], b.step([1.0, -1.0, 1.0])[0])
 
 
 BAD_KWARGS = [
-    (dict(warp=1), "warp"),
     (dict(scenario="moon"), "scenario"),
     (dict(scenario="paper", case=3), "case"),
     (dict(case=1), "case"),
@@ -208,9 +207,13 @@ BAD_KWARGS = [
     (dict(randomization={"gravity": 1.0}), "gravity"),
     (dict(sensor_noise=-1.0), "sensor"),
     (dict(delay_steps=1000), "delay_steps"),
-    (dict(reward_weights={"ase": float("nan")}), "reward_ase"),
+    (dict(reward_weights={"ase": float("nan")}), "reward_weights.ase"),
     (dict(reward_weights={"speed": 1.0}), "reward_weights"),
     (dict(max_episode_steps=0), "max_episode_steps"),
+    (dict(episode_steps=0), "episode_steps"),
+    (dict(episode_steps=10**8), "episode_steps"),
+    (dict(gains={"mmfac": {"roll": {"rho2": 3.0}}}), "mmfac.roll.rho2"),
+    (dict(gains={"pd-mfac": {"roll": {"rho": 0.3}}}), "pd-mfac"),
     (dict(actuator="jet"), "actuator"),
     (dict(render_mode="ansi"), "render_mode"),
 ]
@@ -221,21 +224,36 @@ def test_bad_kwargs_raise_value_error_at_make(kwargs, named):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # gym.make warns about an unknown render_mode first
         with pytest.raises(ValueError, match=named) as info:
-            single("morphenv/Torque-v0", **kwargs) if "max_episode_steps" in kwargs else gym.make("morphenv/Torque-v0", **kwargs)
+            single("morphenv/Torque-v1", **kwargs) if "max_episode_steps" in kwargs else gym.make("morphenv/Torque-v1", **kwargs)
     assert isinstance(info.value, ParameterError)
 
 
+def test_unknown_keywords_are_type_errors_in_every_way_of_making_an_env():
+    """An explicit signature refuses an unknown keyword with Python's TypeError; the vector
+    envs, which take **kwargs, raise UnknownArgumentError: a ParameterError that is a TypeError."""
+    from morphenv.errors import UnknownArgumentError
+    from morphenv.vector import MorphVectorEnv
+
+    with pytest.raises(TypeError, match="warp"):
+        gym.make("morphenv/Torque-v1", warp=1)
+    with pytest.raises(UnknownArgumentError, match="warp"):
+        gym.make_vec("morphenv/Torque-v1", num_envs=2, vectorization_mode="vector_entry_point", warp=1)
+    with pytest.raises(TypeError, match="warp"):
+        MorphVectorEnv(morphenv.envs.TorqueEnv, num_envs=2, warp=1)
+    assert issubclass(UnknownArgumentError, ParameterError) and issubclass(UnknownArgumentError, TypeError)
+
+
 def test_kind_specific_kwargs_are_checked():
+    with pytest.raises(TypeError, match="decision_interval"):
+        gym.make("morphenv/Torque-v1", decision_interval=5)
     with pytest.raises(ValueError, match="decision_interval"):
-        gym.make("morphenv/Torque-v0", decision_interval=5)
-    with pytest.raises(ValueError, match="decision_interval"):
-        gym.make("morphenv/GainTuning-v0", decision_interval=0)
+        gym.make("morphenv/GainTuning-v1", decision_interval=0)
     with pytest.raises(ValueError, match="residual_limit"):
-        gym.make("morphenv/Residual-v0", residual_limit=-1.0)
+        gym.make("morphenv/Residual-v1", residual_limit=-1.0)
 
 
 def test_truncation_is_observable_and_reports_indices():
-    env = single("morphenv/Torque-v0", max_episode_steps=50)
+    env = gym.make("morphenv/Torque-v1", episode_steps=50)
     obs, _ = env.reset(seed=0)
     assert obs[17] == 1.0
     for k in range(50):
@@ -243,12 +261,57 @@ def test_truncation_is_observable_and_reports_indices():
         assert trunc == (k == 49) and not term
     assert obs[17] == 0.0
     assert set(info) >= {"ase", "atae", "tec", "termination"} and info["termination"] == "none"
-    with pytest.raises(ValueError):
-        env.step(np.zeros(3))
+    with pytest.raises(StateError):
+        env.unwrapped.step(np.zeros(3))
+    assert not issubclass(StateError, ValueError), "stepping after the end is no parameter error"
+
+
+def time_limited_rollouts(env_id, limit, seed=3):
+    """(obs, rewards, terminated, truncated) over one episode of each way of making the env with
+    `max_episode_steps=limit`: gym.make (Gymnasium's TimeLimit), the class itself, and make_vec in
+    its sync and native modes."""
+    ways = {
+        "make": lambda: gym.make(env_id, max_episode_steps=limit),
+        "class": lambda: single(env_id, max_episode_steps=limit),
+        "sync": lambda: gym.make_vec(env_id, num_envs=1, vectorization_mode="sync", max_episode_steps=limit),
+        "native": lambda: gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point", max_episode_steps=limit),
+    }
+    out = {}
+    for name, make in ways.items():
+        env = make()
+        obs, _ = env.reset(seed=seed)
+        vector = name in ("sync", "native")
+        act = np.zeros((1, env.unwrapped.single_action_space.shape[0]) if vector else env.action_space.shape)
+        rows = [np.ravel(obs)]
+        for _ in range(limit):
+            obs, r, term, trunc, _ = env.step(act)
+            rows.append(np.concatenate([np.ravel(obs), np.ravel(r), np.ravel(term), np.ravel(trunc)]))
+            if np.any(term) or np.any(trunc):
+                break
+        out[name] = rows
+    return out
+
+
+@pytest.mark.parametrize("env_id", ["morphenv/Torque-v1", "morphenv/GainTuning-v1"])
+def test_max_episode_steps_means_gymnasiums_time_limit_in_every_way_of_making_an_env(env_id):
+    """Regression: make_vec(max_episode_steps=200) set the env's own length in vector_entry_point
+    mode but only added Gymnasium's TimeLimit in sync mode, so time_left differed (0.50 vs 0.97
+    at step 100). Now max_episode_steps is Gymnasium's time limit everywhere; the episode's own
+    length (and time_left) is episode_steps."""
+    limit = 20
+    runs = time_limited_rollouts(env_id, limit)
+    reference = runs["make"]
+    assert len(reference) == limit + 1 and reference[-1][-1] == 1.0, "truncated at the limit"
+    per_step = 10 if "GainTuning" in env_id else 1
+    assert reference[-1][17] == np.float32(1 - limit * per_step / 3600), "time_left keeps the episode's own length"
+    for name, rows in runs.items():
+        assert len(rows) == len(reference), name
+        for k, (a, b) in enumerate(zip(rows, reference)):
+            np.testing.assert_array_equal(a, b, err_msg=f"{name} step {k}")
 
 
 def test_divergence_terminates_with_a_reason_and_never_nan():
-    env = gym.make("morphenv/Torque-v0", scenario="paper", actuator="ideal").unwrapped
+    env = gym.make("morphenv/Torque-v1", scenario="paper", actuator="ideal").unwrapped
     obs, _ = env.reset(seed=0)
     for _ in range(3600):
         obs, r, term, trunc, info = env.step(np.array([0.0, 1.0, 0.0]))
@@ -261,7 +324,7 @@ def test_divergence_terminates_with_a_reason_and_never_nan():
 
 def test_zero_residual_on_the_paper_scenario_is_mmfac_and_the_return_maps_to_the_indices():
     for case in (1, 2):
-        env = gym.make("morphenv/Residual-v0", scenario="paper", case=case).unwrapped
+        env = gym.make("morphenv/Residual-v1", scenario="paper", case=case).unwrapped
         env.reset(seed=0)
         ret, n = 0.0, 0
         while True:
@@ -276,12 +339,12 @@ def test_zero_residual_on_the_paper_scenario_is_mmfac_and_the_return_maps_to_the
 
 
 def test_rgb_array_render():
-    env = gym.make("morphenv/GainTuning-v0", render_mode="rgb_array", max_episode_steps=20)
+    env = gym.make("morphenv/GainTuning-v1", render_mode="rgb_array", max_episode_steps=20)
     env.reset(seed=0)
     for _ in range(5):
         env.step(env.action_space.sample())
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3 and frame.std() > 0
-    plain = gym.make("morphenv/Torque-v0")
+    plain = gym.make("morphenv/Torque-v1")
     plain.reset(seed=0)
     assert plain.render() is None

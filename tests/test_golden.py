@@ -1,7 +1,9 @@
 """Golden trajectories: sampled rows of the paper scenario, both cases and controllers, pinned.
 
-A change that moves them fails here. If the move is intended (a physics fix, a new default),
-regenerate with ``MORPHENV_UPDATE_GOLDEN=1 pytest tests/test_golden.py`` and say why in the commit.
+A change that moves them fails here. Columns are matched by name, so reordering them moves
+nothing. If a move is intended (a physics fix, a new default), regenerate with
+``python tests/test_golden.py`` and say why in the commit. (Never from inside pytest: a test
+that rewrites its own golden file before comparing against it cannot fail.)
 """
 
 import csv
@@ -36,19 +38,17 @@ def write_golden():
 
 
 def read_golden():
+    """``{(case, controller): rows}``, the columns in ``morphenv.COLUMNS`` order whatever the file's."""
     with open(GOLDEN, newline="") as f:
         rows = list(csv.reader(f))
     header, body = rows[0], rows[1:]
-    assert header[2:] == list(morphenv.COLUMNS), "golden file columns differ from morphenv.COLUMNS"
+    assert sorted(header[2:]) == sorted(morphenv.COLUMNS), "golden file columns differ from morphenv.COLUMNS"
+    order = [header.index(n) for n in morphenv.COLUMNS]
     out = {}
     for case, controller in RUNS:
-        mine = [r[2:] for r in body if r[0] == str(case) and r[1] == controller]
+        mine = [[r[i] for i in order] for r in body if r[0] == str(case) and r[1] == controller]
         out[(case, controller)] = np.array(mine, dtype=float)
     return out
-
-
-if os.environ.get("MORPHENV_UPDATE_GOLDEN"):
-    write_golden()
 
 
 @pytest.mark.parametrize("case,controller", RUNS)
@@ -97,3 +97,8 @@ def test_portable_copy_of_the_step_gives_the_same_bits(tmp_path):
     assert runs["dispatched"]["paper"].shape == runs["portable"]["paper"].shape == (len(RUNS), len(morphenv.COLUMNS), 3600)
     for part in ("paper", "slower"):
         assert np.array_equal(runs["dispatched"][part].view(np.uint64), runs["portable"][part].view(np.uint64)), part
+
+
+if __name__ == "__main__":
+    write_golden()
+    print(f"wrote {GOLDEN}")

@@ -237,13 +237,15 @@ def test_limits_are_drawn_as_lines_or_named(figures):
 
 
 def test_limits_follow_the_run_overrides():
-    tr = morphenv.simulate(case=1, seed=0, rudder_limit=0.4, gains={"mmfac": {"yaw": {"u_max": 150.0}}})
+    # The torque limit is the controller config's, not a gain: u_max is no gain override.
+    with pytest.raises(morphenv.ParameterError, match="u_max"):
+        morphenv.simulate(case=1, seed=0, gains={"mmfac": {"yaw": {"u_max": 150.0}}})
+    tr = morphenv.simulate(case=1, seed=0, rudder_limit=0.4)
     assert plots.rudder_limit(tr, "yaw") == 0.4
-    assert plots.torque_limit(tr, "yaw") == 150.0
     assert plots.torque_limit(tr, "pitch") == control.Mmfac.paper("pitch").params["u_max"]
     figs = plots.paper_figures({(1, "mmfac"): tr})
     _, yaw, _ = panels(figs["case1_torque"])
-    assert sorted(horizontal_lines(yaw)) == [-150.0, 150.0]
+    assert sorted(horizontal_lines(yaw)) == [-200.0, 200.0]
     _, yaw, _ = panels(figs["case1_rudder"])
     assert any(math.isclose(y, math.degrees(0.4)) for y in horizontal_lines(yaw))
 

@@ -158,8 +158,12 @@ BAD_CALLS = [
     (dict(gains={"mmfac": {"pitch": {"eta": 2.0}}}), "mmfac.pitch.eta"),
     (dict(gains={"mmfac": {"pitch": {"mu": 0.0}}}), "mmfac.pitch.mu"),
     (dict(gains={"mmfac": {"pitch": {"lam": -1.0}}}), "mmfac.pitch.lam"),
-    (dict(gains={"mmfac": {"pitch": {"u_max": 0.0}}}), "mmfac.pitch.u_max"),
-    (dict(gains={"pd_mfac": {"yaw": {"dt": 0.0}}}), "pd_mfac.yaw.dt"),
+    (dict(gains={"mmfac": {"pitch": {"u_max": 0.0}}}), "mmfac.pitch.u_max"),  # a limit, not a gain
+    (dict(controller="pd-mfac", gains={"pd-mfac": {"yaw": {"dt": 0.0}}}), "pd-mfac.yaw.dt"),  # a constant, not a gain
+    (dict(controller="pd-mfac", gains={"pd-mfac": {"yaw": {"k_y": -1.0}}}), "pd-mfac.yaw.k_y"),
+    (dict(gains={"pd_mfac": {"yaw": {"eta": 0.1}}}), "pd_mfac"),  # one spelling: pd-mfac
+    (dict(gains={"pd-mfac": {"yaw": {"eta": 0.2}}}), "pd-mfac"),  # gains for a loop mmfac does not fly
+    (dict(gains={"controller": "pd-mfac", "gains": {}}), "controller"),
     (dict(gains={"rudder": {"roll": {"rho": math.inf}}}), "rudder.roll.rho"),
     (dict(gains={"mmfac": {"pitch": {"gain": 1.0}}}), "gain"),
     (dict(gains={"mmfac": {"elevator": {"eta": 0.1}}}), "elevator"),

@@ -1,4 +1,4 @@
-"""Smoke tests of `morphenv train` (PPO on GainTuning-v0, SAC on Torque-v0, tiny nets, a few
+"""Smoke tests of `morphenv train` (PPO on GainTuning-v1, SAC on Torque-v1, tiny nets, a few
 thousand steps on CPU) and of `morphenv score --policy` on what it wrote. Skipped without SB3."""
 
 import csv
@@ -34,7 +34,7 @@ def score_json(capsys, *args):
 @needs_sb3
 def test_train_ppo_gain_tuning_then_eval(tmp_path, capsys):
     out = tmp_path / "ppo"
-    argv = train_argv(out, "morphenv/GainTuning-v0", "ppo", 2048, 4, {"max_episode_steps": 20},
+    argv = train_argv(out, "morphenv/GainTuning-v1", "ppo", 2048, 4, {"max_episode_steps": 20},
                       {"n_steps": 64, "batch_size": 64, "n_epochs": 2}, "--eval-freq", "1024", "--eval-episodes", "2")
     assert main(argv) == 0
     captured = capsys.readouterr()
@@ -45,8 +45,8 @@ def test_train_ppo_gain_tuning_then_eval(tmp_path, capsys):
 
     config = json.loads((out / "config.json").read_text())
     assert config["status"] == "finished" and config["num_timesteps"] == 2048
-    assert config["command"].startswith("morphenv train --env morphenv/GainTuning-v0")
-    assert (config["algo"], config["env_id"], config["seed"], config["n_envs"], config["timesteps"]) == ("ppo", "morphenv/GainTuning-v0", 3, 4, 2048)
+    assert config["command"].startswith("morphenv train --env morphenv/GainTuning-v1")
+    assert (config["algo"], config["env_id"], config["seed"], config["n_envs"], config["timesteps"]) == ("ppo", "morphenv/GainTuning-v1", 3, 4, 2048)
     assert config["env_kwargs"] == {"max_episode_steps": 20}
     assert config["algo_kwargs"]["n_steps"] == 64
     assert {"stable-baselines3", "torch", "gymnasium", "numpy", "morphenv"} <= set(config["versions"])
@@ -65,7 +65,7 @@ def test_train_ppo_gain_tuning_then_eval(tmp_path, capsys):
     assert "--overwrite" in capsys.readouterr().err
 
     data = score_json(capsys, "--policy", str(out / "model.zip"), "--episodes", "2")
-    assert data["env_id"] == "morphenv/GainTuning-v0" and data["policy"] == "PPO" and data["algo"] == "ppo"
+    assert data["env_id"] == "morphenv/GainTuning-v1" and data["policy"] == "PPO" and data["algo"] == "ppo"
     assert data["env_kwargs"] == {}  # max_episode_steps is not carried: the benchmark is 36 s episodes
     assert [s["key"] for s in data["sets"]] == ["paper_case1", "paper_case2", "random"]
     for s in data["sets"]:
@@ -75,7 +75,7 @@ def test_train_ppo_gain_tuning_then_eval(tmp_path, capsys):
     # without its config.json, the algorithm and env come from the zip (PPO, 12 actions: GainTuning)
     shutil.copy(out / "model.zip", tmp_path / "bare.zip")
     bare = score_json(capsys, "--policy", str(tmp_path / "bare.zip"), "--episodes", "0")
-    assert (bare["algo"], bare["env_id"]) == ("ppo", "morphenv/GainTuning-v0")
+    assert (bare["algo"], bare["env_id"]) == ("ppo", "morphenv/GainTuning-v1")
     # a train directory works as well as its model.zip
     assert score_json(capsys, "--policy", str(out), "--episodes", "0")["sets"][0]["scores"]["policy"]["records"] == data["sets"][0]["scores"]["policy"]["records"]
 
@@ -83,7 +83,7 @@ def test_train_ppo_gain_tuning_then_eval(tmp_path, capsys):
 @needs_sb3
 def test_train_sac_torque_then_eval(tmp_path, capsys):
     out = tmp_path / "sac"
-    argv = train_argv(out, "morphenv/Torque-v0", "sac", 1500, 2, {"max_episode_steps": 50},
+    argv = train_argv(out, "morphenv/Torque-v1", "sac", 1500, 2, {"max_episode_steps": 50},
                       {"buffer_size": 2000, "batch_size": 32, "learning_starts": 200}, "--eval-freq", "0", "--eval-episodes", "1")
     assert main(argv) == 0
     config = json.loads((out / "config.json").read_text())
@@ -93,7 +93,7 @@ def test_train_sac_torque_then_eval(tmp_path, capsys):
 
     assert _zip_algo(out / "model.zip") == "sac"
     data = score_json(capsys, "--policy", str(out / "model.zip"), "--episodes", "2")
-    assert data["env_id"] == "morphenv/Torque-v0" and data["policy"] == "SAC"
+    assert data["env_id"] == "morphenv/Torque-v1" and data["policy"] == "SAC"
     random = data["sets"][2]["scores"]
     assert len(random["policy"]["records"]) == 2 and random["mmfac"]["failures"] == 0
     assert 0 <= random["policy"]["failure_rate"] <= 1
@@ -106,7 +106,7 @@ def test_same_seed_same_model(tmp_path):
 
     params = []
     for name in ("a", "b"):
-        argv = train_argv(tmp_path / name, "morphenv/Torque-v0", "ppo", 256, 2, {"max_episode_steps": 30},
+        argv = train_argv(tmp_path / name, "morphenv/Torque-v1", "ppo", 256, 2, {"max_episode_steps": 30},
                           {"n_steps": 64, "batch_size": 64, "n_epochs": 1}, "--eval-episodes", "0", "--eval-freq", "0", "--no-progress")
         assert main(argv) == 0
         params.append(PPO.load(tmp_path / name / "model.zip", device="cpu").get_parameters()["policy"])
@@ -118,7 +118,7 @@ def test_same_seed_same_model(tmp_path):
 def test_plain_progress_line_and_library_api(tmp_path, capsys):
     from morphenv.train import train
 
-    config = train("morphenv/Torque-v0", algo="td3", timesteps=300, n_envs=2, seed=0, out=tmp_path / "td3",
+    config = train("morphenv/Torque-v1", algo="td3", timesteps=300, n_envs=2, seed=0, out=tmp_path / "td3",
                    env_kwargs={"max_episode_steps": 40}, eval_freq=0, eval_episodes=0, torch_threads=1,
                    algo_kwargs={**TINY, "learning_starts": 100, "buffer_size": 500, "batch_size": 16}, progress="print")
     assert "morphenv train: 300/300 steps (100 %)" in capsys.readouterr().err

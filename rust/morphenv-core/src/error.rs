@@ -17,6 +17,17 @@ pub enum Error {
     },
     /// A name that is not one of the accepted choices.
     UnknownChoice { name: String, value: String, choices: Vec<String> },
+    /// A config field name the config does not have.
+    UnknownField {
+        /// Which config (`env config`, `randomization`, `mmfac gain`).
+        config: String,
+        /// The whole dotted name asked for (`gains.mmfac.pitch.u_max`).
+        path: String,
+        /// The part of it that is not a field (`u_max`).
+        field: String,
+        /// The fields the config has.
+        fields: Vec<String>,
+    },
     /// A measurement or action that is NaN or infinite.
     NonFinite { name: String, value: f64 },
     /// A value or request that is wrong as a whole (a schedule out of order, two settings that
@@ -66,6 +77,7 @@ impl Error {
         match self {
             Error::InvalidParameter { name, .. }
             | Error::UnknownChoice { name, .. }
+            | Error::UnknownField { path: name, .. }
             | Error::NonFinite { name, .. }
             | Error::Invalid { name, .. }
             | Error::State { name, .. } => name,
@@ -76,7 +88,7 @@ impl Error {
     pub fn valid(&self) -> Option<String> {
         match self {
             Error::InvalidParameter { valid, .. } => Some(valid.clone()),
-            Error::UnknownChoice { choices, .. } => Some(choices.join(", ")),
+            Error::UnknownChoice { choices, .. } | Error::UnknownField { fields: choices, .. } => Some(choices.join(", ")),
             Error::NonFinite { .. } => Some("a finite number".into()),
             Error::Invalid { .. } | Error::State { .. } => None,
         }
@@ -95,6 +107,17 @@ impl Error {
                 name: scoped(name),
                 value,
                 choices,
+            },
+            Error::UnknownField {
+                config,
+                path,
+                field,
+                fields,
+            } => Error::UnknownField {
+                config,
+                path: scoped(path),
+                field,
+                fields,
             },
             Error::NonFinite { name, value } => Error::NonFinite { name: scoped(name), value },
             Error::Invalid { name, message } => Error::Invalid {
@@ -117,6 +140,18 @@ impl fmt::Display for Error {
             }
             Error::UnknownChoice { name, value, choices } => {
                 write!(f, "unknown {name} {value:?}: valid choices are {}", choices.join(", "))
+            }
+            Error::UnknownField {
+                config,
+                path,
+                field,
+                fields,
+            } => {
+                write!(f, "unknown {config} field {field:?}")?;
+                if path != field {
+                    write!(f, " in {path:?}")?;
+                }
+                write!(f, ": valid fields are {}", fields.join(", "))
             }
             Error::NonFinite { name, value } => write!(f, "{name} = {value} is not finite: it must be a finite number"),
             Error::Invalid { name, message } | Error::State { name, message } => write!(f, "{name}: {message}"),

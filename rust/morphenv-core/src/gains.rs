@@ -343,7 +343,7 @@ impl Configurable for GainSet {
 
     fn get(&self, name: &str) -> Result<Value> {
         let (head, rest) = crate::schema::split_path(name);
-        let field = Self::field(head).ok_or_else(|| unknown_field("gains loop", head, Self::FIELDS))?;
+        let field = Self::field(head).ok_or_else(|| unknown_field("gains loop", name, Self::FIELDS))?;
         match (head, rest) {
             ("mmfac", None) => Ok(self.mmfac.to_value()),
             ("pd-mfac", None) => Ok(self.pd_mfac.to_value()),
@@ -358,7 +358,7 @@ impl Configurable for GainSet {
     /// Sets one gain, `loop.channel.name`, or a table of them (`loop`, `loop.channel`).
     fn set(&mut self, name: &str, value: &Value) -> Result<()> {
         let (head, rest) = crate::schema::split_path(name);
-        let field = Self::field(head).ok_or_else(|| unknown_field("gains loop", head, Self::FIELDS))?;
+        let field = Self::field(head).ok_or_else(|| unknown_field("gains loop", name, Self::FIELDS))?;
         if let Value::Table(entries) = value {
             let mut next = *self;
             for (k, v) in entries {
@@ -449,7 +449,7 @@ mod tests {
             (
                 "rudder.pitch.eta",
                 Value::Str("x".into()),
-                "rudder.pitch.eta: expected a float, got a string",
+                "rudder.pitch.eta: must be a float, got a string",
             ),
             (
                 "mmfac.up.rho1",
@@ -459,12 +459,12 @@ mod tests {
             (
                 "mmfac.roll.u_max",
                 Value::Float(1.0),
-                "unknown mmfac gain field \"u_max\": valid choices are eta, mu, rho1, rho2, lam, phi_init",
+                "unknown mmfac gain field \"u_max\" in \"mmfac.roll.u_max\": valid fields are eta, mu, rho1, rho2, lam, phi_init",
             ),
             (
                 "pd_mfac.roll.eta",
                 Value::Float(0.1),
-                "unknown gains loop field \"pd_mfac\": valid choices are mmfac, pd-mfac, rudder",
+                "unknown gains loop field \"pd_mfac\" in \"pd_mfac.roll.eta\": valid fields are mmfac, pd-mfac, rudder",
             ),
         ];
         for (name, v, message) in cases {

@@ -124,11 +124,12 @@ impl Valid {
         }
     }
 
-    /// Checks `x`, with an error naming `name` and this range.
+    /// Checks `x`, with an error naming `name` and this range (a NaN, or an infinity the range
+    /// does not take, is "not finite").
     pub fn check(&self, name: impl fmt::Display, x: f64) -> Result<f64> {
         if self.contains(x) {
             Ok(x)
-        } else if x.is_nan() {
+        } else if !x.is_finite() {
             Err(Error::NonFinite {
                 name: name.to_string(),
                 value: x,
@@ -144,6 +145,8 @@ fn write_number(f: &mut fmt::Formatter<'_>, x: f64) -> fmt::Result {
         f.write_str("inf")
     } else if x == f64::NEG_INFINITY {
         f.write_str("-inf")
+    } else if x != 0.0 && (x.abs() < 1e-4 || x.abs() >= 1e7) {
+        write!(f, "{x:e}")
     } else {
         write!(f, "{x}")
     }
@@ -282,13 +285,18 @@ pub fn field_names(fields: &[Field]) -> Vec<&'static str> {
     fields.iter().map(|f| f.name).collect()
 }
 
-/// The error for a field name that `fields` does not have; `scope` names the config.
-pub fn unknown_field(scope: &str, name: &str, fields: &[Field]) -> Error {
-    Error::unknown(format!("{scope} field"), name, &field_names(fields))
+/// The error for dotted name `path` whose first part `fields` does not have; `scope` names the config.
+pub fn unknown_field(scope: &str, path: &str, fields: &[Field]) -> Error {
+    Error::UnknownField {
+        config: scope.into(),
+        path: path.into(),
+        field: split_path(path).0.into(),
+        fields: field_names(fields).into_iter().map(String::from).collect(),
+    }
 }
 
 fn wrong_type(name: &str, expected: &str, got: &Value) -> Error {
-    Error::invalid_value(name, format!("expected {expected}, got {}", got.type_name()))
+    Error::invalid_value(name, format!("must be {expected}, got {}", got.type_name()))
 }
 
 /// A type a config field can have: how it converts to and from a [`Value`].
@@ -495,7 +503,7 @@ macro_rules! schema_struct {
                         Some(rest) => $crate::schema::FieldType::get_nested(
                             &self.$field, rest, Self::field(head).expect("declared")),
                     },)*
-                    other => Err($crate::schema::unknown_field($scope, other, Self::FIELDS)),
+                    _ => Err($crate::schema::unknown_field($scope, name, Self::FIELDS)),
                 }
             }
 
@@ -509,7 +517,7 @@ macro_rules! schema_struct {
                             Some(rest) => $crate::schema::FieldType::set_nested(&mut self.$field, rest, value, field)?,
                         }
                     })*
-                    other => return Err($crate::schema::unknown_field($scope, other, Self::FIELDS)),
+                    _ => return Err($crate::schema::unknown_field($scope, name, Self::FIELDS)),
                 }
                 Ok(())
             }
@@ -563,13 +571,9 @@ pub fn split_path(name: &str) -> (&str, Option<&str>) {
     }
 }
 
-/// `e` from inside the table field `field`: its parameter name prefixed (`inner.gain`), except
-/// an unknown-field error, whose name already says which config it is about.
+/// `e` from inside the table field `field`: its parameter name prefixed (`inner.gain`).
 pub fn within_table(e: Error, field: &str) -> Error {
-    match e {
-        Error::UnknownChoice { ref name, .. } if name.ends_with(" field") => e,
-        other => other.within(field),
-    }
+    e.within(field)
 }
 
 /// A field's doc as one line of prose: each line trimmed, joined with spaces.
@@ -655,12 +659,12 @@ mod tests {
                 Value::Int(0),
                 "steps = 0 is out of range: valid range is an integer in [1, 100]",
             ),
-            ("steps", Value::Float(3.0), "steps: expected an integer, got a float"),
+            ("steps", Value::Float(3.0), "steps: must be an integer, got a float"),
             ("length", Value::Float(0.0), "length = 0 is out of range: valid range is (0, inf)"),
             (
                 "length",
                 Value::Float(f64::INFINITY),
-                "length = inf is out of range: valid range is (0, inf)",
+                "length = inf is not finite: it must be a finite number",
             ),
             (
                 "mode",
@@ -675,12 +679,12 @@ mod tests {
             (
                 "inner.nope",
                 Value::Float(2.0),
-                "unknown inner field \"nope\": valid choices are gain",
+                "unknown inner field \"nope\" in \"inner.nope\": valid fields are gain",
             ),
             (
                 "nope",
                 Value::Int(1),
-                "unknown outer field \"nope\": valid choices are steps, length, mode, flag, inner",
+                "unknown outer field \"nope\": valid fields are steps, length, mode, flag, inner",
             ),
             ("flag.x", Value::Int(1), "flag.x: flag is not a table"),
         ];

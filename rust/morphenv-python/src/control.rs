@@ -1,6 +1,10 @@
 //! `morphenv._core` controller classes: thin wrappers over `morphenv_core::control`.
 
-use morphenv_core::control::{CfdlMfac, CfdlParams, Channel, Mmfac, MmfacParams, PdMfac, PdMfacParams, RudderMfac, RudderParams};
+use morphenv_core::control::{
+    CfdlMfac, CfdlParams, Channel, DEFAULT_EPS, Mmfac, MmfacParams, PAPER_TORQUE_LIMIT, PD_MFAC_DEFAULT_EPS, PdMfac, PdMfacParams,
+    RudderMfac, RudderParams,
+};
+use morphenv_core::scenario::PAPER_DT;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -28,7 +32,7 @@ pub struct PyMmfac {
 #[pymethods]
 impl PyMmfac {
     #[new]
-    #[pyo3(signature = (eta, mu, rho1, rho2, lam, phi_init, u_max=200.0, dt=0.01, eps=1e-10))]
+    #[pyo3(signature = (eta, mu, rho1, rho2, lam, phi_init, u_max=None, dt=None, eps=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -38,10 +42,13 @@ impl PyMmfac {
         rho2: f64,
         lam: f64,
         phi_init: f64,
-        u_max: f64,
-        dt: f64,
-        eps: f64,
+        u_max: Option<f64>,
+        dt: Option<f64>,
+        eps: Option<f64>,
     ) -> PyResult<Self> {
+        let u_max = u_max.unwrap_or(PAPER_TORQUE_LIMIT);
+        let dt = dt.unwrap_or(PAPER_DT);
+        let eps = eps.unwrap_or(DEFAULT_EPS);
         guard(py, || {
             Mmfac::new(MmfacParams {
                 eta,
@@ -97,7 +104,7 @@ pub struct PyPdMfac {
 #[pymethods]
 impl PyPdMfac {
     #[new]
-    #[pyo3(signature = (eta, mu, rho, lam, k_y, k_dy, xi_init, u_max=200.0, dt=0.01, eps=1e-4))]
+    #[pyo3(signature = (eta, mu, rho, lam, k_y, k_dy, xi_init, u_max=None, dt=None, eps=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -108,10 +115,13 @@ impl PyPdMfac {
         k_y: f64,
         k_dy: f64,
         xi_init: f64,
-        u_max: f64,
-        dt: f64,
-        eps: f64,
+        u_max: Option<f64>,
+        dt: Option<f64>,
+        eps: Option<f64>,
     ) -> PyResult<Self> {
+        let u_max = u_max.unwrap_or(PAPER_TORQUE_LIMIT);
+        let dt = dt.unwrap_or(PAPER_DT);
+        let eps = eps.unwrap_or(PD_MFAC_DEFAULT_EPS);
         guard(py, || {
             PdMfac::new(PdMfacParams {
                 eta,
@@ -168,9 +178,11 @@ pub struct PyCfdlMfac {
 #[pymethods]
 impl PyCfdlMfac {
     #[new]
-    #[pyo3(signature = (eta, mu, rho, lam, phi_init, eps=1e-10, u_max=None))]
-    fn new(py: Python<'_>, eta: f64, mu: f64, rho: f64, lam: f64, phi_init: f64, eps: f64, u_max: Option<f64>) -> PyResult<Self> {
+    #[pyo3(signature = (eta, mu, rho, lam, phi_init, eps=None, u_max=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(py: Python<'_>, eta: f64, mu: f64, rho: f64, lam: f64, phi_init: f64, eps: Option<f64>, u_max: Option<f64>) -> PyResult<Self> {
         let u_max = u_max.unwrap_or(f64::INFINITY);
+        let eps = eps.unwrap_or(DEFAULT_EPS);
         guard(py, || {
             CfdlMfac::new(CfdlParams {
                 eta,
@@ -218,9 +230,20 @@ pub struct PyRudderMfac {
 #[pymethods]
 impl PyRudderMfac {
     #[new]
-    #[pyo3(signature = (eta, mu, rho, lam, phi_init, eps=1e-10, delta_max=None))]
-    fn new(py: Python<'_>, eta: f64, mu: f64, rho: f64, lam: f64, phi_init: f64, eps: f64, delta_max: Option<f64>) -> PyResult<Self> {
+    #[pyo3(signature = (eta, mu, rho, lam, phi_init, eps=None, delta_max=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        eta: f64,
+        mu: f64,
+        rho: f64,
+        lam: f64,
+        phi_init: f64,
+        eps: Option<f64>,
+        delta_max: Option<f64>,
+    ) -> PyResult<Self> {
         let delta_max = delta_max.unwrap_or(f64::INFINITY);
+        let eps = eps.unwrap_or(DEFAULT_EPS);
         guard(py, || {
             RudderMfac::new(RudderParams {
                 eta,

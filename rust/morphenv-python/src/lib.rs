@@ -27,6 +27,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("COLUMNS", morphenv_core::sim::COLUMNS.to_vec())?;
     m.add("STATE_NAMES", morphenv_core::dynamics::STATE_NAMES.to_vec())?;
     m.add("DEFAULT_SUBSTEPS", morphenv_core::scenario::DEFAULT_SUBSTEPS)?;
+    m.add("TORQUE_LIMIT", morphenv_core::control::PAPER_TORQUE_LIMIT)?;
+    m.add("CONTROL_STEP", morphenv_core::scenario::PAPER_DT)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -126,7 +126,6 @@ impl PdMfacParams {
     }
 
     pub fn validate(&self) -> Result<()> {
-        validate_gain_fields(&self.gains())?;
         check::positive("u_max", self.u_max)?;
         check::positive("dt", self.dt)?;
         check::non_negative("eps", self.eps)?;
@@ -134,6 +133,8 @@ impl PdMfacParams {
         if self.xi_init.abs() <= self.eps {
             return Err(Error::invalid("xi_init", self.xi_init, format!("|xi_init| > eps = {}", self.eps)));
         }
+        // The ranges of the gains themselves: their one home is the gain set's schema.
+        validate_gain_fields(&self.gains())?;
         Ok(())
     }
 }
@@ -204,7 +205,6 @@ impl MmfacParams {
     }
 
     pub fn validate(&self) -> Result<()> {
-        validate_gain_fields(&self.gains())?;
         check::positive("u_max", self.u_max)?;
         check::positive("dt", self.dt)?;
         check::non_negative("eps", self.eps)?;
@@ -216,6 +216,8 @@ impl MmfacParams {
                 format!("(eps, inf) = ({}, inf)", self.eps),
             ));
         }
+        // The ranges of the gains themselves: their one home is the gain set's schema.
+        validate_gain_fields(&self.gains())?;
         Ok(())
     }
 }
@@ -290,7 +292,6 @@ impl RudderParams {
     }
 
     pub fn validate(&self) -> Result<()> {
-        validate_gain_fields(&self.gains())?;
         self.as_cfdl().validate().map_err(|e| match e {
             Error::InvalidParameter { name, value, valid } if name == "u_max" => Error::InvalidParameter {
                 name: "delta_max".into(),
@@ -306,6 +307,8 @@ impl RudderParams {
                 "(eps, inf): positive deflection gives negative moment",
             ));
         }
+        // The ranges of the gains themselves: their one home is the gain set's schema.
+        validate_gain_fields(&self.gains())?;
         Ok(())
     }
 }
