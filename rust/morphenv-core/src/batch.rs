@@ -203,8 +203,15 @@ impl EnvBatch {
 
     /// Resets every sub-env: with `Some(s)`, sub-env `i` with seed `s + i` (wrapping); with
     /// `None`, each continues its own episode stream. Clears the flags and rewards.
+    ///
+    /// # Panics
+    /// Only on a bug in the core, where [`EnvBatch::reset_each`] and [`EnvBatch::step`] return
+    /// [`Error::Internal`]; the Python binding reports the panic as `InternalError`.
     pub fn reset(&mut self, seed: Option<u64>, threads: usize) {
-        self.reset_by(&|i| seed.map(|s| s.wrapping_add(i as u64)), threads);
+        // A reset refuses nothing: its only error is the internal one.
+        if let Err(Error::Internal { message }) = self.reset_by(&|i| seed.map(|s| s.wrapping_add(i as u64)), threads) {
+            panic!("{message}");
+        }
     }
 
     /// Resets sub-env `i` with `seeds[i]`. Refused, with nothing changed, unless there is one
@@ -216,11 +223,10 @@ impl EnvBatch {
                 format!("needs one seed per sub-env ({}), got {}", self.envs.len(), seeds.len()),
             ));
         }
-        self.reset_by(&|i| Some(seeds[i]), threads);
-        Ok(())
+        self.reset_by(&|i| Some(seeds[i]), threads)
     }
 
-    fn reset_by(&mut self, seed_of: &(dyn Fn(usize) -> Option<u64> + Sync), threads: usize) {
+    fn reset_by(&mut self, seed_of: &(dyn Fn(usize) -> Option<u64> + Sync), threads: usize) -> Result<()> {
         let threads = self.resolve_threads(threads);
         self.run_chunks(threads, |offset, c| {
             for (j, env) in c.envs.iter_mut().enumerate() {
@@ -233,13 +239,16 @@ impl EnvBatch {
             c.truncated.fill(false);
             c.terminations.fill(Termination::None);
             c.has_final.fill(false);
-        });
+        })?;
         self.started = true;
+        Ok(())
     }
 
     /// Steps every sub-env with its row of `actions` (`N x act_dim`, row-major) and fills the
     /// buffers. Refused, with nothing changed, before the first reset or when `actions` has the
-    /// wrong length or a non-finite value (anywhere, even in a row NextStep would ignore).
+    /// wrong length or a non-finite value (anywhere, even in a row NextStep would ignore). An
+    /// [`Error::Internal`] (a bug) leaves the sub-envs part-stepped: the batch then refuses to
+    /// step until it is reset.
     pub fn step(&mut self, actions: &[f64], threads: usize) -> Result<()> {
         if !self.started {
             return Err(Error::invalid_value("step", "the batch has not been reset: call reset first"));
@@ -301,13 +310,22 @@ impl EnvBatch {
                     env.observe(obs);
                 }
             }
-        });
-        Ok(())
+        })
     }
 
     /// Splits the envs and buffers into `threads` contiguous chunks and runs `f(first env index,
-    /// chunk)` on each, the last chunk on the calling thread.
-    fn run_chunks(&mut self, threads: usize, f: impl Fn(usize, Chunk<'_>) + Sync) {
+    /// chunk)` on each, the last chunk on the calling thread. A panic in any chunk is a bug that
+    /// left some envs half-updated: it comes back as [`Error::Internal`] and un-starts the batch,
+    /// so that nothing steps again before a reset.
+    fn run_chunks(&mut self, threads: usize, f: impl Fn(usize, Chunk<'_>) + Sync) -> Result<()> {
+        let result = self.run_chunks_unguarded(threads, f);
+        result.map_err(|payload| {
+            self.started = false;
+            Error::from_panic(&*payload)
+        })
+    }
+
+    fn run_chunks_unguarded(&mut self, threads: usize, f: impl Fn(usize, Chunk<'_>) + Sync) -> std::thread::Result<()> {
         let n = self.envs.len();
         let size = n.div_ceil(threads.max(1));
         let mut envs = &mut self.envs[..];
@@ -345,8 +363,7 @@ impl EnvBatch {
         }
         if chunks.len() == 1 {
             let (offset, chunk) = chunks.pop().expect("one chunk");
-            f(offset, chunk);
-            return;
+            return std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(offset, chunk)));
         }
         let workers = chunks.len() - 1;
         let slots: Vec<Mutex<Option<(usize, Chunk<'_>)>>> = chunks.into_iter().map(|c| Mutex::new(Some(c))).collect();
@@ -361,7 +378,7 @@ impl EnvBatch {
         }
         let pool = self.pool.get_or_insert_with(Pool::new);
         pool.ensure(workers);
-        pool.run(workers, &job);
+        pool.run(workers, &job)
     }
 
     /// `N x OBS_DIM` observations, row-major.
@@ -420,5 +437,35 @@ impl EnvBatch {
     /// Length in control steps of each sub-env's last finished episode (0 before the first).
     pub fn episode_lengths(&self) -> &[u64] {
         &self.final_lengths
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_panic_in_a_chunk_is_an_internal_error_and_the_batch_steps_again_only_after_a_reset() {
+        let mut batch = EnvBatch::new(EnvConfig::default(), 4, AutoReset::NextStep).unwrap();
+        let actions = vec![0.0; 4 * batch.act_dim()];
+        batch.reset(Some(0), 1);
+        // One chunk (on the calling thread), two (one on a worker) and four.
+        for threads in [1, 2, 4] {
+            let err = batch
+                .run_chunks(threads, |offset, _| {
+                    if offset == 0 {
+                        panic!("a bug in the chunk at {offset}");
+                    }
+                })
+                .unwrap_err();
+            assert!(
+                matches!(&err, Error::Internal { message } if message == "a bug in the chunk at 0"),
+                "{err:?}"
+            );
+            let refused = batch.step(&actions, threads).unwrap_err().to_string();
+            assert!(refused.contains("reset first"), "{refused}");
+            batch.reset(Some(0), threads);
+            batch.step(&actions, threads).unwrap();
+        }
     }
 }

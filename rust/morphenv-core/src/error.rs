@@ -3,7 +3,8 @@
 
 use std::fmt;
 
-/// Why a request to the core was refused. Refused requests never change state.
+/// Why a request to the core was refused. Refused requests never change state, except where an
+/// [`Error::Internal`] says otherwise (a bug met halfway through).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Error {
     /// A numeric parameter outside its valid range.
@@ -21,6 +22,9 @@ pub enum Error {
     NonFinite { name: String, value: f64 },
     /// A value or request that is wrong as a whole (a schedule out of order, a step after the end).
     Invalid { name: String, message: String },
+    /// A bug in the core, caught where it cannot be left to unwind (a panic in a worker thread):
+    /// not the caller's doing, so the binding raises `InternalError`, not `ParameterError`.
+    Internal { message: String },
 }
 
 pub type Result<T> = std::result::Result<T, Error>;
@@ -49,6 +53,16 @@ impl Error {
         }
     }
 
+    /// [`Error::Internal`] from a caught panic's payload, with its message when it has one.
+    pub fn from_panic(payload: &(dyn std::any::Any + Send)) -> Self {
+        let message = payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into());
+        Error::Internal { message }
+    }
+
     /// Prefixes the parameter name, so `eta` inside the pitch channel reads `pitch.eta`.
     pub fn within(self, scope: &str) -> Self {
         let scoped = |name: String| format!("{scope}.{name}");
@@ -68,6 +82,7 @@ impl Error {
                 name: scoped(name),
                 message,
             },
+            internal @ Error::Internal { .. } => internal,
         }
     }
 }
@@ -83,6 +98,7 @@ impl fmt::Display for Error {
             }
             Error::NonFinite { name, value } => write!(f, "{name} = {value} is not finite: it must be a finite number"),
             Error::Invalid { name, message } => write!(f, "{name}: {message}"),
+            Error::Internal { message } => write!(f, "internal error in morphenv's Rust core (please report): {message}"),
         }
     }
 }

@@ -115,8 +115,9 @@ impl Pool {
 
     /// Runs `job(i)` for `i` in `0..=workers`: `0..workers` on the pool (the caller helps with
     /// those no worker has picked up yet), `workers` on the calling thread, and returns when all
-    /// are done. A panic in any of them is re-raised here.
-    pub(crate) fn run(&self, workers: usize, job: &(dyn Fn(usize) + Sync)) {
+    /// are done. A panic in any of them is caught and handed back (the calling thread's own first),
+    /// for the caller to report as an error; the pool stays ready for the next job.
+    pub(crate) fn run(&self, workers: usize, job: &(dyn Fn(usize) + Sync)) -> std::thread::Result<()> {
         // SAFETY: the erased reference is only called by workers for a chunk they claimed under
         // the lock while this job was current, and this function does not return (even when `job`
         // panics on this thread) before `remaining` is 0, i.e. every claimed chunk has finished;
@@ -155,12 +156,8 @@ impl Pool {
             s.job = None;
             s.panic.take()
         };
-        if let Err(payload) = mine {
-            std::panic::resume_unwind(payload);
-        }
-        if let Some(payload) = theirs {
-            std::panic::resume_unwind(payload);
-        }
+        mine?;
+        theirs.map_or(Ok(()), Err)
     }
 }
 
@@ -209,5 +206,53 @@ impl Drop for Pool {
         for h in self.handles.drain(..) {
             let _ = h.join();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error::Error;
+
+    /// Runs one job of `workers + 1` chunks that counts the runs of each chunk and panics in chunk
+    /// `panic_at`; the pool's verdict and the counts.
+    fn counted_job(pool: &Pool, workers: usize, panic_at: Option<usize>) -> (std::thread::Result<()>, Vec<usize>) {
+        let counts: Vec<AtomicUsize> = (0..=workers).map(|_| AtomicUsize::new(0)).collect();
+        let result = pool.run(workers, &|i| {
+            counts[i].fetch_add(1, Ordering::Relaxed);
+            if panic_at == Some(i) {
+                panic!("chunk {i} failed on purpose");
+            }
+        });
+        (result, counts.iter().map(|c| c.load(Ordering::Relaxed)).collect())
+    }
+
+    #[test]
+    fn a_panicking_chunk_comes_back_as_an_error_and_the_pool_keeps_working() {
+        let mut pool = Pool::new();
+        pool.ensure(3);
+        // A worker's chunk, the last worker's, and the calling thread's own.
+        for panic_at in [0, 2, 3] {
+            let (result, counts) = counted_job(&pool, 3, Some(panic_at));
+            let message = Error::from_panic(&*result.expect_err("the panic is handed back")).to_string();
+            assert!(message.contains(&format!("chunk {panic_at} failed on purpose")), "{message}");
+            assert_eq!(counts, [1; 4], "the other chunks still ran, each once");
+            let (result, counts) = counted_job(&pool, 3, None);
+            assert!(result.is_ok(), "the next job after a panic in chunk {panic_at}");
+            assert_eq!(counts, [1; 4]);
+        }
+    }
+
+    #[test]
+    fn jobs_back_to_back_with_changing_worker_counts_run_every_chunk_once() {
+        let mut pool = Pool::new();
+        for round in 0..500 {
+            let workers = [0, 1, 3, 2, 5, 1, 4][round % 7];
+            pool.ensure(workers);
+            let (result, counts) = counted_job(&pool, workers, None);
+            assert!(result.is_ok());
+            assert_eq!(counts, vec![1; workers + 1], "round {round}, {workers} workers");
+        }
+        assert_eq!(pool.handles.len(), 5, "workers are started once and kept");
     }
 }

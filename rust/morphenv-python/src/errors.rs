@@ -16,26 +16,24 @@ fn exception_class<'py>(py: Python<'py>, cell: &'static PyOnceLock<Py<PyType>>, 
     .map(|c| c.bind(py).clone())
 }
 
-/// `morphenv.errors.ParameterError` (a `ValueError`) for every refused request.
+/// `morphenv.errors.ParameterError` (a `ValueError`) for every refused request, and
+/// `morphenv.errors.InternalError` (a `RuntimeError`) for [`Error::Internal`]: a bug.
 pub fn to_pyerr(py: Python<'_>, err: Error) -> PyErr {
     static PARAMETER_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+    static INTERNAL_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+    if let Error::Internal { .. } = err {
+        return match exception_class(py, &INTERNAL_ERROR, "InternalError") {
+            Some(class) => PyErr::from_type(class, err.to_string()),
+            None => PyRuntimeError::new_err(err.to_string()),
+        };
+    }
     match exception_class(py, &PARAMETER_ERROR, "ParameterError") {
         Some(class) => PyErr::from_type(class, err.to_string()),
         None => PyValueError::new_err(err.to_string()),
     }
 }
 
-/// `morphenv.errors.InternalError` (a `RuntimeError`) for a panic caught at the boundary: a bug.
+/// `morphenv.errors.InternalError` for a panic caught at the boundary.
 pub fn panic_to_pyerr(py: Python<'_>, payload: Box<dyn std::any::Any + Send>) -> PyErr {
-    static INTERNAL_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
-    let what = payload
-        .downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| payload.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "unknown panic".into());
-    let msg = format!("internal error in morphenv's Rust core (please report): {what}");
-    match exception_class(py, &INTERNAL_ERROR, "InternalError") {
-        Some(class) => PyErr::from_type(class, msg),
-        None => PyRuntimeError::new_err(msg),
-    }
+    to_pyerr(py, Error::from_panic(&*payload))
 }
