@@ -27,9 +27,16 @@ pub(crate) fn has_x86_64_v3() -> bool {
     })
 }
 
-/// A free function whose body runs compiled for x86-64-v3 when the CPU has it (see the module
-/// docs), for the cold paths the hot step calls out of line: inlined there, they would double its
-/// code; compiled only for the baseline, their `mul_add`s would be libm calls.
+/// A function whose body runs compiled for x86-64-v3 when the CPU has it (see the module docs):
+/// the one place that calls such a copy, so the one `unsafe` the dispatch needs.
+///
+/// A free function is written whole inside the macro; it suits the cold paths the hot step calls
+/// out of line (inlined there, they would double its code; compiled only for the baseline, their
+/// `mul_add`s would be libm calls). A method, inside its `impl` block, is written as its
+/// signature followed by `=> Type::body;`, naming the `#[inline(always)]` method that holds its
+/// body: the macro emits the dispatching method, and the x86-64-v3 copy as a function of the
+/// concrete `Type` (a nested function cannot name `Self`, and the body is a method so that its
+/// `self` is the caller's).
 macro_rules! with_x86_64_v3 {
     (
         $(#[$attr:meta])*
@@ -50,6 +57,37 @@ macro_rules! with_x86_64_v3 {
                 return unsafe { v3 $(::<$($generic),*>)? ($($arg),*) };
             }
             body $(::<$($generic),*>)? ($($arg),*)
+        }
+    };
+    (
+        $(#[$attr:meta])*
+        $vis:vis fn $name:ident(&$self:ident $(, $arg:ident: $arg_ty:ty)* $(,)?) -> $ret:ty => $ty:ident::$body:ident;
+    ) => {
+        with_x86_64_v3!(@method [$(#[$attr])*] [$vis] $name [&] [&$ty] $self ($($arg: $arg_ty),*) -> $ret, $body);
+    };
+    (
+        $(#[$attr:meta])*
+        $vis:vis fn $name:ident(&mut $self:ident $(, $arg:ident: $arg_ty:ty)* $(,)?) -> $ret:ty => $ty:ident::$body:ident;
+    ) => {
+        with_x86_64_v3!(@method [$(#[$attr])*] [$vis] $name [&mut] [&mut $ty] $self ($($arg: $arg_ty),*) -> $ret, $body);
+    };
+    (
+        @method [$($attr:tt)*] [$vis:vis] $name:ident [$($receiver:tt)+] [$($this_ty:tt)+] $self:ident
+        ($($arg:ident: $arg_ty:ty),*) -> $ret:ty, $body:ident
+    ) => {
+        $($attr)*
+        $vis fn $name($($receiver)+ $self, $($arg: $arg_ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+            fn v3(this: $($this_ty)+, $($arg: $arg_ty),*) -> $ret {
+                this.$body($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            if $crate::cpu::has_x86_64_v3() {
+                // SAFETY: the CPU has every feature `v3` is compiled for.
+                return unsafe { v3($self, $($arg),*) };
+            }
+            $self.$body($($arg),*)
         }
     };
 }

@@ -212,23 +212,13 @@ impl Plant {
         }
     }
 
-    /// One control step of length `dt` as `substeps` classic RK4 steps, deflections held.
-    /// `inputs` gives the time-varying inputs at each stage time.
-    #[inline]
-    pub fn rk4_step(&self, s: &State, t: f64, dt: f64, substeps: usize, delta: [f64; 3], inputs: impl StageSource) -> State {
-        #[cfg(target_arch = "x86_64")]
-        if crate::cpu::has_x86_64_v3() {
-            // SAFETY: the CPU has every feature `rk4_step_v3` is compiled for.
-            return unsafe { self.rk4_step_v3(s, t, dt, substeps, delta, inputs) };
-        }
-        self.rk4_step_body(s, t, dt, substeps, delta, inputs)
-    }
-
-    /// [`Plant::rk4_step`] compiled for x86-64-v3 (see [`crate::cpu`]).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
-    fn rk4_step_v3(&self, s: &State, t: f64, dt: f64, substeps: usize, delta: [f64; 3], inputs: impl StageSource) -> State {
-        self.rk4_step_body(s, t, dt, substeps, delta, inputs)
+    with_x86_64_v3! {
+        /// One control step of length `dt` as `substeps` classic RK4 steps, deflections held.
+        /// `inputs` gives the time-varying inputs at each stage time. Runs compiled for
+        /// x86-64-v3 where the CPU has it (see [`crate::cpu`]).
+        #[inline]
+        pub fn rk4_step(&self, s: &State, t: f64, dt: f64, substeps: usize, delta: [f64; 3], inputs: impl StageSource) -> State
+            => Plant::rk4_step_body;
     }
 
     #[inline(always)]
@@ -283,24 +273,14 @@ impl Plant {
         (x, first)
     }
 
-    /// Substeps `1..substeps` of a control step, in place.
-    // Out of line: the default is one substep, and a second copy of the RK4 stages inlined in
-    // the hot function doubled its code.
-    #[inline(never)]
-    fn later_substeps(&self, x: &mut State, t: f64, h: f64, substeps: usize, delta: [f64; 3], inputs: impl StageSource) {
-        #[cfg(target_arch = "x86_64")]
-        if crate::cpu::has_x86_64_v3() {
-            // SAFETY: the CPU has every feature `later_substeps_v3` is compiled for.
-            return unsafe { self.later_substeps_v3(x, t, h, substeps, delta, inputs) };
-        }
-        self.later_substeps_body(x, t, h, substeps, delta, inputs)
-    }
-
-    /// [`Plant::later_substeps`] compiled for x86-64-v3 (see [`crate::cpu`]).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
-    fn later_substeps_v3(&self, x: &mut State, t: f64, h: f64, substeps: usize, delta: [f64; 3], inputs: impl StageSource) {
-        self.later_substeps_body(x, t, h, substeps, delta, inputs)
+    with_x86_64_v3! {
+        /// Substeps `1..substeps` of a control step, in place (compiled for x86-64-v3 where the
+        /// CPU has it).
+        // Out of line: the default is one substep, and a second copy of the RK4 stages inlined in
+        // the hot function doubled its code.
+        #[inline(never)]
+        fn later_substeps(&self, x: &mut State, t: f64, h: f64, substeps: usize, delta: [f64; 3], inputs: impl StageSource) -> ()
+            => Plant::later_substeps_body;
     }
 
     #[inline(always)]

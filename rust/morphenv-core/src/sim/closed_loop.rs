@@ -257,24 +257,14 @@ impl Simulation {
         }
     }
 
-    /// Runs one control step. Refused (state unchanged) when the run is over or the torque is not finite.
-    #[inline]
-    pub fn step(&mut self, input: TorqueInput) -> Result<Row> {
-        #[cfg(target_arch = "x86_64")]
-        if crate::cpu::has_x86_64_v3() {
-            // SAFETY: the CPU has every feature `step_v3` is compiled for.
-            return unsafe { self.step_v3(input) };
-        }
-        self.step_body(input)
-    }
-
-    /// [`Simulation::step`] compiled for x86-64-v3, where `mul_add` is one instruction (see
-    /// [`crate::cpu`]). Everything the step calls on its hot path is inlined into it, so that none
-    /// of it runs the baseline copy's libm `fma` calls.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
-    fn step_v3(&mut self, input: TorqueInput) -> Result<Row> {
-        self.step_body(input)
+    with_x86_64_v3! {
+        /// Runs one control step. Refused (state unchanged) when the run is over or the torque is not finite.
+        ///
+        /// Runs compiled for x86-64-v3 where the CPU has it, so that `mul_add` is one instruction
+        /// (see [`crate::cpu`]). Everything the step calls on its hot path is inlined into it, so
+        /// that none of it runs the baseline copy's libm `fma` calls.
+        #[inline]
+        pub fn step(&mut self, input: TorqueInput) -> Result<Row> => Simulation::step_body;
     }
 
     /// The portable copy of [`Simulation::step`], whatever the CPU (tests compare the two).
