@@ -92,6 +92,11 @@ impl Row {
 /// step writes one value per column into reserved memory), and being one block of about a
 /// megabyte it is the allocator's to reuse from run to run: the same data as many separate
 /// columns came back from the OS every run, a page fault per 4 kB.
+///
+/// Hence the `unsafe` below: the safe store (a zeroed `Vec<f64>`, each row written through
+/// `chunks_exact_mut`) took 11 % more instructions over ten recorded paper runs (callgrind,
+/// `profile_episode run10`: 103.0 M against 92.6 M), 8.1 M of them zeroing the buffer and
+/// 2.4 M the checked writes.
 #[derive(Debug, Default)]
 pub struct Trajectory {
     /// `COLUMN_COUNT` runs of `capacity` slots; the first `rows` of each are written.
