@@ -15,6 +15,12 @@ COLUMNS: list[str]
 STATE_NAMES: list[str]
 #: RK4 substeps per 0.01 s control step by default.
 DEFAULT_SUBSTEPS: int
+#: Most control steps of a run or an episode (10**6: a recorded run's trajectory stays under 272 MB).
+MAX_STEPS: int
+#: Most RK4 substeps per control step.
+MAX_SUBSTEPS: int
+#: Longest measurement delay, control steps.
+MAX_DELAY_STEPS: int
 __version__: str
 
 class Mmfac:
@@ -105,6 +111,8 @@ OBS_NAMES: list[str]
 OBS_DIM: int
 #: Every observation value is clipped to [-OBS_CLIP, OBS_CLIP].
 OBS_CLIP: float
+#: Most sub-envs of an EnvBatch.
+MAX_NUM_ENVS: int
 #: Termination reasons, indexed by EnvBatch.termination_codes().
 TERMINATION_NAMES: list[str]
 #: Keys an Env / EnvBatch config dict accepts (morphenv.envs.core_config builds them).

@@ -69,6 +69,11 @@ impl AutoReset {
     }
 }
 
+/// Most sub-envs of a batch: 65 536. A sub-env takes about 7 kB with the default random
+/// scenarios (460 MB at the bound) and up to about 60 kB with the most noise tones; the
+/// buffers add under 200 bytes each. Checked before anything is allocated.
+pub const MAX_NUM_ENVS: usize = 65_536;
+
 /// `N` environments; see the module docs.
 pub struct EnvBatch {
     envs: Vec<Env>,
@@ -118,11 +123,11 @@ fn take<'a, T>(s: &mut &'a mut [T], n: usize) -> &'a mut [T] {
 }
 
 impl EnvBatch {
-    /// `num_envs >= 1` environments of `config`, sub-env `i`'s episode stream seeded `i`. Call
-    /// [`EnvBatch::reset`] before stepping.
+    /// `num_envs` (in `[1, MAX_NUM_ENVS]`) environments of `config`, sub-env `i`'s episode
+    /// stream seeded `i`. Call [`EnvBatch::reset`] before stepping.
     pub fn new(config: EnvConfig, num_envs: usize, mode: AutoReset) -> Result<Self> {
-        if num_envs == 0 {
-            return Err(Error::invalid("num_envs", 0, "[1, inf)"));
+        if !(1..=MAX_NUM_ENVS).contains(&num_envs) {
+            return Err(Error::invalid("num_envs", num_envs, format!("[1, {MAX_NUM_ENVS}]")));
         }
         let envs = (0..num_envs)
             .map(|i| Env::with_stream_seed(config.clone(), i as u64))

@@ -212,16 +212,19 @@ pub struct EnvConfig {
     pub kind: EnvKind,
     /// Default `Random(Randomization::default())`.
     pub scenario: ScenarioSource,
-    /// Control steps (of 0.01 s) per episode before truncation, >= 1. Default 3600.
+    /// Control steps (of 0.01 s) per episode before truncation, in `[1, MAX_STEPS]`
+    /// ([`crate::scenario::MAX_STEPS`]: an episode is one run). Default 3600.
     pub episode_steps: usize,
-    /// Control steps per GainTuning action, >= 1 (ignored by the other kinds). Default 10. The
-    /// last action of an episode may run fewer when it is not a multiple of `episode_steps`.
+    /// Control steps per GainTuning action, in `[1, MAX_STEPS]` (ignored by the other kinds).
+    /// Default 10. The last action of an episode may run fewer when it is not a multiple of
+    /// `episode_steps`.
     pub decision_interval: usize,
     /// Default [`Actuation::RudderMfac`].
     pub actuation: Actuation,
     /// Gaussian noise on the measured angles and rates. Default none.
     pub sensor_noise: SensorNoise,
-    /// Measurement delay, control steps, in `[0, 100]`. Default 0.
+    /// Measurement delay, control steps, in `[0, MAX_DELAY_STEPS]`
+    /// ([`crate::scenario::MAX_DELAY_STEPS`]). Default 0.
     pub delay_steps: usize,
     pub reward: RewardWeights,
     /// Residual's torque at action 1, N m, in `(0, inf)`. Default 50 (a quarter of the limit).
@@ -247,12 +250,9 @@ impl Default for EnvConfig {
 impl EnvConfig {
     pub fn validate(&self) -> Result<()> {
         use crate::error::check;
-        if self.episode_steps == 0 {
-            return Err(Error::invalid("episode_steps", 0, "[1, inf)"));
-        }
-        if self.decision_interval == 0 {
-            return Err(Error::invalid("decision_interval", 0, "[1, inf)"));
-        }
+        crate::scenario::check_steps("episode_steps", self.episode_steps)?;
+        // Bounded too so that a batch's work count (envs times this) cannot overflow.
+        crate::scenario::check_steps("decision_interval", self.decision_interval)?;
         check::non_negative("reward_ase", self.reward.ase)?;
         check::non_negative("reward_tec", self.reward.tec)?;
         check::non_negative("reward_divergence", self.reward.divergence)?;

@@ -159,7 +159,7 @@ const SINUSOID_SHAPE: [f64; 3] = [1.5, 10.0, 10.0];
 /// Most morphing manoeuvres per episode.
 const MAX_MORPH_COUNT: usize = 64;
 /// Most noise tones per channel.
-const MAX_NOISE_TONES: usize = 256;
+const MAX_NOISE_TONES: usize = BandLimitedNoise::MAX_TONES;
 
 // Sub-stream tags: one per scenario part (see the module docs).
 const TAG_INITIAL: u64 = 1;
@@ -329,9 +329,8 @@ fn draw_deg(rng: &mut StableRng, lo: f64, hi: f64) -> f64 {
 /// gamma); sinusoid (gate, scale, frequency, phase); noise (gate, three stds, then the tones).
 pub fn random_scenario(r: &Randomization, steps: usize, rng: &mut StableRng) -> Result<Scenario> {
     r.validate()?;
-    if steps == 0 {
-        return Err(Error::invalid("steps", 0, "[1, inf)"));
-    }
+    // Before the reference's segments, whose number grows with the episode, are allocated.
+    crate::scenario::check_steps("steps", steps)?;
     let base = StableRng::seed_from_u64(rng.next_u64());
     let duration = steps as f64 * PAPER_DT;
 

@@ -653,6 +653,7 @@ pub fn add_constants(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OBS_NAMES", morphenv_core::env::OBS_NAMES.to_vec())?;
     m.add("OBS_DIM", OBS_DIM)?;
     m.add("OBS_CLIP", morphenv_core::env::OBS_CLIP)?;
+    m.add("MAX_NUM_ENVS", morphenv_core::batch::MAX_NUM_ENVS)?;
     m.add("TERMINATION_NAMES", TERMINATIONS.iter().map(|t| t.as_str()).collect::<Vec<_>>())?;
     m.add("ENV_CONFIG_KEYS", CONFIG_KEYS.to_vec())?;
     m.add("RANDOMIZATION_DEFAULTS", {

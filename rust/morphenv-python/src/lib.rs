@@ -23,6 +23,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("COLUMNS", morphenv_core::sim::COLUMNS.to_vec())?;
     m.add("STATE_NAMES", morphenv_core::dynamics::STATE_NAMES.to_vec())?;
     m.add("DEFAULT_SUBSTEPS", morphenv_core::scenario::DEFAULT_SUBSTEPS)?;
+    m.add("MAX_STEPS", morphenv_core::scenario::MAX_STEPS)?;
+    m.add("MAX_SUBSTEPS", morphenv_core::scenario::MAX_SUBSTEPS)?;
+    m.add("MAX_DELAY_STEPS", morphenv_core::scenario::MAX_DELAY_STEPS)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -96,13 +96,18 @@ impl ToneChunk {
 }
 
 impl BandLimitedNoise {
+    /// Most tones per channel: 256. Each tone costs a few operations in every RK4 stage, and
+    /// 256 already resolve the spectrum finely (the noise's character changes little past 16).
+    pub const MAX_TONES: usize = 256;
+
+    /// `tones` (in `[1, MAX_TONES]`) per channel.
     pub fn new(std: [f64; 3], cutoff: f64, tones: usize, rng: &mut StableRng) -> Result<Self> {
         for (c, s) in std.iter().enumerate() {
             check::non_negative(format_args!("noise.std[{c}]"), *s)?;
         }
         check::positive("noise.cutoff", cutoff)?;
-        if tones == 0 {
-            return Err(Error::invalid("noise.tones", 0, "[1, inf)"));
+        if !(1..=Self::MAX_TONES).contains(&tones) {
+            return Err(Error::invalid("noise.tones", tones, format!("[1, {}]", Self::MAX_TONES)));
         }
         let mut list = Vec::with_capacity(3 * tones);
         for (channel, &sd) in std.iter().enumerate() {

@@ -55,14 +55,26 @@ impl StageSource for ScenarioStages<'_> {
     }
 }
 
+/// Most control steps of a run: 10^6, that is 10^4 s at the paper's 0.01 s step (about 280 paper runs).
+/// A recorded run keeps [`COLUMNS`](crate::sim::COLUMNS) values a row, 272 bytes, so its
+/// trajectory stays under 272 MB, which leaves room on a workstation for the copies a user makes
+/// of it (a DataFrame, a CSV); the bound is checked before anything is allocated.
+pub const MAX_STEPS: usize = 1_000_000;
+/// Most RK4 substeps per control step: 1000, far past the 10 whose indices agree with 1 to 1e-4
+/// (`tests/substeps.rs`); each costs a whole RK4 step.
+pub const MAX_SUBSTEPS: usize = 1000;
+/// Longest measurement delay, control steps: 100, a second at the paper's step, far beyond any
+/// delay the controllers survive; the delay line holds one measurement per step.
+pub const MAX_DELAY_STEPS: usize = 100;
+
 /// Everything that defines a run except the controllers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
     /// Control step `T`, s. Default 0.01.
     pub dt: f64,
-    /// Number of control steps. Default 3600 (36 s).
+    /// Number of control steps, in `[1, MAX_STEPS]`. Default 3600 (36 s).
     pub steps: usize,
-    /// RK4 substeps per control step. Default [`DEFAULT_SUBSTEPS`].
+    /// RK4 substeps per control step, in `[1, MAX_SUBSTEPS]`. Default [`DEFAULT_SUBSTEPS`].
     pub substeps: usize,
     /// State at `t = 0`. Default: Table 2 of the paper.
     pub initial_state: State,
@@ -71,11 +83,20 @@ pub struct Scenario {
     /// Terms summed into the disturbance torque. Default none (Case 1).
     pub disturbance: Vec<DisturbanceTerm>,
     pub sensor_noise: SensorNoise,
-    /// Measurement delay, control steps. Default 0.
+    /// Measurement delay, control steps, in `[0, MAX_DELAY_STEPS]`. Default 0.
     pub delay_steps: usize,
     pub actuator: Actuator,
     pub plant: Plant,
     pub limits: DivergenceLimits,
+}
+
+/// A count of control steps, `name`, in `[1, MAX_STEPS]`.
+pub(crate) fn check_steps(name: &str, steps: usize) -> Result<()> {
+    if (1..=MAX_STEPS).contains(&steps) {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, steps, format!("[1, {MAX_STEPS}]")))
+    }
 }
 
 /// The paper's initial state (Table 2): `V = 3320 m/s`, `Y = 45 km`, `alpha = 2 deg`,
@@ -122,11 +143,9 @@ impl Scenario {
 
     pub fn validate(&self) -> Result<()> {
         check::in_left_open("dt", self.dt, 0.0, 1.0)?;
-        if self.steps == 0 {
-            return Err(Error::invalid("steps", 0, "[1, inf)"));
-        }
-        if !(1..=1000).contains(&self.substeps) {
-            return Err(Error::invalid("substeps", self.substeps, "[1, 1000]"));
+        check_steps("steps", self.steps)?;
+        if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
+            return Err(Error::invalid("substeps", self.substeps, format!("[1, {MAX_SUBSTEPS}]")));
         }
         for (name, v) in crate::dynamics::STATE_NAMES.iter().zip(&self.initial_state) {
             check::finite(format_args!("initial_state.{name}"), *v)?;
@@ -141,8 +160,8 @@ impl Scenario {
         }
         check::non_negative("sensor_noise.angle_std", self.sensor_noise.angle_std)?;
         check::non_negative("sensor_noise.rate_std", self.sensor_noise.rate_std)?;
-        if self.delay_steps > 100 {
-            return Err(Error::invalid("delay_steps", self.delay_steps, "[0, 100]"));
+        if self.delay_steps > MAX_DELAY_STEPS {
+            return Err(Error::invalid("delay_steps", self.delay_steps, format!("[0, {MAX_DELAY_STEPS}]")));
         }
         self.actuator.validate()
     }

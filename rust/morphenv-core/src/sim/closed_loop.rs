@@ -414,6 +414,10 @@ impl Simulation {
 /// implementations.
 pub fn integrate_open_loop(scenario: &Scenario, deflections: &[[f64; 3]]) -> Result<Vec<State>> {
     scenario.validate()?;
+    if deflections.len() > crate::scenario::MAX_STEPS {
+        let valid = format!("[0, {}] rows", crate::scenario::MAX_STEPS);
+        return Err(Error::invalid("deflections", format!("{} rows", deflections.len()), valid));
+    }
     let mut states = Vec::with_capacity(deflections.len() + 1);
     let mut s = scenario.initial_state;
     states.push(s);

@@ -111,9 +111,12 @@ pub struct Trajectory {
 const COLUMN_COUNT: usize = 34;
 
 impl Trajectory {
+    /// Room for `rows` rows, at most [`MAX_STEPS`](crate::scenario::MAX_STEPS) (a run's most),
+    /// reserved up front; more rows grow the buffer.
     pub fn with_capacity(rows: usize) -> Self {
+        let rows = rows.min(crate::scenario::MAX_STEPS);
         Trajectory {
-            data: uninit(rows * COLUMN_COUNT),
+            data: uninit(slots(rows)),
             capacity: rows,
             ..Default::default()
         }
@@ -125,11 +128,12 @@ impl Trajectory {
             self.grow();
         }
         let (rows, capacity) = (self.rows, self.capacity);
-        assert!(rows < capacity && self.data.len() == COLUMN_COUNT * capacity);
+        // Divided rather than multiplied, so that no product can wrap round and pass.
+        assert!(rows < capacity && capacity <= self.data.len() / COLUMN_COUNT);
         let slots = self.data.as_mut_ptr();
         for (c, v) in row.values().into_iter().enumerate() {
-            // SAFETY: `c < COLUMN_COUNT` and `rows < capacity`, so the slot is inside `data`
-            // (asserted above). A plain index re-checked its bound and walked a chunk iterator
+            // SAFETY: `c < COLUMN_COUNT` and `rows < capacity <= data.len() / COLUMN_COUNT`, so
+            // `c * capacity + rows < data.len()`: the slot is inside `data` (asserted above). A plain index re-checked its bound and walked a chunk iterator
             // for each of the columns, a twentieth of a recorded step.
             unsafe { (*slots.add(c * capacity + rows)).write(v) };
         }
@@ -137,8 +141,8 @@ impl Trajectory {
     }
 
     fn grow(&mut self) {
-        let capacity = (2 * self.capacity).max(64);
-        let mut data = uninit(capacity * COLUMN_COUNT);
+        let capacity = self.capacity.checked_mul(2).expect("trajectory rows overflow usize").max(64);
+        let mut data = uninit(slots(capacity));
         for c in 0..COLUMN_COUNT {
             data[c * capacity..c * capacity + self.rows].copy_from_slice(&self.data[c * self.capacity..c * self.capacity + self.rows]);
         }
@@ -174,6 +178,11 @@ impl Trajectory {
         // allocation is a valid `Vec<f64>` of the same length and capacity.
         unsafe { Vec::from_raw_parts(data.as_mut_ptr().cast::<f64>(), data.len(), data.capacity()) }
     }
+}
+
+/// The slots of `rows` rows.
+fn slots(rows: usize) -> usize {
+    rows.checked_mul(COLUMN_COUNT).expect("trajectory size overflows usize")
 }
 
 /// `n` unwritten slots, without touching them.

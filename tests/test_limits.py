@@ -1,0 +1,41 @@
+"""Sizes and counts past the core's bounds are ParameterErrors naming the bound, raised before
+anything is allocated: they once crashed the interpreter (a wrapped capacity, a failed allocation).
+The bounds live in the core; these tests read them from ``_core`` rather than restate them."""
+
+import gymnasium as gym
+import pytest
+
+import morphenv
+from morphenv import _core
+
+
+def test_simulate_with_2_pow_63_steps_is_a_parameter_error_not_a_segfault():
+    with pytest.raises(morphenv.ParameterError, match=rf"^steps = {2**63} .*\[1, {_core.MAX_STEPS}\]"):
+        morphenv.simulate(scenario="paper", case=1, steps=2**63)
+
+
+def test_simulate_with_10_pow_9_steps_is_a_parameter_error_not_an_allocation_abort():
+    with pytest.raises(morphenv.ParameterError, match=rf"^steps = {10**9} .*\[1, {_core.MAX_STEPS}\]"):
+        morphenv.simulate(scenario="paper", case=1, steps=10**9)
+
+
+def test_simulate_runs_up_to_the_bound_and_one_more_step_is_refused():
+    assert len(morphenv.simulate(scenario="paper", case=1, steps=5)) == 5
+    with pytest.raises(morphenv.ParameterError, match=rf"\[1, {_core.MAX_STEPS}\]"):
+        morphenv.simulate(scenario="paper", case=1, steps=_core.MAX_STEPS + 1)
+
+
+def test_a_core_batch_of_too_many_envs_is_a_parameter_error_naming_the_bound():
+    for num_envs in (_core.MAX_NUM_ENVS + 1, 2**40, 2**63):
+        with pytest.raises(morphenv.ParameterError, match=rf"^num_envs = {num_envs} .*\[1, {_core.MAX_NUM_ENVS}\]"):
+            _core.EnvBatch({}, num_envs)
+
+
+def test_make_vec_with_too_many_envs_is_a_parameter_error_naming_the_bound():
+    with pytest.raises(morphenv.ParameterError, match=rf"\[1, {_core.MAX_NUM_ENVS}\]"):
+        gym.make_vec("morphenv/Torque-v0", num_envs=2**40, vectorization_mode="vector_entry_point")
+
+
+def test_an_episode_longer_than_the_bound_is_a_parameter_error_naming_it():
+    with pytest.raises(morphenv.ParameterError, match=rf"^episode_steps = {2**63} .*\[1, {_core.MAX_STEPS}\]"):
+        _core.Env({"episode_steps": 2**63})
