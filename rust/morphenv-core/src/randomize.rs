@@ -69,7 +69,9 @@ pub struct Randomization {
     /// Probability that a ramp is linear rather than smoothstep, in `[0, 1]`. Default 0.5.
     pub morph_linear_probability: f64,
 
-    /// Time between reference steps, s, > 0. Default `[5, 12]` (the paper: 10 to 13).
+    /// Time between reference steps, s, at least one control step (0.01 s: a shorter segment is
+    /// never seen, and the segments of an episode, one per interval, would be unbounded). Default
+    /// `[5, 12]` (the paper: 10 to 13).
     pub reference_interval_min: f64,
     pub reference_interval_max: f64,
     /// Desired pitch `phi` of each reference segment, deg. Default `[0, 20]` (the paper: 10 and 15).
@@ -274,10 +276,9 @@ impl Randomization {
             "reference_interval",
             self.reference_interval_min,
             self.reference_interval_max,
-            0.0,
+            PAPER_DT,
             1e6,
         )?;
-        check::positive("reference_interval_min", self.reference_interval_min)?;
         let reference = 1.4f64.to_degrees();
         check_range("phi_ref", self.phi_ref_min_deg, self.phi_ref_max_deg, -reference, reference)?;
         check_range("psi_ref", self.psi_ref_min_deg, self.psi_ref_max_deg, -reference, reference)?;

@@ -120,3 +120,21 @@ fn a_trajectory_asked_for_any_capacity_reserves_at_most_a_runs_rows_and_still_re
         assert_eq!(traj.into_column_major().len(), 3 * morphenv_core::sim::COLUMNS.len());
     }
 }
+
+#[test]
+fn a_reference_interval_under_one_control_step_is_refused_so_an_episode_has_at_most_a_segment_a_step() {
+    // 1e-12 s between steps once meant 3.6e13 segments for a 36 s episode: an allocation abort.
+    let tiny = Randomization {
+        reference_interval_min: 1e-12,
+        ..Randomization::default()
+    };
+    let err = tiny.validate().unwrap_err().to_string();
+    assert!(err.starts_with("reference_interval_min = ") && err.contains("[0.01, "), "{err}");
+    let shortest = Randomization {
+        reference_interval_min: 0.01,
+        reference_interval_max: 0.01,
+        ..Randomization::default()
+    };
+    let scenario = random_scenario(&shortest, 3600, &mut StableRng::seed_from_u64(0)).unwrap();
+    assert!(scenario.reference.segments.len() <= 3601, "{}", scenario.reference.segments.len());
+}
