@@ -69,7 +69,7 @@ use crate::gains::{GainSet, MmfacGains, PerChannel};
 use crate::indices::Indices;
 use crate::randomize::{Randomization, random_scenario};
 use crate::rng::StableRng;
-use crate::scenario::{Scenario, SensorNoise, Termination};
+use crate::scenario::{MAX_STEPS, Scenario, SensorNoise, Termination};
 use crate::schema::{Configurable, Named, Valid};
 use crate::sim::{Actuation, AttitudeLaw, ControllerConfig, Simulation, TorqueInput};
 
@@ -219,10 +219,6 @@ crate::config_struct! {
     }
 }
 
-/// Most control steps an episode may run (about 28 hours of flight), so that no size derived
-/// from an episode's length can overflow or exhaust memory.
-pub const MAX_EPISODE_CONTROL_STEPS: usize = 10_000_000;
-
 crate::config_struct! {
     /// Everything that defines an environment. `Default`: a Torque env on random scenarios of 36 s
     /// (3600 control steps), the rudder loop, the paper's gains, no sensor noise or delay, the
@@ -243,14 +239,14 @@ crate::config_struct! {
         /// The episode's own length in env steps: its scenario's duration and the denominator
         /// of the `time_left` observation. A GainTuning env step is `decision_interval` control
         /// steps, every other env step one. None: 36 s, the paper's length (3600 control steps).
-        episode_steps: Option<usize> = None; "env steps"; Valid::closed(1.0, MAX_EPISODE_CONTROL_STEPS as f64),
+        episode_steps: Option<usize> = None; "env steps"; Valid::closed(1.0, MAX_STEPS as f64),
         /// Gymnasium's `max_episode_steps`: truncate after this many env steps without changing
         /// the episode's own length (what Gymnasium's `TimeLimit` wrapper does). None: no
         /// limit beyond the episode's length.
-        max_episode_steps: Option<usize> = None; "env steps"; Valid::closed(1.0, MAX_EPISODE_CONTROL_STEPS as f64),
+        max_episode_steps: Option<usize> = None; "env steps"; Valid::closed(1.0, MAX_STEPS as f64),
         /// Control steps per GainTuning action (ignored by the other kinds). The last action of
         /// an episode may run fewer.
-        decision_interval: usize = 10; "control steps"; Valid::closed(1.0, 100_000.0),
+        decision_interval: usize = 10; "control steps"; Valid::closed(1.0, MAX_STEPS as f64),
         /// How torque commands become moments: `mfac` (the paper's rudder MFAC loop) or
         /// `ideal` (the command acts directly as a moment; the rudders stay at 0).
         actuator: Actuation = Actuation::RudderMfac; ""; Valid::Any,
@@ -300,20 +296,20 @@ impl EnvConfig {
     }
 
     /// Control steps per episode, from [`EnvConfig::episode_steps`]; refused when above
-    /// [`MAX_EPISODE_CONTROL_STEPS`].
+    /// [`MAX_STEPS`] (an episode is one run).
     pub fn episode_control_steps(&self) -> Result<usize> {
         let per_env_step = self.control_steps_per_env_step();
         let steps = match self.episode_steps {
             None => crate::scenario::PAPER_STEPS,
             Some(n) => n.checked_mul(per_env_step).unwrap_or(usize::MAX),
         };
-        if steps > MAX_EPISODE_CONTROL_STEPS {
+        if steps > MAX_STEPS {
             return Err(Error::invalid(
                 "episode_steps",
                 self.episode_steps.unwrap_or(0),
                 format!(
-                    "[1, {}]: at most {MAX_EPISODE_CONTROL_STEPS} control steps of {per_env_step} per env step",
-                    MAX_EPISODE_CONTROL_STEPS / per_env_step
+                    "[1, {}]: at most {MAX_STEPS} control steps of {per_env_step} per env step",
+                    MAX_STEPS / per_env_step
                 ),
             ));
         }

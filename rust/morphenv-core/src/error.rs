@@ -3,7 +3,8 @@
 
 use std::fmt;
 
-/// Why a request to the core was refused. Refused requests never change state.
+/// Why a request to the core was refused. Refused requests never change state, except where an
+/// [`Error::Internal`] says otherwise (a bug met halfway through).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Error {
     /// A numeric parameter outside its valid range.
@@ -36,6 +37,9 @@ pub enum Error {
     /// A request the object's current state does not allow (a step before `reset` or after the
     /// end of the run): no parameter is wrong, the call comes at the wrong time.
     State { name: String, message: String },
+    /// A bug in the core, caught where it cannot be left to unwind (a panic in a worker thread):
+    /// not the caller's doing, so the binding raises `InternalError`, not `ParameterError`.
+    Internal { message: String },
 }
 
 pub type Result<T> = std::result::Result<T, Error>;
@@ -81,6 +85,7 @@ impl Error {
             | Error::NonFinite { name, .. }
             | Error::Invalid { name, .. }
             | Error::State { name, .. } => name,
+            Error::Internal { .. } => "internal",
         }
     }
 
@@ -90,8 +95,18 @@ impl Error {
             Error::InvalidParameter { valid, .. } => Some(valid.clone()),
             Error::UnknownChoice { choices, .. } | Error::UnknownField { fields: choices, .. } => Some(choices.join(", ")),
             Error::NonFinite { .. } => Some("a finite number".into()),
-            Error::Invalid { .. } | Error::State { .. } => None,
+            Error::Invalid { .. } | Error::State { .. } | Error::Internal { .. } => None,
         }
+    }
+
+    /// [`Error::Internal`] from a caught panic's payload, with its message when it has one.
+    pub fn from_panic(payload: &(dyn std::any::Any + Send)) -> Self {
+        let message = payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into());
+        Error::Internal { message }
     }
 
     /// Prefixes the parameter name, so `eta` inside the pitch channel reads `pitch.eta`.
@@ -128,6 +143,7 @@ impl Error {
                 name: scoped(name),
                 message,
             },
+            internal @ Error::Internal { .. } => internal,
         }
     }
 }
@@ -155,6 +171,7 @@ impl fmt::Display for Error {
             }
             Error::NonFinite { name, value } => write!(f, "{name} = {value} is not finite: it must be a finite number"),
             Error::Invalid { name, message } | Error::State { name, message } => write!(f, "{name}: {message}"),
+            Error::Internal { message } => write!(f, "internal error in morphenv's Rust core (please report): {message}"),
         }
     }
 }

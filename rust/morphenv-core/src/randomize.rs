@@ -83,10 +83,12 @@ crate::config_struct! {
         /// Probability that a ramp is linear rather than smoothstep.
         morph_linear_probability: f64 = 0.5; "1"; Valid::closed(0.0, 1.0),
 
-        /// Shortest time between reference steps (the paper: 10 to 13).
-        reference_interval_min: f64 = 5.0; "s"; Valid::left_open(0.0, 1e6),
+        /// Shortest time between reference steps (the paper: 10 to 13), at least one control step:
+        /// a shorter segment is never seen, and an episode's segments, one per interval, would
+        /// be unbounded.
+        reference_interval_min: f64 = 5.0; "s"; Valid::closed(PAPER_DT, 1e6),
         /// Longest time between reference steps.
-        reference_interval_max: f64 = 12.0; "s"; Valid::left_open(0.0, 1e6),
+        reference_interval_max: f64 = 12.0; "s"; Valid::closed(PAPER_DT, 1e6),
         /// Lowest desired roll `gamma` of a reference segment (the paper: 0 and 2).
         gamma_ref_min_deg: f64 = -5.0; "deg"; REFERENCE_DEG,
         /// Highest desired roll `gamma`.
@@ -142,7 +144,7 @@ const SINUSOID_SHAPE: [f64; 3] = [1.5, 10.0, 10.0];
 /// Most morphing manoeuvres per episode.
 const MAX_MORPH_COUNT: usize = 64;
 /// Most noise tones per channel.
-const MAX_NOISE_TONES: usize = 256;
+const MAX_NOISE_TONES: usize = BandLimitedNoise::MAX_TONES;
 
 // Sub-stream tags: one per scenario part (see the module docs).
 const TAG_INITIAL: u64 = 1;
@@ -248,9 +250,8 @@ fn draw_deg(rng: &mut StableRng, lo: f64, hi: f64) -> f64 {
 /// gamma); sinusoid (gate, scale, frequency, phase); noise (gate, three stds, then the tones).
 pub fn random_scenario(r: &Randomization, steps: usize, rng: &mut StableRng) -> Result<Scenario> {
     r.validate()?;
-    if steps == 0 {
-        return Err(Error::invalid("steps", 0, "[1, inf)"));
-    }
+    // Before the reference's segments, whose number grows with the episode, are allocated.
+    crate::scenario::check_steps("steps", steps)?;
     let base = StableRng::seed_from_u64(rng.next_u64());
     let duration = steps as f64 * PAPER_DT;
 

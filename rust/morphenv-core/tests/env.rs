@@ -412,12 +412,12 @@ fn bad_configs_are_refused() {
             ..EnvConfig::default()
         },
         EnvConfig {
-            episode_steps: Some(morphenv_core::env::MAX_EPISODE_CONTROL_STEPS + 1),
+            episode_steps: Some(morphenv_core::scenario::MAX_STEPS + 1),
             ..EnvConfig::default()
         },
         EnvConfig {
             kind: EnvKind::GainTuning,
-            episode_steps: Some(morphenv_core::env::MAX_EPISODE_CONTROL_STEPS / 10 + 1),
+            episode_steps: Some(morphenv_core::scenario::MAX_STEPS / 10 + 1),
             ..EnvConfig::default()
         },
         EnvConfig {

@@ -29,6 +29,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DEFAULT_SUBSTEPS", morphenv_core::scenario::DEFAULT_SUBSTEPS)?;
     m.add("TORQUE_LIMIT", morphenv_core::control::PAPER_TORQUE_LIMIT)?;
     m.add("CONTROL_STEP", morphenv_core::scenario::PAPER_DT)?;
+    m.add("MAX_STEPS", morphenv_core::scenario::MAX_STEPS)?;
+    m.add("MAX_SUBSTEPS", morphenv_core::scenario::MAX_SUBSTEPS)?;
+    m.add("MAX_DELAY_STEPS", morphenv_core::scenario::MAX_DELAY_STEPS)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -25,10 +25,6 @@ use crate::error::{Error, Result, check};
 pub const PAPER_DT: f64 = 0.01;
 /// Steps of the paper scenario (36 s).
 pub const PAPER_STEPS: usize = 3600;
-/// Longest measurement delay, control steps (1 s): the delay line holds one measurement per step.
-pub const MAX_DELAY_STEPS: usize = 100;
-/// Most RK4 substeps per control step (an integrator accurate to rounding long before).
-pub const MAX_SUBSTEPS: usize = 1000;
 /// RK4 substeps per control step by default: the fewest whose paper-scenario indices differ
 /// from a 10-substep run by under 1e-4 relative (pinned by `tests/substeps.rs`).
 pub const DEFAULT_SUBSTEPS: usize = 1;
@@ -59,14 +55,26 @@ impl StageSource for ScenarioStages<'_> {
     }
 }
 
+/// Most control steps of a run: 10^6, that is 10^4 s at the paper's 0.01 s step (about 280 paper runs).
+/// A recorded run keeps [`COLUMNS`](crate::sim::COLUMNS) values a row, 272 bytes, so its
+/// trajectory stays under 272 MB, which leaves room on a workstation for the copies a user makes
+/// of it (a DataFrame, a CSV); the bound is checked before anything is allocated.
+pub const MAX_STEPS: usize = 1_000_000;
+/// Most RK4 substeps per control step: 1000, far past the 10 whose indices agree with 1 to 1e-4
+/// (`tests/substeps.rs`); each costs a whole RK4 step.
+pub const MAX_SUBSTEPS: usize = 1000;
+/// Longest measurement delay, control steps: 100, a second at the paper's step, far beyond any
+/// delay the controllers survive; the delay line holds one measurement per step.
+pub const MAX_DELAY_STEPS: usize = 100;
+
 /// Everything that defines a run except the controllers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
     /// Control step `T`, s. Default 0.01.
     pub dt: f64,
-    /// Number of control steps. Default 3600 (36 s).
+    /// Number of control steps, in `[1, MAX_STEPS]`. Default 3600 (36 s).
     pub steps: usize,
-    /// RK4 substeps per control step. Default [`DEFAULT_SUBSTEPS`].
+    /// RK4 substeps per control step, in `[1, MAX_SUBSTEPS]`. Default [`DEFAULT_SUBSTEPS`].
     pub substeps: usize,
     /// State at `t = 0`. Default: Table 2 of the paper.
     pub initial_state: State,
@@ -75,11 +83,20 @@ pub struct Scenario {
     /// Terms summed into the disturbance torque. Default none (Case 1).
     pub disturbance: Vec<DisturbanceTerm>,
     pub sensor_noise: SensorNoise,
-    /// Measurement delay, control steps. Default 0.
+    /// Measurement delay, control steps, in `[0, MAX_DELAY_STEPS]`. Default 0.
     pub delay_steps: usize,
     pub actuator: Actuator,
     pub plant: Plant,
     pub limits: DivergenceLimits,
+}
+
+/// A count of control steps, `name`, in `[1, MAX_STEPS]`.
+pub(crate) fn check_steps(name: &str, steps: usize) -> Result<()> {
+    if (1..=MAX_STEPS).contains(&steps) {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, steps, format!("[1, {MAX_STEPS}]")))
+    }
 }
 
 /// The paper's initial state (Table 2): `V = 3320 m/s`, `Y = 45 km`, `alpha = 2 deg`,
@@ -126,9 +143,7 @@ impl Scenario {
 
     pub fn validate(&self) -> Result<()> {
         check::in_left_open("dt", self.dt, 0.0, 1.0)?;
-        if self.steps == 0 {
-            return Err(Error::invalid("steps", 0, "[1, inf)"));
-        }
+        check_steps("steps", self.steps)?;
         if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
             return Err(Error::invalid("substeps", self.substeps, format!("[1, {MAX_SUBSTEPS}]")));
         }

@@ -2,11 +2,10 @@
 //! controller), declared once with their meaning, unit, default and range.
 
 use super::config::{Actuation, AttitudeLaw, ControllerConfig};
-use crate::env::MAX_EPISODE_CONTROL_STEPS;
 use crate::error::Result;
 use crate::gains::GainSet;
 use crate::scenario::{
-    DEFAULT_SUBSTEPS, MAX_DELAY_STEPS, MAX_SUBSTEPS, PAPER_STEPS, RUDDER_LAG_RANGE, RUDDER_LIMIT_RANGE, RUDDER_RATE_LIMIT_RANGE,
+    DEFAULT_SUBSTEPS, MAX_DELAY_STEPS, MAX_STEPS, MAX_SUBSTEPS, PAPER_STEPS, RUDDER_LAG_RANGE, RUDDER_LIMIT_RANGE, RUDDER_RATE_LIMIT_RANGE,
     SENSOR_STD_RANGE, Scenario,
 };
 use crate::schema::Valid;
@@ -18,7 +17,7 @@ crate::config_struct! {
         /// RK4 substeps per control step.
         substeps: usize = DEFAULT_SUBSTEPS; "1"; Valid::closed(1.0, MAX_SUBSTEPS as f64),
         /// Number of control steps of 0.01 s (3600: the paper's 36 s).
-        steps: usize = PAPER_STEPS; "control steps"; Valid::closed(1.0, MAX_EPISODE_CONTROL_STEPS as f64),
+        steps: usize = PAPER_STEPS; "control steps"; Valid::closed(1.0, MAX_STEPS as f64),
         /// How torque commands become moments: `mfac` (the paper's rudder MFAC loop) or
         /// `ideal` (the command acts directly as a moment; the rudders stay at 0).
         actuator: Actuation = Actuation::RudderMfac; ""; Valid::Any,

@@ -92,6 +92,11 @@ impl Row {
 /// step writes one value per column into reserved memory), and being one block of about a
 /// megabyte it is the allocator's to reuse from run to run: the same data as many separate
 /// columns came back from the OS every run, a page fault per 4 kB.
+///
+/// Hence the `unsafe` below: the safe store (a zeroed `Vec<f64>`, each row written through
+/// `chunks_exact_mut`) took 11 % more instructions over ten recorded paper runs (callgrind,
+/// `profile_episode run10`: 103.0 M against 92.6 M), 8.1 M of them zeroing the buffer and
+/// 2.4 M the checked writes.
 #[derive(Debug, Default)]
 pub struct Trajectory {
     /// `COLUMN_COUNT` runs of `capacity` slots; the first `rows` of each are written.
@@ -106,9 +111,12 @@ pub struct Trajectory {
 const COLUMN_COUNT: usize = 34;
 
 impl Trajectory {
+    /// Room for `rows` rows, at most [`MAX_STEPS`](crate::scenario::MAX_STEPS) (a run's most),
+    /// reserved up front; more rows grow the buffer.
     pub fn with_capacity(rows: usize) -> Self {
+        let rows = rows.min(crate::scenario::MAX_STEPS);
         Trajectory {
-            data: uninit(rows * COLUMN_COUNT),
+            data: uninit(slots(rows)),
             capacity: rows,
             ..Default::default()
         }
@@ -120,11 +128,12 @@ impl Trajectory {
             self.grow();
         }
         let (rows, capacity) = (self.rows, self.capacity);
-        assert!(rows < capacity && self.data.len() == COLUMN_COUNT * capacity);
+        // Divided rather than multiplied, so that no product can wrap round and pass.
+        assert!(rows < capacity && capacity <= self.data.len() / COLUMN_COUNT);
         let slots = self.data.as_mut_ptr();
         for (c, v) in row.values().into_iter().enumerate() {
-            // SAFETY: `c < COLUMN_COUNT` and `rows < capacity`, so the slot is inside `data`
-            // (asserted above). A plain index re-checked its bound and walked a chunk iterator
+            // SAFETY: `c < COLUMN_COUNT` and `rows < capacity <= data.len() / COLUMN_COUNT`, so
+            // `c * capacity + rows < data.len()`: the slot is inside `data` (asserted above). A plain index re-checked its bound and walked a chunk iterator
             // for each of the columns, a twentieth of a recorded step.
             unsafe { (*slots.add(c * capacity + rows)).write(v) };
         }
@@ -132,8 +141,8 @@ impl Trajectory {
     }
 
     fn grow(&mut self) {
-        let capacity = (2 * self.capacity).max(64);
-        let mut data = uninit(capacity * COLUMN_COUNT);
+        let capacity = self.capacity.checked_mul(2).expect("trajectory rows overflow usize").max(64);
+        let mut data = uninit(slots(capacity));
         for c in 0..COLUMN_COUNT {
             data[c * capacity..c * capacity + self.rows].copy_from_slice(&self.data[c * self.capacity..c * self.capacity + self.rows]);
         }
@@ -169,6 +178,11 @@ impl Trajectory {
         // allocation is a valid `Vec<f64>` of the same length and capacity.
         unsafe { Vec::from_raw_parts(data.as_mut_ptr().cast::<f64>(), data.len(), data.capacity()) }
     }
+}
+
+/// The slots of `rows` rows.
+fn slots(rows: usize) -> usize {
+    rows.checked_mul(COLUMN_COUNT).expect("trajectory size overflows usize")
 }
 
 /// `n` unwritten slots, without touching them.
