@@ -24,6 +24,8 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
 from morphenv import _core
+
+TERMINATION_NAMES = np.array(_core.TERMINATION_NAMES, dtype=object)
 from morphenv.envs import ENV_IDS, OBS_CLIP, OBS_DIM, MorphEnv, core_config, resolve_env_id
 from morphenv._checks import check_int, check_seed
 from morphenv.errors import ParameterError, StateError
@@ -129,9 +131,15 @@ class MorphVecEnv(VecEnv):
         obs, rewards, terminated, truncated = self._batch.step(actions)
         self._lengths += 1
         dones = terminated | truncated
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        # The single env's step info: the termination reason on every step, as DummyVecEnv over it gives.
+        names = TERMINATION_NAMES[self._batch.termination_codes()]
+        infos: list[dict[str, Any]] = [{"termination": str(t)} for t in names]
         if dones.any():
             self._end_infos(infos, dones, terminated, truncated)
+            # The autoreset's info, where DummyVecEnv puts it.
+            seeds = self._batch.episode_seeds()
+            for i in np.flatnonzero(dones):
+                self.reset_infos[i] = {"episode_seed": int(seeds[i])}
         return obs, rewards.astype(np.float32), dones, infos
 
     def _end_infos(self, infos: list[dict[str, Any]], dones: np.ndarray, terminated: np.ndarray, truncated: np.ndarray) -> None:
@@ -139,15 +147,13 @@ class MorphVecEnv(VecEnv):
         final = self._batch.final_observations()
         indices = self._batch.episode_indices()
         returns = self._batch.episode_returns()
-        reasons = self._batch.terminations()
         elapsed = round(time.time() - self.t_start, 6)
-        for j, i in enumerate(ended):
+        for i in ended:
             info = infos[i]
             info["terminal_observation"] = final[i].copy()
             info["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             info["episode"] = {"r": float(returns[i]), "l": int(self._lengths[i]), "t": elapsed}
             info["ase"], info["atae"], info["tec"] = (float(v) for v in indices[i])
-            info["termination"] = reasons[j]
         self._lengths[ended] = 0
 
     def close(self) -> None:

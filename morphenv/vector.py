@@ -23,6 +23,23 @@ from morphenv._checks import check_int
 from morphenv.errors import ParameterError
 
 _AUTORESET = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}
+_TERMINATION_NAMES = np.array(_core.TERMINATION_NAMES, dtype=object)
+
+
+def _masked(info: dict[str, Any], keep: np.ndarray) -> dict[str, Any]:
+    """``info`` for the sub-envs in ``keep`` only: masks cleared elsewhere, values emptied (None
+    for objects, 0 for numbers), as Gymnasium's info arrays hold them."""
+    out: dict[str, Any] = {}
+    for key, value in info.items():
+        if key.startswith("_"):
+            continue
+        mask = info[f"_{key}"] & keep
+        if not mask.any():
+            continue
+        empty = None if value.dtype == object else 0
+        out[key] = np.where(mask, value, empty) if value.dtype != object else np.array([v if m else None for v, m in zip(value, mask)], dtype=object)
+        out[f"_{key}"] = mask
+    return out
 
 
 class MorphVectorEnv(VectorEnv):
@@ -38,9 +55,11 @@ class MorphVectorEnv(VectorEnv):
         **kwargs: the env keyword arguments of :class:`~morphenv.envs.MorphEnv`.
 
     ``reset(seed=s)`` seeds sub-env ``i`` with ``s + i`` (a list seeds each explicitly), so sub-env
-    ``i`` follows exactly a single env reset with ``s + i``, through every autoreset. ``infos`` has
-    ``episode_seed`` after a reset and, for the sub-envs whose episode ended at this step,
-    ``termination``, ``ase``, ``atae``, ``tec`` (with the Gymnasium ``_key`` masks).
+    ``i`` follows exactly a single env reset with ``s + i``, through every autoreset. ``infos``
+    holds exactly what ``gym.make_vec(..., vectorization_mode="sync")`` over the single envs gives,
+    keys, masks and values (an alignment test pins it): ``termination`` on every step,
+    ``ase``, ``atae``, ``tec`` when an episode ended, ``episode_seed`` after a reset or an
+    autoreset, and under ``SAME_STEP`` the ended episodes' ``final_obs`` and ``final_info``.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -74,6 +93,7 @@ class MorphVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._seeded = False
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed if isinstance(seed, int) or seed is None else None)
@@ -88,32 +108,45 @@ class MorphVectorEnv(VectorEnv):
                 seed = int(self.np_random.integers(0, 2**62))
             obs = self._batch.reset(seed)
         self._seeded = True
-        return obs, {"episode_seed": self._batch.episode_seeds(), "_episode_seed": np.ones(self.num_envs, dtype=bool)}
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        return obs, self._seed_info(np.ones(self.num_envs, dtype=bool))
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         obs, rewards, terminated, truncated = self._batch.step(actions)
-        infos: dict[str, Any] = {}
         done = terminated | truncated
-        if done.any():
-            infos = self._end_infos(done)
-        return obs, rewards, terminated, truncated, infos
+        step_info = self._step_info(done)
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            # A sub-env reset during this step (its episode ended on the last one) reports the
+            # reset's info instead of a step's, as SyncVectorEnv over single envs does.
+            reset = self._autoreset
+            info = _masked(step_info, ~reset)
+            if reset.any():
+                info.update(self._seed_info(reset))
+            self._autoreset = done
+        else:
+            info = _masked(step_info, ~done)
+            if done.any():
+                final = np.full(self.num_envs, None, dtype=object)
+                final_obs = self._batch.final_observations()
+                for i in np.flatnonzero(done):
+                    final[i] = final_obs[i]
+                info.update({"final_obs": final, "_final_obs": done.copy(), "final_info": _masked(step_info, done), "_final_info": done.copy()})
+                info.update(self._seed_info(done))
+        return obs, rewards, terminated, truncated, info
 
-    def _end_infos(self, done: np.ndarray) -> dict[str, Any]:
-        ended = np.flatnonzero(done)
-        indices = self._batch.episode_indices()
-        reasons = np.full(self.num_envs, None, dtype=object)
-        reasons[ended] = self._batch.terminations()
-        info: dict[str, Any] = {"termination": reasons, "_termination": done.copy()}
-        for j, name in enumerate(("ase", "atae", "tec")):
-            column = np.where(done, indices[:, j], 0.0)
-            info[name], info[f"_{name}"] = column, done.copy()
-        if self.autoreset_mode == AutoresetMode.SAME_STEP:
-            final = np.full(self.num_envs, None, dtype=object)
-            final_obs = self._batch.final_observations()
-            for i in ended:
-                final[i] = final_obs[i]
-            info = {"final_obs": final, "_final_obs": done.copy(), "final_info": dict(info), "_final_info": done.copy()}
+    def _step_info(self, done: np.ndarray) -> dict[str, Any]:
+        """Every sub-env's step info as a single env reports it, with Gymnasium's masks: the
+        termination reason on every step, the episode's indices when it ended."""
+        reasons = np.array(_TERMINATION_NAMES[self._batch.termination_codes()], dtype=object)
+        info: dict[str, Any] = {"termination": reasons, "_termination": np.ones(self.num_envs, dtype=bool)}
+        if done.any():
+            indices = self._batch.episode_indices()
+            for j, name in enumerate(("ase", "atae", "tec")):
+                info[name], info[f"_{name}"] = np.where(done, indices[:, j], 0.0), done.copy()
         return info
+
+    def _seed_info(self, which: np.ndarray) -> dict[str, Any]:
+        return {"episode_seed": np.where(which, self._batch.episode_seeds(), np.uint64(0)), "_episode_seed": which.copy()}
 
     def close_extras(self, **kwargs: Any) -> None:
         self._batch = None

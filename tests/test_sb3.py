@@ -48,7 +48,7 @@ def test_spaces_and_shapes(env_id):
     assert obs.shape == (3, 18) and obs.dtype == np.float32
     assert rewards.shape == (3,) and rewards.dtype == np.float32
     assert dones.shape == (3,) and dones.dtype == bool
-    assert isinstance(infos, list) and len(infos) == 3 and all(i == {} for i in infos)
+    assert isinstance(infos, list) and len(infos) == 3 and all(i == {"termination": "none"} for i in infos)  # the single env's step info
 
 
 def _actions(kind, n, steps, rng):
@@ -270,3 +270,21 @@ def test_import_morphenv_does_not_import_sb3():
     code = "import sys, morphenv, morphenv.cli; assert 'stable_baselines3' not in sys.modules and 'torch' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
     assert morphenv.envs is not None
+
+
+def test_infos_carry_the_termination_every_step_and_the_reset_info_after_an_autoreset():
+    """As DummyVecEnv over the single env: the single env's step info (``termination`` on every
+    step) in ``infos``, the autoreset's info (``episode_seed``) in ``reset_infos``."""
+    venv = MorphVecEnv("morphenv/Torque-v1", n_envs=2, seed=0, episode_steps=3)
+    venv.reset()
+    first = list(venv.reset_infos)
+    for t in range(3):
+        _, _, dones, infos = venv.step(np.zeros((2, 3)))
+        assert all(info["termination"] == "none" for info in infos), infos
+    assert dones.all()
+    single = gym.make("morphenv/Torque-v1", episode_steps=3)
+    for i in range(2):
+        _, info = single.reset(seed=i)
+        assert first[i]["episode_seed"] == int(info["episode_seed"])
+        _, info = single.reset()
+        assert venv.reset_infos[i] == {"episode_seed": int(info["episode_seed"])}
