@@ -12,7 +12,9 @@ deterministic)``, the env id it flies and the training env kwargs that came with
 named (on the command line, or in Python) as anything a loader of :data:`REGISTRY` takes:
 
 ============ ====================================================================================
-``baseline`` ``"mmfac"`` / ``"pd-mfac"`` (any case, ``_`` for ``-``): :mod:`morphenv.baselines`
+``baseline`` ``"mmfac"`` / ``"pd-mfac"``: :mod:`morphenv.baselines` with the paper's gains
+``gains``    a gains file (``.json``, see :mod:`morphenv.gains`) or a gains preset name: the
+             controller the file names (MMFAC when it names none) flying those gains
 ``sb3``      an SB3 model ``.zip`` or the directory ``morphenv train`` wrote (its ``config.json``
              gives the algorithm, env id and training env kwargs); needs stable-baselines3
 ============ ====================================================================================
@@ -25,12 +27,11 @@ A new kind of policy is one :func:`register_loader` call; ``morphenv score --pol
 
     from morphenv.policies import LoadedPolicy, register_loader
 
-    def load_gains_file(spec, *, env_id, device):
-        gains = json.loads(Path(spec).read_text())
-        return LoadedPolicy(MyGainsPolicy(gains), "morphenv/Torque-v1", "my gains", source=str(spec))
+    def load_lqr(spec, *, env_id, device):
+        return LoadedPolicy(MyLqrPolicy.load(spec), "morphenv/Torque-v1", "LQR", source=str(spec))
 
-    register_loader("gains-file", lambda spec: str(spec).endswith(".json"), load_gains_file,
-                    description="a gains file (.json)")
+    register_loader("lqr", lambda spec: str(spec).endswith(".lqr"), load_lqr,
+                    description="an LQR design (.lqr)")
 
 The newest loader whose ``matches`` accepts the spec loads it, so a later registration can claim
 specs a built-in would take (the ``sb3`` loader takes every other string or path).
@@ -46,6 +47,7 @@ from pathlib import Path
 from typing import Any
 
 from morphenv import _core
+from morphenv import gains as gains_module
 from morphenv.baselines import BASELINES, LABELS, make_baseline
 from morphenv.envs import ENV_IDS, env_info, resolve_env_id
 from morphenv.errors import ParameterError
@@ -164,6 +166,20 @@ def _load_baseline(spec: str, *, env_id: str | None, device: str) -> LoadedPolic
     return LoadedPolicy(make_baseline(name), "morphenv/Torque-v1", LABELS[name], source=name, algo=name)
 
 
+def _is_gains(spec: Any) -> bool:
+    return (isinstance(spec, str) and spec in gains_module.PRESETS) or (isinstance(spec, (str, Path)) and str(spec).endswith(".json"))
+
+
+def _load_gains(spec: Any, *, env_id: str | None, device: str) -> LoadedPolicy:
+    """A gains file or preset: its controller (MMFAC when it names none) flying its gains."""
+    gain_set = gains_module.resolve(spec)
+    controller = gain_set.controller or "mmfac"
+    if env_id not in (None, "morphenv/Torque-v1"):
+        raise ParameterError(f"a gains file flies morphenv/Torque-v1 (as {controller}), not {env_id}", name="env_id")
+    label = f"{LABELS[controller]} ({Path(str(spec)).stem if str(spec).endswith('.json') else spec} gains)"
+    return LoadedPolicy(make_baseline(controller, gain_set), "morphenv/Torque-v1", label, source=str(spec), algo=controller)
+
+
 def _env_id_for_action_dim(dim: int) -> str | None:
     return {12: "morphenv/GainTuning-v1", 3: "morphenv/Torque-v1"}.get(int(dim))
 
@@ -253,3 +269,4 @@ def _wrap_object(policy: Any, env_id: str | None) -> LoadedPolicy:
 # Registered oldest first: the search runs newest first, so a baseline name wins over a path.
 register_loader("sb3", lambda spec: isinstance(spec, (str, Path)), _load_sb3, description="an SB3 model .zip or a `morphenv train --out` directory")
 register_loader("baseline", lambda spec: _baseline_name(spec) is not None, _load_baseline, description=f"{' or '.join(BASELINES)} (a baseline)")
+register_loader("gains", _is_gains, _load_gains, description=f"a gains file (.json) or preset ({', '.join(gains_module.PRESETS)})")
