@@ -7,8 +7,8 @@ import numpy as np
 import numpy.typing as npt
 
 #: Trajectory column names, in order (see morphenv.trajectory.COLUMN_DOCS for units):
-#: t, V, alpha, beta, x, y, z, omega_x, omega_y, omega_z, gamma, psi, phi, phi_ref, psi_ref,
-#: gamma_ref, delta_x, delta_y, delta_z, M_cmd_x, M_cmd_y, M_cmd_z, M_x, M_y, M_z, d_x, d_y, d_z,
+#: t, V, alpha, beta, x, y, z, omega_x, omega_y, omega_z, gamma, psi, phi, gamma_ref, psi_ref,
+#: phi_ref, delta_x, delta_y, delta_z, M_cmd_x, M_cmd_y, M_cmd_z, M_x, M_y, M_z, d_x, d_y, d_z,
 #: span, J_x, J_y, J_z, q, mach.
 COLUMNS: list[str]
 #: State vector order: V, alpha, beta, x, y, z, omega_x, omega_y, omega_z, gamma, psi, phi.
@@ -21,7 +21,23 @@ MAX_STEPS: int
 MAX_SUBSTEPS: int
 #: Longest measurement delay, control steps.
 MAX_DELAY_STEPS: int
+#: The attitude controllers' torque limit kappa, N m (the paper's).
+TORQUE_LIMIT: float
+#: The control step T, s (the paper's).
+CONTROL_STEP: float
+#: Channel names in body-axis order (x, y, z): roll, yaw, pitch.
+CHANNELS: list[str]
+#: Gain loops, as gains files spell them: mmfac, pd-mfac, rudder.
+GAIN_LOOPS: list[str]
+#: Every config's fields by config name ("env config", "run option", "randomization",
+#: "reward_weights", "gains", "mmfac gains by channel", ...): dicts with name, doc, unit, type,
+#: optional, valid, choices, table and default. morphenv.schema reads them.
+SCHEMAS: dict[str, list[dict[str, Any]]]
 __version__: str
+
+def gain_set(overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The paper's gains with ``overrides`` ({loop: {channel: {gain: value}}}, any subset), validated:
+    the whole table. ParameterError names a bad gain as loop.channel.name."""
 
 class Mmfac:
     """MMFAC, one channel: ``u = phi_hat (rho1 (x2d - x2) + rho2 (x2*(k+1) - x2)) / (lam + phi_hat^2)``
@@ -32,8 +48,9 @@ class Mmfac:
 
     def __init__(
         self, eta: float, mu: float, rho1: float, rho2: float, lam: float, phi_init: float,
-        u_max: float = 200.0, dt: float = 0.01, eps: float = 1e-10,
-    ) -> None: ...
+        u_max: float | None = None, dt: float | None = None, eps: float | None = None,
+    ) -> None:
+        """None: the paper's torque limit (TORQUE_LIMIT), control step (CONTROL_STEP), eps 1e-10."""
     @staticmethod
     def paper(channel: str) -> Mmfac:
         """Table 3 gains for "pitch", "yaw" or "roll"."""
@@ -53,8 +70,9 @@ class PdMfac:
 
     def __init__(
         self, eta: float, mu: float, rho: float, lam: float, k_y: float, k_dy: float, xi_init: float,
-        u_max: float = 200.0, dt: float = 0.01, eps: float = 1e-4,
-    ) -> None: ...
+        u_max: float | None = None, dt: float | None = None, eps: float | None = None,
+    ) -> None:
+        """None: the paper's torque limit (TORQUE_LIMIT), control step (CONTROL_STEP), eps 1e-4."""
     @staticmethod
     def paper(channel: str) -> PdMfac:
         """Table 5 gains for "pitch", "yaw" or "roll"."""
@@ -71,7 +89,7 @@ class CfdlMfac:
     eta in (0, 1], mu > 0, rho in (0, 1], lam > 0, |phi_init| > eps, u_max > 0 or None (no limit)."""
 
     def __init__(
-        self, eta: float, mu: float, rho: float, lam: float, phi_init: float, eps: float = 1e-10, u_max: float | None = None,
+        self, eta: float, mu: float, rho: float, lam: float, phi_init: float, eps: float | None = None, u_max: float | None = None,
     ) -> None: ...
     def step(self, y: float, y_ref_next: float) -> float: ...
     @property
@@ -85,7 +103,7 @@ class RudderMfac:
     eta in (0, 1], mu > 0, rho in (0, 1], lam > 0, phi_init > eps (N m/rad), delta_max > 0 (rad) or None."""
 
     def __init__(
-        self, eta: float, mu: float, rho: float, lam: float, phi_init: float, eps: float = 1e-10, delta_max: float | None = None,
+        self, eta: float, mu: float, rho: float, lam: float, phi_init: float, eps: float | None = None, delta_max: float | None = None,
     ) -> None: ...
     @staticmethod
     def paper(channel: str) -> RudderMfac:
@@ -98,9 +116,9 @@ class RudderMfac:
     def params(self) -> dict[str, float]: ...
     def reset(self) -> None: ...
 
-def simulate(case: int, controller: str, seed: int, options: dict[str, Any]) -> tuple[npt.NDArray[np.float64], tuple[float, float, float], str]:
-    """One closed-loop paper-scenario run, GIL released. ``options`` is what
-    morphenv.simulation.run_options builds. Returns ``(data (len(COLUMNS), rows), (ase, atae, tec), termination)``."""
+def simulate(case: int, controller: str, seed: int, options: dict[str, Any] | None) -> tuple[npt.NDArray[np.float64], tuple[float, float, float], str]:
+    """One closed-loop paper-scenario run, GIL released. ``options``: fields of SCHEMAS["run option"]
+    (morphenv.simulation.run_options builds them). Returns ``(data (len(COLUMNS), rows), (ase, atae, tec), termination)``."""
 
 def integrate_open_loop(case: int, deflections: npt.NDArray[np.float64], substeps: int | None = None) -> npt.NDArray[np.float64]:
     """The paper plant with ``deflections`` ``(N, 3)`` (rad, x/y/z) held per step, no controllers:
@@ -115,14 +133,16 @@ OBS_CLIP: float
 MAX_NUM_ENVS: int
 #: Termination reasons, indexed by EnvBatch.termination_codes().
 TERMINATION_NAMES: list[str]
-#: Keys an Env / EnvBatch config dict accepts (morphenv.envs.core_config builds them).
-ENV_CONFIG_KEYS: list[str]
-#: The randomised scenario's ranges (units in the names: m/s, m, deg, s, N m, Hz).
-RANDOMIZATION_DEFAULTS: dict[str, float]
+
+def env_info(config: dict[str, Any] | None = None) -> dict[str, Any]:
+    """What an Env config (fields of SCHEMAS["env config"]) means, without building an env:
+    config (every field), act_dim, action_names, episode_control_steps, control_steps_per_env_step,
+    env_steps_per_episode."""
 
 class Env:
     """One RL environment (kind torque, gain_tuning or residual); see morphenv.envs for the spec.
-    Bad config keys or values raise ParameterError naming them."""
+    ``config``: fields of SCHEMAS["env config"]. Bad config keys or values raise ParameterError
+    naming them; a step before reset or after the end raises StateError."""
 
     def __init__(self, config: dict[str, Any] | None = None) -> None: ...
     def reset(self, seed: int | None = None) -> npt.NDArray[np.float32]:
@@ -142,7 +162,10 @@ class Env:
     indices: dict[str, float]
     time: float
     step_index: int
+    #: Env steps of an episode that runs to its end (max_episode_steps included).
     episode_steps: int
+    #: Control steps of the current episode's scenario.
+    episode_control_steps: int
     episode_seed: int
     episode_return: float
     needs_reset: bool
