@@ -1,13 +1,14 @@
 # The two commands of the README, plus the pieces they are made of.
 #   make eval   set up (virtualenv, release build) and reproduce the paper's Table 6 and figures
-#   make test   set up and run every test (Rust crates, then pytest)
+#   make test   set up and run every test (the lint, Rust crates, then pytest)
 
 PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
 OUT ?= out
+LINT_PATHS := morphenv tests benchmarks examples
 
-.PHONY: setup setup-sb3 eval test test-rust test-python bench fmt
+.PHONY: setup setup-sb3 setup-lint eval test lint test-rust test-python bench fmt
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -22,8 +23,18 @@ setup: $(PY)
 setup-sb3: setup
 	$(PY) -m pip install --quiet -e '.[test,sb3]'
 
+setup-lint: setup
+	$(PY) -m pip install --quiet -e '.[test,lint]'
+
 eval: setup
 	$(VENV)/bin/morphenv eval --plot $(OUT)/figures --export $(OUT)/trajectories
+
+# clippy gets the venv's interpreter, as maturin gives it, so pyo3's build script sees one Python.
+lint: setup-lint
+	PYO3_PYTHON=$(abspath $(PY)) cargo clippy --workspace --all-targets -- -D warnings
+	$(VENV)/bin/ruff check $(LINT_PATHS)
+	$(VENV)/bin/ruff format --check $(LINT_PATHS)
+	$(PY) -m mypy.stubtest morphenv._core
 
 test-rust:
 	cargo test -p morphenv-core --release
@@ -31,7 +42,7 @@ test-rust:
 test-python: setup-sb3
 	$(PY) -m pytest
 
-test: test-rust test-python
+test: lint test-rust test-python
 
 bench: setup
 	$(PY) -m pip install --quiet -r benchmarks/requirements.txt
@@ -39,5 +50,7 @@ bench: setup
 	$(PY) benchmarks/bench_simulate.py
 	$(PY) benchmarks/bench_envs.py
 
-fmt:
+fmt: setup-lint
 	cargo fmt --all
+	$(VENV)/bin/ruff check --fix $(LINT_PATHS)
+	$(VENV)/bin/ruff format $(LINT_PATHS)
