@@ -326,7 +326,9 @@ def main() -> int:
 
     # -- the tables
     out = []
-    out.append(f"Single env, `gym.make`, Python loop with resets ({repeats} alternating rounds of ~{seconds:g} s each; ± is half the range over the rounds, ratio ranges in parentheses):")
+    out.append(
+        f"Single env, `gym.make`, Python loop with resets ({repeats} alternating rounds of ~{seconds:g} s each; ± is half the range over the rounds, ratio ranges in parentheses):"
+    )
     out.append("")
     out.append("| env | steps/s | mean episode | vs CartPole-v1 |")
     out.append("|---|---|---|---|")
@@ -336,7 +338,9 @@ def main() -> int:
     out.append("")
     out.append("Vector env, env steps/s (`num_envs * steps / time`); morphenv `threads` automatic:")
     out.append("")
-    out.append("| num_envs | morphenv `make_vec` (threads) | pure-Rust `EnvBatch` | Python / Rust | envpool `Pendulum-v1` (threads started) | morphenv / envpool |")
+    out.append(
+        "| num_envs | morphenv `make_vec` (threads) | pure-Rust `EnvBatch` | Python / Rust | envpool `Pendulum-v1` (threads started) | morphenv / envpool |"
+    )
     out.append("|---|---|---|---|---|---|")
     for n, group, rates in rows:
         m = rates["morph"]

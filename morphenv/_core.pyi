@@ -47,8 +47,16 @@ class Mmfac:
     dt > 0 (s), eps >= 0."""
 
     def __init__(
-        self, eta: float, mu: float, rho1: float, rho2: float, lam: float, phi_init: float,
-        u_max: float | None = None, dt: float | None = None, eps: float | None = None,
+        self,
+        eta: float,
+        mu: float,
+        rho1: float,
+        rho2: float,
+        lam: float,
+        phi_init: float,
+        u_max: float | None = None,
+        dt: float | None = None,
+        eps: float | None = None,
     ) -> None:
         """None: the paper's torque limit (TORQUE_LIMIT), control step (CONTROL_STEP), eps 1e-10."""
     @staticmethod
@@ -69,8 +77,17 @@ class PdMfac:
     |xi_init| > eps, u_max > 0 (N m), dt > 0 (s), eps >= 0 (default 1e-4: see docs/model.md#112-pd-mfac)."""
 
     def __init__(
-        self, eta: float, mu: float, rho: float, lam: float, k_y: float, k_dy: float, xi_init: float,
-        u_max: float | None = None, dt: float | None = None, eps: float | None = None,
+        self,
+        eta: float,
+        mu: float,
+        rho: float,
+        lam: float,
+        k_y: float,
+        k_dy: float,
+        xi_init: float,
+        u_max: float | None = None,
+        dt: float | None = None,
+        eps: float | None = None,
     ) -> None:
         """None: the paper's torque limit (TORQUE_LIMIT), control step (CONTROL_STEP), eps 1e-4."""
     @staticmethod
@@ -89,7 +106,14 @@ class CfdlMfac:
     eta in (0, 1], mu > 0, rho in (0, 1], lam > 0, |phi_init| > eps, u_max > 0 or None (no limit)."""
 
     def __init__(
-        self, eta: float, mu: float, rho: float, lam: float, phi_init: float, eps: float | None = None, u_max: float | None = None,
+        self,
+        eta: float,
+        mu: float,
+        rho: float,
+        lam: float,
+        phi_init: float,
+        eps: float | None = None,
+        u_max: float | None = None,
     ) -> None: ...
     def step(self, y: float, y_ref_next: float) -> float: ...
     @property
@@ -103,7 +127,14 @@ class RudderMfac:
     eta in (0, 1], mu > 0, rho in (0, 1], lam > 0, phi_init > eps (N m/rad), delta_max > 0 (rad) or None."""
 
     def __init__(
-        self, eta: float, mu: float, rho: float, lam: float, phi_init: float, eps: float | None = None, delta_max: float | None = None,
+        self,
+        eta: float,
+        mu: float,
+        rho: float,
+        lam: float,
+        phi_init: float,
+        eps: float | None = None,
+        delta_max: float | None = None,
     ) -> None: ...
     @staticmethod
     def paper(channel: str) -> RudderMfac:

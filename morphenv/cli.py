@@ -103,18 +103,13 @@ def format_table(results, substeps: int | None = None) -> str:
     cell = (10, 9, 7)  # ours, paper, ratio widths
     group_w = sum(cell) + 2
     head1 = f"{'case':>4}  {'controller':<10} |" + "|".join(f" {_TABLE_FORMATS[k][0]:^{group_w}}" for k in INDICES) + "| run"
-    head2 = f"{'':>4}  {'':<10} |" + "|".join(
-        f" {'ours':>{cell[0]}}{'paper':>{cell[1]}}{'ratio':>{cell[2]}}  " for _ in INDICES
-    ) + "|"
+    head2 = f"{'':>4}  {'':<10} |" + "|".join(f" {'ours':>{cell[0]}}{'paper':>{cell[1]}}{'ratio':>{cell[2]}}  " for _ in INDICES) + "|"
     lines += [head1, head2, "-" * (len(head2) + 10)]
     for r in results:
         row = f"{r['case']:>4}  {CONTROLLER_LABELS[r['controller']]:<10} |"
         for k in INDICES:
             _, f_ours, f_paper = _TABLE_FORMATS[k]
-            row += (
-                f" {fmt(r['ours'][k], f_ours):>{cell[0]}}{fmt(r['paper'][k], f_paper):>{cell[1]}}"
-                f"{fmt(r['ratio'][k], '.2f'):>{cell[2]}}  |"
-            )
+            row += f" {fmt(r['ours'][k], f_ours):>{cell[0]}}{fmt(r['paper'][k], f_paper):>{cell[1]}}{fmt(r['ratio'][k], '.2f'):>{cell[2]}}  |"
         row += " complete" if r["termination"] == "none" else f" DIVERGED: {r['termination']}"
         lines.append(row)
     lines.append("ratio = ours / paper.  ASE, ATAE, TEC are the paper's eqs. 44-46, SI radians.")
@@ -125,10 +120,7 @@ def format_table(results, substeps: int | None = None) -> str:
         lines.append("TEC step, TEC(case 2) - TEC(case 1), rad (the rudder loop cancelling the eq. 43 disturbance):")
         for controller, s in steps.items():
             ratio = s["ours"] / s["paper"] if s["paper"] else math.nan
-            lines.append(
-                f"  {CONTROLLER_LABELS[controller]:<10} ours {fmt(s['ours'], '.4f')}   paper {fmt(s['paper'], '.4f')}"
-                f"   ratio {fmt(ratio, '.2f')}"
-            )
+            lines.append(f"  {CONTROLLER_LABELS[controller]:<10} ours {fmt(s['ours'], '.4f')}   paper {fmt(s['paper'], '.4f')}   ratio {fmt(ratio, '.2f')}")
 
     lines.append("")
     lines.append(
@@ -164,7 +156,10 @@ def cmd_eval(args: argparse.Namespace) -> int:
         return cmd_eval_policy(args)
     policy_only = [f"--{name.replace('_', '-')}" for name in _SCORE_OPTIONS if getattr(args, name) is not None]
     if policy_only:
-        _error("eval", f"{', '.join(policy_only)} {'applies' if len(policy_only) == 1 else 'apply'} only with --policy (to score a policy: {PROG} score --policy P)")
+        _error(
+            "eval",
+            f"{', '.join(policy_only)} {'applies' if len(policy_only) == 1 else 'apply'} only with --policy (to score a policy: {PROG} score --policy P)",
+        )
         return 2
     overrides: dict[str, Any] = {}
     if args.substeps is not None:
@@ -258,32 +253,44 @@ def add_eval_parser(subparsers) -> argparse.ArgumentParser:
         ),
     )
     p.add_argument(
-        "--case", type=int, choices=CASES, action="extend", nargs="+", metavar="{1,2}",
+        "--case",
+        type=int,
+        choices=CASES,
+        action="extend",
+        nargs="+",
+        metavar="{1,2}",
         help="case(s): 1 no disturbance, 2 the eq. 43 disturbance; repeatable (default: both)",
     )
     p.add_argument(
-        "--controller", choices=tuple(CONTROLLER_LABELS)[::-1], action="extend", nargs="+",
+        "--controller",
+        choices=tuple(CONTROLLER_LABELS)[::-1],
+        action="extend",
+        nargs="+",
         help="controller(s); repeatable (default: both)",
     )
     p.add_argument("--json", action="store_true", help="print the results as JSON on stdout, nothing else")
     p.add_argument(
-        "--plot", metavar="DIR",
+        "--plot",
+        metavar="DIR",
         help="write figures like the paper's Figs. 3-10, plus attitude errors on a log scale, into DIR (docs/figures.md)",
     )
     p.add_argument("--format", choices=FORMATS, help="figure file format with --plot (default png)")
     p.add_argument(
-        "--dpi", type=_dpi, metavar="N",
+        "--dpi",
+        type=_dpi,
+        metavar="N",
         help=f"figure resolution with --plot, dots per inch, int in [{DPI_RANGE[0]}, {DPI_RANGE[1]}] (default {DPI})",
     )
     p.add_argument("--export", metavar="DIR", help="write each trajectory as DIR/case<N>_<controller>.npz and .csv")
     p.add_argument(
-        "--substeps", type=int, metavar="N",
+        "--substeps",
+        type=int,
+        metavar="N",
         help=f"RK4 substeps per 0.01 s control step, 1-1000 (default {_core.DEFAULT_SUBSTEPS})",
     )
     g = p.add_argument_group(
         "scoring a policy (deprecated)",
-        f"`{PROG} eval --policy P ...` is a deprecated alias of `{PROG} score --policy P ...`, kept for one "
-        f"release; the options are those of `{PROG} score`.",
+        f"`{PROG} eval --policy P ...` is a deprecated alias of `{PROG} score --policy P ...`, kept for one release; the options are those of `{PROG} score`.",
     )
     _add_score_options(g, policy_required=False)
     p.set_defaults(func=cmd_eval)
@@ -421,7 +428,9 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
             "when tensorboard is installed, TensorBoard logs. Needs: pip install 'morphenv[sb3]'."
         ),
     )
-    p.add_argument("--env", default="morphenv/GainTuning-v1", choices=tuple(ENV_IDS), metavar="ID", help=f"env id: {', '.join(ENV_IDS)} (default morphenv/GainTuning-v1)")
+    p.add_argument(
+        "--env", default="morphenv/GainTuning-v1", choices=tuple(ENV_IDS), metavar="ID", help=f"env id: {', '.join(ENV_IDS)} (default morphenv/GainTuning-v1)"
+    )
     p.add_argument("--algo", default="ppo", choices=("ppo", "sac", "td3"), help="algorithm (default ppo)")
     p.add_argument("--timesteps", type=int, default=100_000, metavar="N", help="total env steps over all envs (default 100000)")
     p.add_argument("--n-envs", type=int, default=8, metavar="K", help="parallel envs, one Rust batch (default 8)")
@@ -430,7 +439,7 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--eval-freq", type=int, metavar="F", help="evaluate every F env steps (default timesteps/10; 0: only at the end)")
     p.add_argument("--eval-episodes", type=int, default=5, metavar="E", help="random validation episodes per evaluation (seeds 20000+i; default 5)")
     p.add_argument("--env-kwargs", metavar="JSON", help="env keyword arguments, e.g. '{\"max_episode_steps\": 200}'")
-    p.add_argument("--algo-kwargs", metavar="JSON", help="SB3 algorithm keyword arguments, e.g. '{\"n_steps\": 256, \"policy_kwargs\": {\"net_arch\": [64, 64]}}'")
+    p.add_argument("--algo-kwargs", metavar="JSON", help='SB3 algorithm keyword arguments, e.g. \'{"n_steps": 256, "policy_kwargs": {"net_arch": [64, 64]}}\'')
     p.add_argument("--device", default="cpu", help="torch device (default cpu; auto picks CUDA)")
     p.add_argument("--torch-threads", type=int, metavar="N", help="torch.set_num_threads (default: torch's choice)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar or progress line")

@@ -339,8 +339,7 @@ class TorqueEnv(MorphEnv):
         self._setup({k: v for k, v in locals().items() if k not in ("self", "__class__")})
 
 
-TorqueEnv.__doc__ = (
-    """``morphenv/Torque-v1``: the agent commands the three torques.
+TorqueEnv.__doc__ = """``morphenv/Torque-v1``: the agent commands the three torques.
 
     ## Action space
 
@@ -348,9 +347,7 @@ TorqueEnv.__doc__ = (
     pitch ``M_z``) as fractions of the 200 N m torque limit. With ``actuator="mfac"`` (default) the
     paper's rudder MFAC loop turns them into rudder deflections; with ``actuator="ideal"`` they act
     directly as moments and the rudders stay at 0. One env step is one 0.01 s control step.
-    """
-    + _spec(KIND_KWARGS["torque"])
-)
+    """ + _spec(KIND_KWARGS["torque"])
 
 
 class GainTuningEnv(MorphEnv):
@@ -376,8 +373,7 @@ class GainTuningEnv(MorphEnv):
         self._setup({k: v for k, v in locals().items() if k not in ("self", "__class__")})
 
 
-GainTuningEnv.__doc__ = (
-    """``morphenv/GainTuning-v1``: the agent tunes MMFAC's gains while MMFAC flies.
+GainTuningEnv.__doc__ = """``morphenv/GainTuning-v1``: the agent tunes MMFAC's gains while MMFAC flies.
 
     ## Action space
 
@@ -388,9 +384,7 @@ GainTuningEnv.__doc__ = (
     previous action's, and a reset restores them; the all-zero action is exactly the base gains.
     The gains are applied, then MMFAC and the rudder loop fly ``decision_interval`` control steps:
     one env step, whose reward sums those steps'. An episode of the default 36 s is 360 env steps.
-    """
-    + _spec(KIND_KWARGS["gain_tuning"])
-)
+    """ + _spec(KIND_KWARGS["gain_tuning"])
 
 
 class ResidualEnv(MorphEnv):
@@ -416,8 +410,7 @@ class ResidualEnv(MorphEnv):
         self._setup({k: v for k, v in locals().items() if k not in ("self", "__class__")})
 
 
-ResidualEnv.__doc__ = (
-    """``morphenv/Residual-v1``: the agent adds a bounded torque to MMFAC's command.
+ResidualEnv.__doc__ = """``morphenv/Residual-v1``: the agent adds a bounded torque to MMFAC's command.
 
     ## Action space
 
@@ -425,9 +418,7 @@ ResidualEnv.__doc__ = (
     added to the command of MMFAC (flying ``gains``, by default the paper's); the sum is clipped to
     the 200 N m torque limit and realised by the rudder MFAC loop. The all-zero action is MMFAC
     itself.
-    """
-    + _spec(KIND_KWARGS["residual"])
-)
+    """ + _spec(KIND_KWARGS["residual"])
 
 _CLASSES: dict[str, type[MorphEnv]] = {"torque": TorqueEnv, "gain_tuning": GainTuningEnv, "residual": ResidualEnv}
 

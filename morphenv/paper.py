@@ -124,9 +124,7 @@ def _normalise(values, valid: tuple, name: str) -> list:
     return [v for v in valid if v in values]
 
 
-def evaluate_paper(
-    cases=(1, 2), controllers=("pd-mfac", "mmfac"), seed: int | None = 0, **overrides: Any
-) -> PaperEvaluation:
+def evaluate_paper(cases=(1, 2), controllers=("pd-mfac", "mmfac"), seed: int | None = 0, **overrides: Any) -> PaperEvaluation:
     """Runs the paper scenario for each case and controller and compares with Table 6.
 
     Args:

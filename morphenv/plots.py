@@ -40,8 +40,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from morphenv import _core
-from morphenv import control
+from morphenv import _core, control
 from morphenv.errors import ParameterError
 from morphenv.paper import CONTROLLER_LABELS, PHASES, VEHICLE
 from morphenv.trajectory import Trajectory
@@ -71,8 +70,12 @@ GREEK = {"phi": "\\varphi", "psi": "\\psi", "gamma": "\\gamma"}
 CASE_TITLE = {1: "Case 1 (no disturbance)", 2: "Case 2 (eq. 43 disturbance torques)"}
 #: (case, figure kind) -> the paper's figure number
 PAPER_FIGURE = {
-    (1, "attitude"): 5, (1, "torque"): 6, (1, "rudder"): 7,
-    (2, "attitude"): 8, (2, "torque"): 9, (2, "rudder"): 10,
+    (1, "attitude"): 5,
+    (1, "torque"): 6,
+    (1, "rudder"): 7,
+    (2, "attitude"): 8,
+    (2, "torque"): 9,
+    (2, "rudder"): 10,
 }
 #: the paper's eq. 43, per torque axis
 EQ43 = {"x": "1.5 (1 + \\sin(\\pi t / 2))", "y": "10 (1 + \\sin(\\pi t / 2))", "z": "10 (1 + \\sin(\\pi t / 2))"}
@@ -320,8 +323,7 @@ def _disturbance_figure(case: int, tr: Trajectory) -> Figure:
 
 
 def _phases_figure(tr: Trajectory) -> Figure:
-    fig, axes = _new(2, "Paper scenario: morphing state and desired attitude per phase (cf. paper Figs. 3, 4)",
-                     height=2.4)
+    fig, axes = _new(2, "Paper scenario: morphing state and desired attitude per phase (cf. paper Figs. 3, 4)", height=2.4)
     ax = axes[0]
     _phase_marks(ax, letters=True)
     ax.plot(tr["t"], tr["span"], color="tab:green", lw=1.5)

@@ -63,7 +63,9 @@ class LoadedPolicy:
     the training ``env_kwargs`` (from ``config.json``, else ``{}``), ``source`` (path or name)
     and ``algo`` (the SB3 algorithm or baseline name, if any)."""
 
-    def __init__(self, policy: Any, env_id: str, label: str, env_kwargs: Mapping[str, Any] | None = None, source: str | None = None, algo: str | None = None) -> None:
+    def __init__(
+        self, policy: Any, env_id: str, label: str, env_kwargs: Mapping[str, Any] | None = None, source: str | None = None, algo: str | None = None
+    ) -> None:
         self.policy = policy
         self.env_id = env_id
         self.label = label
@@ -240,7 +242,7 @@ def _load_sb3(spec: str | Path, *, env_id: str | None, device: str) -> LoadedPol
             raise ParameterError(f"cannot read {config_path}: {exc}") from None
     algo = str(config.get("algo") or _zip_algo(model_path) or "")
     if algo not in ALGOS:
-        raise ParameterError(f"cannot tell which SB3 algorithm saved {model_path}: give a config.json with \"algo\" (one of {', '.join(ALGOS)})")
+        raise ParameterError(f'cannot tell which SB3 algorithm saved {model_path}: give a config.json with "algo" (one of {", ".join(ALGOS)})')
     try:
         import stable_baselines3 as sb3
     except ImportError:

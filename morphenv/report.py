@@ -57,16 +57,12 @@ def format_report(result: Mapping[str, Any]) -> str:
     lines = [
         f"morphenv score --policy {result['source']}: {result['policy']} on {result['env_id']}"
         + (f", env kwargs {json.dumps(result['env_kwargs'], sort_keys=True)}" if result["env_kwargs"] else ""),
-        "Baselines fly morphenv/Torque-v1 on the same scenarios. Vehicle: paper-surrogate (docs/vehicle.md), "
-        "a calibrated surrogate, not the paper's data.",
+        "Baselines fly morphenv/Torque-v1 on the same scenarios. Vehicle: paper-surrogate (docs/vehicle.md), a calibrated surrogate, not the paper's data.",
         "",
     ]
     held = result["held_out"]
     label_w = max(12, *(len(v) for v in result["labels"].values()))
-    head = (
-        f"{'set':<24} {'controller':<{label_w}} | {'ASE (rad^2)':>12} {'ATAE (rad)':>11} {'TEC (rad)':>10}"
-        f" | {'failed':>8} {'worst-10% ASE':>14}"
-    )
+    head = f"{'set':<24} {'controller':<{label_w}} | {'ASE (rad^2)':>12} {'ATAE (rad)':>11} {'TEC (rad)':>10} | {'failed':>8} {'worst-10% ASE':>14}"
     lines += [head, "-" * len(head)]
     for s in result["sets"]:
         name = s["name"]

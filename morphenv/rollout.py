@@ -72,7 +72,9 @@ CARRIED_KWARGS = ("actuator", "decision_interval", "residual_limit", "sensor_noi
 _KIND_ONLY = {"actuator": "torque", "decision_interval": "gain_tuning", "residual_limit": "residual"}
 
 
-def rollout(policy: Any, env_id: str, groups: Sequence[tuple[Mapping[str, Any], Sequence[int]]], deterministic: bool = True, threads: int = 0) -> list[list[dict[str, Any]]]:
+def rollout(
+    policy: Any, env_id: str, groups: Sequence[tuple[Mapping[str, Any], Sequence[int]]], deterministic: bool = True, threads: int = 0
+) -> list[list[dict[str, Any]]]:
     """Flies ``policy`` for one episode per seed of each group ``(env_kwargs, seeds)``.
 
     All groups step together (one ``predict`` on every group's observations at once, so a
@@ -167,7 +169,9 @@ def evaluation_sets(kwargs: Mapping[str, Any], episodes: int = HELD_OUT_EPISODES
     sets = []
     if paper:
         for case in (1, 2):
-            sets.append({"name": f"paper case {case}", "key": f"paper_case{case}", "kwargs": {**kwargs, "scenario": "paper", "case": case}, "seeds": [PAPER_SEED]})
+            sets.append(
+                {"name": f"paper case {case}", "key": f"paper_case{case}", "kwargs": {**kwargs, "scenario": "paper", "case": case}, "seeds": [PAPER_SEED]}
+            )
     if episodes > 0:
         sets.append({"name": "held-out random", "key": "random", "kwargs": {**kwargs, "scenario": "random"}, "seeds": [seed + i for i in range(episodes)]})
     return sets

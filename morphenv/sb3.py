@@ -26,8 +26,8 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 from morphenv import _core
 
 TERMINATION_NAMES = np.array(_core.TERMINATION_NAMES, dtype=object)
-from morphenv.envs import ENV_IDS, OBS_CLIP, OBS_DIM, MorphEnv, core_config, resolve_env_id
 from morphenv._checks import check_int, check_seed
+from morphenv.envs import ENV_IDS, OBS_CLIP, OBS_DIM, MorphEnv, core_config, resolve_env_id
 from morphenv.errors import ParameterError, StateError
 
 __all__ = ["MorphVecEnv", "resolve_env_id"]

@@ -8,7 +8,6 @@ restates a default or a range. :func:`describe` writes the argument list of a do
 from __future__ import annotations
 
 import textwrap
-
 from collections.abc import Iterable, Mapping
 from typing import Any
 
@@ -53,6 +52,5 @@ def describe(config: str, names: Iterable[str] | None = None, indent: str = "   
     table = fields(config)
     chosen = list(table) if names is None else list(names)
     return "\n".join(
-        textwrap.fill(field_line(table[n]), width=96, initial_indent=f"{indent}- ", subsequent_indent=f"{indent}  ", break_on_hyphens=False)
-        for n in chosen
+        textwrap.fill(field_line(table[n]), width=96, initial_indent=f"{indent}- ", subsequent_indent=f"{indent}  ", break_on_hyphens=False) for n in chosen
     )

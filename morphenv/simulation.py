@@ -23,8 +23,7 @@ CONTROLLERS = tuple(gains_module.CONTROLLERS)
 #: ``sensor_noise``, a shorthand for the two noise fields.
 OVERRIDES: dict[str, str] = {
     **{name: field_line(f) for name, f in fields("run option").items()},
-    "sensor_noise": "``sensor_noise``: shorthand for ``sensor_angle_std`` (a float) or "
-    "``(sensor_angle_std, sensor_rate_std)`` (a pair)",
+    "sensor_noise": "``sensor_noise``: shorthand for ``sensor_angle_std`` (a float) or ``(sensor_angle_std, sensor_rate_std)`` (a pair)",
 }
 OVERRIDES["gains"] = (
     "``gains``: the controllers' gains: a GainSet, a gains file's content, a gains table "

@@ -232,7 +232,13 @@ def train(
         raise ParameterError(f"unknown algo {algo!r}: valid choices are {', '.join(ALGOS)}")
     if eval_freq is None and isinstance(timesteps, (int, np.integer)):
         eval_freq = max(int(timesteps) // 10, 1)
-    for name, value, lo in (("timesteps", timesteps, 1), ("n_envs", n_envs, 1), ("seed", seed, 0), ("eval_freq", eval_freq, 0), ("eval_episodes", eval_episodes, 0)):
+    for name, value, lo in (
+        ("timesteps", timesteps, 1),
+        ("n_envs", n_envs, 1),
+        ("seed", seed, 0),
+        ("eval_freq", eval_freq, 0),
+        ("eval_episodes", eval_episodes, 0),
+    ):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
             raise ParameterError(f"{name} must be an int >= {lo}, got {value!r}")
     env_kwargs = dict(env_kwargs or {})
@@ -299,8 +305,13 @@ def train(
         raise ParameterError(f"bad algo kwargs for {ALGOS[algo]}: {exc}") from None
     model.set_logger(configure(str(out), formats))
     callbacks, evaluator = _callbacks(
-        out=out, env_id=env_id, env_kwargs=env_kwargs, eval_freq=int(eval_freq), eval_episodes=int(eval_episodes),
-        total=int(timesteps), progress=progress_mode,
+        out=out,
+        env_id=env_id,
+        env_kwargs=env_kwargs,
+        eval_freq=int(eval_freq),
+        eval_episodes=int(eval_episodes),
+        total=int(timesteps),
+        progress=progress_mode,
     )
     t0 = time.time()
     try:
@@ -327,7 +338,12 @@ def train(
         steps_per_s=round(model.num_timesteps / train_s, 1),
         num_timesteps=int(model.num_timesteps),
         final_eval={k: v for k, v in final.items() if k not in ("time", "best")},
-        files={"model": "model.zip", "best_model": "best_model.zip" if (out / "best_model.zip").exists() else None, "log": "progress.csv", "evaluations": "evaluations.jsonl"},
+        files={
+            "model": "model.zip",
+            "best_model": "best_model.zip" if (out / "best_model.zip").exists() else None,
+            "log": "progress.csv",
+            "evaluations": "evaluations.jsonl",
+        },
     )
     config_path.write_text(json.dumps(_finite(config), indent=2) + "\n")
     return config

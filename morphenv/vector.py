@@ -18,8 +18,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from morphenv import _core
-from morphenv.envs import OBS_CLIP, OBS_DIM, GainTuningEnv, MorphEnv, ResidualEnv, TorqueEnv, core_config
 from morphenv._checks import check_int
+from morphenv.envs import OBS_CLIP, OBS_DIM, GainTuningEnv, MorphEnv, ResidualEnv, TorqueEnv, core_config
 from morphenv.errors import ParameterError
 
 _AUTORESET = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}

@@ -37,6 +37,8 @@ import numpy as np
 # Constants
 # --------------------------------------------------------------------------
 
+# Aligned as a table: each value's unit in one column.
+# fmt: off
 STATE_NAMES = ("V", "alpha", "beta", "X", "Y", "Z",
                "omega_x", "omega_y", "omega_z", "gamma", "psi", "phi")
 T_STEP = 0.01
@@ -59,15 +61,19 @@ S_REF = 6.0               # m^2
 L_REF = 3.0               # m
 KAPPA = 200.0             # N m, torque limit of the attitude controllers
 DELTA_MAX = 0.52          # rad, rudder deflection limit
+# fmt: on
 
 
 # --------------------------------------------------------------------------
 # Atmosphere and gravity
 # --------------------------------------------------------------------------
 
+# Aligned as a table: each value's unit in one column.
+# fmt: off
 _LAYER_H = (0.0, 11000.0, 20000.0, 32000.0, 47000.0, 51000.0, 71000.0)   # geopotential m
 _LAYER_L = (-6.5e-3, 0.0, 1.0e-3, 2.8e-3, 0.0, -2.8e-3, -2.0e-3)          # K / m
 _GMR = G0 * M0 / R_STAR                                                   # K / m
+# fmt: on
 
 
 def _build_layers():
@@ -95,7 +101,7 @@ def _atmosphere(h):
     Below 0 m the first layer's law is extended downward; above 86 km the
     last layer's law is extended upward (the scenario stays within 45-55 km).
     """
-    hg = R0 * h / (R0 + h)                     # geopotential altitude
+    hg = R0 * h / (R0 + h)  # geopotential altitude
     i = 6
     while i > 0 and hg < _LAYER_H[i]:
         i -= 1
@@ -129,6 +135,7 @@ def gravity(h):
 # --------------------------------------------------------------------------
 # Scenario schedules
 # --------------------------------------------------------------------------
+
 
 def _smoothstep(x):
     if x <= 0.0:
@@ -177,6 +184,7 @@ def desired_attitude(t):
 # Vehicle: inertia and aerodynamics
 # --------------------------------------------------------------------------
 
+
 def inertia(xi):
     """(J_x, J_y, J_z) [kg m^2] for span ratio xi."""
     xi2 = float(xi) * float(xi)
@@ -186,9 +194,8 @@ def inertia(xi):
 def _moment_coeffs(V, alpha, beta, wx, wy, wz, xi, dx, dy, dz):
     """(C_l, C_n, C_m) of docs/vehicle.md (docs/model.md (7.5)-(7.7))."""
     e = (xi - 1.0) / 0.5
-    k = L_REF / (2.0 * V)                      # rate non-dimensionalisation
-    c_m = (-0.0006 * e + (-0.013 + 0.002 * e) * alpha
-           - 0.3 * (1.0 + 0.3 * e) * wz * k - 0.0159 * dz)
+    k = L_REF / (2.0 * V)  # rate non-dimensionalisation
+    c_m = -0.0006 * e + (-0.013 + 0.002 * e) * alpha - 0.3 * (1.0 + 0.3 * e) * wz * k - 0.0159 * dz
     c_n = (-0.0020 - 0.0006 * e) * beta - 0.3 * wy * k - 0.00487 * dy
     c_l = (-0.0010 - 0.0005 * e) * beta - 0.05 * xi * xi * wx * k - 0.0041 * dx
     return c_l, c_n, c_m
@@ -205,14 +212,14 @@ def _moments(s, xi, dx, dy, dz, dmx, dmy, dmz):
 def aero_moments(state, xi, delta, dist):
     """Total body moments (M_x, M_y, M_z) [N m] including the disturbance."""
     s = [float(v) for v in state]
-    mx, my, mz = _moments(s, float(xi), float(delta[0]), float(delta[1]), float(delta[2]),
-                          float(dist[0]), float(dist[1]), float(dist[2]))
+    mx, my, mz = _moments(s, float(xi), float(delta[0]), float(delta[1]), float(delta[2]), float(dist[0]), float(dist[1]), float(dist[2]))
     return float(mx), float(my), float(mz)
 
 
 # --------------------------------------------------------------------------
 # Equations of motion (docs/model.md sections 2-5, from docs/model.md#2-forces on)
 # --------------------------------------------------------------------------
+
 
 def _deriv(s, t, dx, dy, dz, case):
     """State derivative as a list of floats (fast path)."""
@@ -253,20 +260,16 @@ def _deriv(s, t, dx, dy, dz, case):
 
     # translational dynamics, section 3
     dV = (fx * ca * cb - fy * sa * cb + fz * sb) / MASS
-    dal = (wz + math.tan(be) * (wy * sa - wx * ca)
-           - (fy * ca + fx * sa) / (MASS * V * cb))
-    dbe = (wx * sa + wy * ca
-           + (fz * cb - sb * (fx * ca - fy * sa)) / (MASS * V))
+    dal = wz + math.tan(be) * (wy * sa - wx * ca) - (fy * ca + fx * sa) / (MASS * V * cb)
+    dbe = wx * sa + wy * ca + (fz * cb - sb * (fx * ca - fy * sa)) / (MASS * V)
 
     # position: launch-frame velocity = DCM^T * V_b (equivalent to the
     # theta/sigma form of section 3)
     vx1 = V * ca * cb
     vy1 = -V * sa * cb
     vz1 = V * sb
-    dX = (cphi * cpsi * vx1 + (cphi * spsi * sgam - sphi * cgam) * vy1
-          + (cphi * spsi * cgam + sphi * sgam) * vz1)
-    dY = (sphi * cpsi * vx1 + (sphi * spsi * sgam + cphi * cgam) * vy1
-          + (sphi * spsi * cgam - cphi * sgam) * vz1)
+    dX = cphi * cpsi * vx1 + (cphi * spsi * sgam - sphi * cgam) * vy1 + (cphi * spsi * cgam + sphi * sgam) * vz1
+    dY = sphi * cpsi * vx1 + (sphi * spsi * sgam + cphi * cgam) * vy1 + (sphi * spsi * cgam - cphi * sgam) * vz1
     dZ = -spsi * vx1 + cpsi * sgam * vy1 + cpsi * cgam * vz1
 
     # rotational dynamics, section 4 (no dJ/dt term); moments (7.8)
@@ -291,8 +294,7 @@ def _deriv(s, t, dx, dy, dz, case):
 def derivatives(state, t, delta, case=1):
     """d(state)/dt at time t with rudder deflections delta held."""
     s = [float(v) for v in state]
-    return np.array(_deriv(s, float(t), float(delta[0]), float(delta[1]),
-                           float(delta[2]), int(case)))
+    return np.array(_deriv(s, float(t), float(delta[0]), float(delta[1]), float(delta[2]), int(case)))
 
 
 def _rk4(s, t, dx, dy, dz, case, substeps):
@@ -308,16 +310,14 @@ def _rk4(s, t, dx, dy, dz, case, substeps):
         k3 = _deriv(s3, tj + 0.5 * h, dx, dy, dz, case)
         s4 = [s[i] + h * k3[i] for i in range(n)]
         k4 = _deriv(s4, tj + h, dx, dy, dz, case)
-        s = [s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-             for i in range(n)]
+        s = [s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(n)]
     return s
 
 
 def rk4_step(state, t, delta, case=1, substeps=1):
     """State after T_STEP from time t, delta held, `substeps` RK4 substeps."""
     s = [float(v) for v in state]
-    return np.array(_rk4(s, float(t), float(delta[0]), float(delta[1]),
-                         float(delta[2]), int(case), int(substeps)))
+    return np.array(_rk4(s, float(t), float(delta[0]), float(delta[1]), float(delta[2]), int(case), int(substeps)))
 
 
 def initial_state():
@@ -339,8 +339,7 @@ def integrate_open_loop(deflections, case=1, substeps=1, state0=None):
     out[0] = s
     case, substeps = int(case), int(substeps)
     for k in range(d.shape[0]):
-        s = _rk4(s, k * T_STEP, float(d[k, 0]), float(d[k, 1]), float(d[k, 2]),
-                 case, substeps)
+        s = _rk4(s, k * T_STEP, float(d[k, 0]), float(d[k, 1]), float(d[k, 2]), case, substeps)
         out[k + 1] = s
     return out
 
@@ -361,6 +360,7 @@ def euler_rates(state):
 # --------------------------------------------------------------------------
 # Controllers (docs/model.md#11-controllers)
 # --------------------------------------------------------------------------
+
 
 def _clamp(v, lo, hi):
     return lo if v < lo else (hi if v > hi else v)
@@ -386,15 +386,14 @@ class Mmfac:
 
     def step(self, x1, x2, x1_ref_next, x2_ref_next=0.0):
         if self.first:
-            self.first = False                      # k = 1: no estimate update
+            self.first = False  # k = 1: no estimate update
         else:
             up = self.u_prev
-            self.phi_hat += (self.eta * up * (x2 - self.x2_prev - self.phi_hat * up)
-                             / (self.mu + up * up))
+            self.phi_hat += self.eta * up * (x2 - self.x2_prev - self.phi_hat * up) / (self.mu + up * up)
             if self.phi_hat <= self.eps:
                 self.phi_hat = self.phi_init
         ph = self.phi_hat
-        x2d = (x1_ref_next - x1) / T_STEP            # external loop
+        x2d = (x1_ref_next - x1) / T_STEP  # external loop
         u = ph * (self.rho1 * (x2d - x2) + self.rho2 * (x2_ref_next - x2)) / (self.lam + ph * ph)
         u = _clamp(u, -self.kappa, self.kappa)
         self.u_prev = u
@@ -413,8 +412,8 @@ class PdMfac:
         self.k_y, self.k_dy, self.xi_init = k_y, k_dy, xi_init
         self.eps, self.kappa = eps, kappa
         self.xi_hat = xi_init
-        self.u_prev = 0.0        # u(k-1)
-        self.u_prev2 = 0.0       # u(k-2)
+        self.u_prev = 0.0  # u(k-1)
+        self.u_prev2 = 0.0  # u(k-2)
         self.y_prev = 0.0
         self.dy_prev = 0.0
         self.first = True
@@ -426,15 +425,14 @@ class PdMfac:
             self.dy_prev = 0.0
         else:
             dy = y - self.y_prev
-            du1 = self.u_prev - self.u_prev2          # du(k-1) of the saturated u
+            du1 = self.u_prev - self.u_prev2  # du(k-1) of the saturated u
             xi = self.xi_hat
             xi += self.eta1 * du1 * (dy - xi * du1) / (self.mu1 + du1 * du1)
             if abs(xi) <= self.eps or _sign(xi) != _sign(self.xi_init):
                 xi = self.xi_init
             self.xi_hat = xi
         xi = self.xi_hat
-        du = (self.rho * xi * (y_ref_next - y) / (self.lam1 + xi * xi)
-              - _sign(xi) * (self.k_y * dy + self.k_dy * (dy - self.dy_prev) / T_STEP))
+        du = self.rho * xi * (y_ref_next - y) / (self.lam1 + xi * xi) - _sign(xi) * (self.k_y * dy + self.k_dy * (dy - self.dy_prev) / T_STEP)
         u = _clamp(self.u_prev + du, -self.kappa, self.kappa)
         self.u_prev2 = self.u_prev
         self.u_prev = u
@@ -450,8 +448,7 @@ class CfdlMfac:
     (clamped) input.
     """
 
-    def __init__(self, eta, mu, rho, lam, phi_init, eps=1e-10,
-                 u_min=-math.inf, u_max=math.inf):
+    def __init__(self, eta, mu, rho, lam, phi_init, eps=1e-10, u_min=-math.inf, u_max=math.inf):
         self.eta, self.mu, self.rho, self.lam = eta, mu, rho, lam
         self.phi_init, self.eps = phi_init, eps
         self.u_min, self.u_max = u_min, u_max
@@ -488,8 +485,7 @@ class RudderMfac:
     """
 
     def __init__(self, eta2, mu2, rho3, lam2, phi_c_init, eps=1e-10, delta_max=DELTA_MAX):
-        self._cfdl = CfdlMfac(eta2, mu2, rho3, lam2, phi_c_init, eps,
-                              -delta_max, delta_max)
+        self._cfdl = CfdlMfac(eta2, mu2, rho3, lam2, phi_c_init, eps, -delta_max, delta_max)
 
     @property
     def phi_c(self):
@@ -521,6 +517,8 @@ PDMFAC_PARAMS = {
 # Closed loop of the paper scenario
 # --------------------------------------------------------------------------
 
+# Grouped by what the columns record (state, references, deflections, moments, vehicle).
+# fmt: off
 COLUMN_NAMES = ("t", "V", "alpha", "beta", "x", "y", "z",
                 "omega_x", "omega_y", "omega_z", "gamma", "psi", "phi",
                 "phi_ref", "psi_ref", "gamma_ref",
@@ -529,6 +527,7 @@ COLUMN_NAMES = ("t", "V", "alpha", "beta", "x", "y", "z",
                 "M_x", "M_y", "M_z",
                 "d_x", "d_y", "d_z",
                 "span", "J_x", "J_y", "J_z", "q", "mach")
+# fmt: on
 
 
 def performance_indices(columns):
@@ -539,8 +538,7 @@ def performance_indices(columns):
     i = np.arange(1, ep.size + 1, dtype=float)
     ase = float(np.mean(ep * ep + es * es + eg * eg))
     atae = float(np.mean(i * (np.abs(ep) + np.abs(es) + np.abs(eg))))
-    tec = float(np.mean(np.abs(columns["delta_x"]) + np.abs(columns["delta_y"])
-                        + np.abs(columns["delta_z"])))
+    tec = float(np.mean(np.abs(columns["delta_x"]) + np.abs(columns["delta_y"]) + np.abs(columns["delta_z"])))
     return {"ase": ase, "atae": atae, "tec": tec}
 
 
@@ -560,7 +558,7 @@ def simulate_paper(case=1, controller="mmfac", substeps=1, n_steps=N_STEPS):
 
     rows = np.empty((n_steps, len(COLUMN_NAMES)))
     s = [float(v) for v in initial_state()]
-    dx = dy = dz = 0.0                                  # delta(-1) = 0
+    dx = dy = dz = 0.0  # delta(-1) = 0
     for k in range(n_steps):
         t = k * T_STEP
         t_next = (k + 1) * T_STEP
@@ -591,9 +589,7 @@ def simulate_paper(case=1, controller="mmfac", substeps=1, n_steps=N_STEPS):
         jx, jy, jz = inertia(xi)
         _temp, _p, rho, a = _atmosphere(s[4])
         phi_r, psi_r, gam_r = desired_attitude(t)
-        rows[k] = (t, *s, phi_r, psi_r, gam_r, dx, dy, dz, mcx, mcy, mcz,
-                   mx, my, mz, dmx, dmy, dmz, xi, jx, jy, jz,
-                   0.5 * rho * s[0] * s[0], s[0] / a)
+        rows[k] = (t, *s, phi_r, psi_r, gam_r, dx, dy, dz, mcx, mcy, mcz, mx, my, mz, dmx, dmy, dmz, xi, jx, jy, jz, 0.5 * rho * s[0] * s[0], s[0] / a)
 
         s = _rk4(s, t, dx, dy, dz, case, substeps)
 
@@ -605,14 +601,14 @@ def simulate_paper(case=1, controller="mmfac", substeps=1, n_steps=N_STEPS):
 # Command-line summary
 # --------------------------------------------------------------------------
 
+
 def _main():
     import time
+
     print("US76 check (geometric altitude):")
-    for h_km, rho_pub in ((0, 1.2250), (11, 0.36392), (20, 0.088035), (32, 0.013225),
-                          (45, 1.96628e-3), (71, 6.4211e-5)):
+    for h_km, rho_pub in ((0, 1.2250), (11, 0.36392), (20, 0.088035), (32, 0.013225), (45, 1.96628e-3), (71, 6.4211e-5)):
         temp, p, rho, a = us76(h_km * 1000.0)
-        print(f"  {h_km:3d} km  T={temp:9.4f} K  p={p:12.5f} Pa  rho={rho:.6e}"
-              f"  (published {rho_pub:.5e}, rel {rho / rho_pub - 1:+.1e})  a={a:8.3f}")
+        print(f"  {h_km:3d} km  T={temp:9.4f} K  p={p:12.5f} Pa  rho={rho:.6e}  (published {rho_pub:.5e}, rel {rho / rho_pub - 1:+.1e})  a={a:8.3f}")
     print()
     print(f"{'case':>4} {'controller':>10} {'sub':>3} {'ASE':>10} {'ATAE':>9} {'TEC':>8} {'time s':>7}")
     for substeps in (1, 10):
@@ -622,8 +618,7 @@ def _main():
                 res = simulate_paper(case, ctrl, substeps)
                 dt = time.perf_counter() - t0
                 ix = res["indices"]
-                print(f"{case:>4} {ctrl:>10} {substeps:>3} {ix['ase']:10.6f} {ix['atae']:9.4f}"
-                      f" {ix['tec']:8.5f} {dt:7.2f}")
+                print(f"{case:>4} {ctrl:>10} {substeps:>3} {ix['ase']:10.6f} {ix['atae']:9.4f} {ix['tec']:8.5f} {dt:7.2f}")
 
 
 if __name__ == "__main__":

@@ -28,9 +28,7 @@ def run_json(capsys, *args):
 def test_eval_json_has_four_results_in_table6_order(capsys):
     data = run_json(capsys)
     results = data["results"]
-    assert [(r["case"], r["controller"]) for r in results] == [
-        (1, "pd-mfac"), (1, "mmfac"), (2, "pd-mfac"), (2, "mmfac")
-    ]
+    assert [(r["case"], r["controller"]) for r in results] == [(1, "pd-mfac"), (1, "mmfac"), (2, "pd-mfac"), (2, "mmfac")]
     assert data["vehicle"] == "paper-surrogate" and "surrogate" in data["note"]
     for r in results:
         assert r["termination"] == "none"
@@ -101,9 +99,7 @@ def test_plot_writes_nonempty_pngs(plot_dir):
 def test_export_writes_loadable_npz_and_csv(tmp_path, capsys):
     out = tmp_path / "export"
     data = run_json(capsys, "--case", "1", "--export", str(out))
-    assert sorted(p.name for p in out.iterdir()) == [
-        "case1_mmfac.csv", "case1_mmfac.npz", "case1_pd-mfac.csv", "case1_pd-mfac.npz"
-    ]
+    assert sorted(p.name for p in out.iterdir()) == ["case1_mmfac.csv", "case1_mmfac.npz", "case1_pd-mfac.csv", "case1_pd-mfac.npz"]
     assert len(data["files"]["export"]) == 4
     traj = morphenv.simulate(case=1, controller="mmfac", seed=0)
     with np.load(out / "case1_mmfac.npz") as npz:
@@ -123,7 +119,10 @@ def test_export_writes_loadable_npz_and_csv(tmp_path, capsys):
 def test_python_dash_m_eval_json():
     proc = subprocess.run(
         [sys.executable, "-m", "morphenv", "eval", "--json", "--case", "1"],
-        capture_output=True, text=True, timeout=120, check=False,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
     )
     assert proc.returncode == 0, proc.stderr
     assert len(json.loads(proc.stdout)["results"]) == 2
@@ -148,9 +147,7 @@ def test_bad_input_exits_nonzero_with_message(argv, message, capsys):
 
 
 def test_bad_input_subprocess_exit_code():
-    proc = subprocess.run(
-        [sys.executable, "-m", "morphenv", "eval", "--case", "3"], capture_output=True, text=True, timeout=120
-    )
+    proc = subprocess.run([sys.executable, "-m", "morphenv", "eval", "--case", "3"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "invalid choice" in proc.stderr and proc.stdout == ""
 
 

@@ -19,9 +19,7 @@ from morphenv.trajectory import Trajectory
 
 CHANNEL_NAMES = ["roll", "yaw", "pitch"]
 CHANNEL_FIGURES = ("attitude", "error", "torque", "rudder")
-FIGURE_NAMES = (
-    [f"case1_{k}" for k in CHANNEL_FIGURES] + [f"case2_{k}" for k in CHANNEL_FIGURES] + ["case2_disturbance", "phases"]
-)
+FIGURE_NAMES = [f"case1_{k}" for k in CHANNEL_FIGURES] + [f"case2_{k}" for k in CHANNEL_FIGURES] + ["case2_disturbance", "phases"]
 
 
 @pytest.fixture(scope="module")

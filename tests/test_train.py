@@ -19,9 +19,26 @@ TINY = {"policy_kwargs": {"net_arch": [16]}}
 
 def train_argv(out, env, algo, timesteps, n_envs, env_kwargs, algo_kwargs, *extra):
     return [
-        "train", "--env", env, "--algo", algo, "--timesteps", str(timesteps), "--n-envs", str(n_envs),
-        "--seed", "3", "--out", str(out), "--env-kwargs", json.dumps(env_kwargs),
-        "--algo-kwargs", json.dumps({**TINY, **algo_kwargs}), "--torch-threads", "1", *extra,
+        "train",
+        "--env",
+        env,
+        "--algo",
+        algo,
+        "--timesteps",
+        str(timesteps),
+        "--n-envs",
+        str(n_envs),
+        "--seed",
+        "3",
+        "--out",
+        str(out),
+        "--env-kwargs",
+        json.dumps(env_kwargs),
+        "--algo-kwargs",
+        json.dumps({**TINY, **algo_kwargs}),
+        "--torch-threads",
+        "1",
+        *extra,
     ]
 
 
@@ -34,8 +51,19 @@ def score_json(capsys, *args):
 @needs_sb3
 def test_train_ppo_gain_tuning_then_eval(tmp_path, capsys):
     out = tmp_path / "ppo"
-    argv = train_argv(out, "morphenv/GainTuning-v1", "ppo", 2048, 4, {"max_episode_steps": 20},
-                      {"n_steps": 64, "batch_size": 64, "n_epochs": 2}, "--eval-freq", "1024", "--eval-episodes", "2")
+    argv = train_argv(
+        out,
+        "morphenv/GainTuning-v1",
+        "ppo",
+        2048,
+        4,
+        {"max_episode_steps": 20},
+        {"n_steps": 64, "batch_size": 64, "n_epochs": 2},
+        "--eval-freq",
+        "1024",
+        "--eval-episodes",
+        "2",
+    )
     assert main(argv) == 0
     captured = capsys.readouterr()
     assert "morphenv score --policy" in captured.out and "paper case 1" in captured.out
@@ -77,14 +105,27 @@ def test_train_ppo_gain_tuning_then_eval(tmp_path, capsys):
     bare = score_json(capsys, "--policy", str(tmp_path / "bare.zip"), "--episodes", "0")
     assert (bare["algo"], bare["env_id"]) == ("ppo", "morphenv/GainTuning-v1")
     # a train directory works as well as its model.zip
-    assert score_json(capsys, "--policy", str(out), "--episodes", "0")["sets"][0]["scores"]["policy"]["records"] == data["sets"][0]["scores"]["policy"]["records"]
+    assert (
+        score_json(capsys, "--policy", str(out), "--episodes", "0")["sets"][0]["scores"]["policy"]["records"] == data["sets"][0]["scores"]["policy"]["records"]
+    )
 
 
 @needs_sb3
 def test_train_sac_torque_then_eval(tmp_path, capsys):
     out = tmp_path / "sac"
-    argv = train_argv(out, "morphenv/Torque-v1", "sac", 1500, 2, {"max_episode_steps": 50},
-                      {"buffer_size": 2000, "batch_size": 32, "learning_starts": 200}, "--eval-freq", "0", "--eval-episodes", "1")
+    argv = train_argv(
+        out,
+        "morphenv/Torque-v1",
+        "sac",
+        1500,
+        2,
+        {"max_episode_steps": 50},
+        {"buffer_size": 2000, "batch_size": 32, "learning_starts": 200},
+        "--eval-freq",
+        "0",
+        "--eval-episodes",
+        "1",
+    )
     assert main(argv) == 0
     config = json.loads((out / "config.json").read_text())
     assert config["status"] == "finished" and config["algo"] == "sac"
@@ -106,8 +147,20 @@ def test_same_seed_same_model(tmp_path):
 
     params = []
     for name in ("a", "b"):
-        argv = train_argv(tmp_path / name, "morphenv/Torque-v1", "ppo", 256, 2, {"max_episode_steps": 30},
-                          {"n_steps": 64, "batch_size": 64, "n_epochs": 1}, "--eval-episodes", "0", "--eval-freq", "0", "--no-progress")
+        argv = train_argv(
+            tmp_path / name,
+            "morphenv/Torque-v1",
+            "ppo",
+            256,
+            2,
+            {"max_episode_steps": 30},
+            {"n_steps": 64, "batch_size": 64, "n_epochs": 1},
+            "--eval-episodes",
+            "0",
+            "--eval-freq",
+            "0",
+            "--no-progress",
+        )
         assert main(argv) == 0
         params.append(PPO.load(tmp_path / name / "model.zip", device="cpu").get_parameters()["policy"])
     for key in params[0]:
@@ -118,9 +171,20 @@ def test_same_seed_same_model(tmp_path):
 def test_plain_progress_line_and_library_api(tmp_path, capsys):
     from morphenv.train import train
 
-    config = train("morphenv/Torque-v1", algo="td3", timesteps=300, n_envs=2, seed=0, out=tmp_path / "td3",
-                   env_kwargs={"max_episode_steps": 40}, eval_freq=0, eval_episodes=0, torch_threads=1,
-                   algo_kwargs={**TINY, "learning_starts": 100, "buffer_size": 500, "batch_size": 16}, progress="print")
+    config = train(
+        "morphenv/Torque-v1",
+        algo="td3",
+        timesteps=300,
+        n_envs=2,
+        seed=0,
+        out=tmp_path / "td3",
+        env_kwargs={"max_episode_steps": 40},
+        eval_freq=0,
+        eval_episodes=0,
+        torch_threads=1,
+        algo_kwargs={**TINY, "learning_starts": 100, "buffer_size": 500, "batch_size": 16},
+        progress="print",
+    )
     assert "morphenv train: 300/300 steps (100 %)" in capsys.readouterr().err
     assert config["algo_kwargs"]["action_noise"] == 0.1  # TD3's default exploration noise, recorded
     assert config["command"] is None and set(config["final_eval"]) == {"timesteps", "paper_case1", "paper_case2"}
