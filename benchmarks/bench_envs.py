@@ -190,7 +190,7 @@ def race(contenders: list, seconds: float, repeats: int) -> list[list[float]]:
 
 def ratio(a: list[float], b: list[float]) -> tuple[float, float, float]:
     """Median, min and max over the rounds of a[i] / b[i]."""
-    rs = [x / y for x, y in zip(a, b)]
+    rs = [x / y for x, y in zip(a, b, strict=True)]
     return statistics.median(rs), min(rs), max(rs)
 
 
@@ -302,7 +302,7 @@ def main() -> int:
             group["envpool"] = EnvpoolVector(envpool, n)
         if server is not None:
             group["rust"] = RustBatch(server, n)
-        rates = dict(zip(group, race(list(group.values()), seconds, repeats)))
+        rates = dict(zip(group, race(list(group.values()), seconds, repeats), strict=True))
         rows.append((n, group, rates))
         for c in group.values():
             if hasattr(c, "env"):
@@ -316,7 +316,7 @@ def main() -> int:
         if server is not None:
             group["rust1"] = RustBatch(server, n, threads=1)
             group["rust"] = RustBatch(server, n)
-        rates = dict(zip(group, race(list(group.values()), seconds, repeats)))
+        rates = dict(zip(group, race(list(group.values()), seconds, repeats), strict=True))
         thread_rows.append((n, group, rates))
         for c in group.values():
             if hasattr(c, "env"):
@@ -327,7 +327,8 @@ def main() -> int:
     # -- the tables
     out = []
     out.append(
-        f"Single env, `gym.make`, Python loop with resets ({repeats} alternating rounds of ~{seconds:g} s each; ± is half the range over the rounds, ratio ranges in parentheses):"
+        f"Single env, `gym.make`, Python loop with resets ({repeats} alternating rounds of ~{seconds:g} s each; "
+        "± is half the range over the rounds, ratio ranges in parentheses):"
     )
     out.append("")
     out.append("| env | steps/s | mean episode | vs CartPole-v1 |")

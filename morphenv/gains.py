@@ -151,7 +151,8 @@ class GainSet(Mapping[str, Any]):
         foreign = [loop for loop in self.overrides() if loop in CONTROLLERS.values() and loop != CONTROLLERS[controller]]
         if foreign:
             raise ParameterError(
-                f"gains: overrides {foreign[0]!r} gains, but {controller!r} flies the {CONTROLLERS[controller]!r} loop: valid loops are {CONTROLLERS[controller]!r} and 'rudder'",
+                f"gains: overrides {foreign[0]!r} gains, but {controller!r} flies the {CONTROLLERS[controller]!r} loop: "
+                f"valid loops are {CONTROLLERS[controller]!r} and 'rudder'",
                 name=f"gains.{foreign[0]}",
                 valid=f"{CONTROLLERS[controller]!r} and 'rudder'",
             )

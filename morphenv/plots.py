@@ -265,7 +265,7 @@ def _channel_figure(case: int, trajs: Mapping[str, Trajectory], kind: str) -> Fi
     cf = f"cf. paper Fig. {figure}; " if figure else ""
     fig, axes = _new(3, f"{CASE_TITLE.get(case, f'Case {case}')}: {KIND_TITLE[kind]}  ({cf}vehicle {VEHICLE})")
     handles = _controller_handles(trajs)
-    for i, (ax, (ang, axis, name)) in enumerate(zip(axes, ROWS)):
+    for i, (ax, (ang, axis, name)) in enumerate(zip(axes, ROWS, strict=True)):
         _phase_marks(ax, letters=i == 0)
         curves = []
         for controller, tr in _ordered(trajs):
@@ -312,7 +312,7 @@ def _channel_figure(case: int, trajs: Mapping[str, Trajectory], kind: str) -> Fi
 
 def _disturbance_figure(case: int, tr: Trajectory) -> Figure:
     fig, axes = _new(3, f"Case {case}: disturbance torques applied to the vehicle (paper eq. 43)", height=1.8)
-    for i, (ax, (_, axis, name)) in enumerate(zip(axes, ROWS)):
+    for i, (ax, (_, axis, name)) in enumerate(zip(axes, ROWS, strict=True)):
         _phase_marks(ax, letters=i == 0)
         d = tr[f"d_{axis}"]
         ax.plot(tr["t"], d, color="tab:red", lw=1.2)
@@ -344,7 +344,7 @@ def _phases_figure(tr: Trajectory) -> Figure:
             same.append(ang)
     names = {ang: name for ang, _, name in ROWS}
     handles = []
-    for group, color in zip(groups, ("tab:purple", "tab:brown", "tab:cyan")):
+    for group, color in zip(groups, ("tab:purple", "tab:brown", "tab:cyan"), strict=False):
         label = " = ".join(f"{names[a]} ${GREEK[a]}^*$" for a in group)
         handles += ax.plot(tr["t"], refs[group[0]], color=color, lw=1.5, label=label)
     t = tr["t"]

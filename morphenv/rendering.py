@@ -22,7 +22,7 @@ def render_history(history: list[dict[str, Any]], title: str = "morphenv", size:
     attitude = np.degrees(np.array([h["attitude"] for h in history])).reshape(len(history), 3)
     reference = np.degrees(np.array([h["reference"] for h in history])).reshape(len(history), 3)
     deflection = np.degrees(np.array([h["deflection"] for h in history])).reshape(len(history), 3)
-    for ax, (name, k, _) in zip(axes[:3], _CHANNELS):
+    for ax, (name, k, _) in zip(axes[:3], _CHANNELS, strict=True):
         ax.plot(t, reference[:, k], "k--", lw=1, label="reference")
         ax.plot(t, attitude[:, k], lw=1.5, label=name)
         ax.set_ylabel(f"{name} (deg)")

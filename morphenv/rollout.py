@@ -112,7 +112,7 @@ def rollout(
             first = np.flatnonzero(ended & ~done[lo:hi])
             if first.size:
                 indices, returns = batch.episode_indices(), batch.episode_returns()
-                reasons = dict(zip(np.flatnonzero(ended).tolist(), batch.terminations()))
+                reasons = dict(zip(np.flatnonzero(ended).tolist(), batch.terminations(), strict=True))
                 for i in first.tolist():
                     ase, atae, tec = (float(v) for v in indices[i])
                     records[lo + i] = {

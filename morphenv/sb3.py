@@ -24,13 +24,13 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
 from morphenv import _core
-
-TERMINATION_NAMES = np.array(_core.TERMINATION_NAMES, dtype=object)
 from morphenv._checks import check_int, check_seed
 from morphenv.envs import ENV_IDS, OBS_CLIP, OBS_DIM, MorphEnv, core_config, resolve_env_id
 from morphenv.errors import ParameterError, StateError
 
 __all__ = ["MorphVecEnv", "resolve_env_id"]
+
+TERMINATION_NAMES = np.array(_core.TERMINATION_NAMES, dtype=object)
 
 
 class MorphVecEnv(VecEnv):

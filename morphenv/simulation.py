@@ -106,6 +106,6 @@ def simulate(scenario: str = "paper", case: int = 1, controller: str = "mmfac", 
     options = run_options(overrides, controller)
     with shorthand_names(overrides):
         data, (ase, atae, tec), termination = _core.simulate(case, controller, seed, options)
-    columns = dict(zip(_core.COLUMNS, data))
+    columns = dict(zip(_core.COLUMNS, data, strict=True))
     meta = {"scenario": scenario, "case": case, "controller": controller, "seed": seed, "overrides": dict(overrides)}
     return Trajectory(columns=columns, indices={"ase": ase, "atae": atae, "tec": tec}, termination=termination, meta=meta)

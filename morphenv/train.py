@@ -113,7 +113,7 @@ def _callbacks(*, out: Path, env_id: str, env_kwargs: Mapping[str, Any], eval_fr
             # One batch per set, as morphenv score does (so the paper cases score identically there).
             results = [rollout(self.model, env_id, [(s["kwargs"], s["seeds"])], deterministic=True)[0] for s in self.sets]
             entry: dict[str, Any] = {"timesteps": int(self.num_timesteps), "time": time.time()}
-            for s, records in zip(self.sets, results):
+            for s, records in zip(self.sets, results, strict=True):
                 summary = summarize(records)
                 entry[s["key"]] = summary
                 if s["key"] == "random":

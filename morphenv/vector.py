@@ -37,7 +37,9 @@ def _masked(info: dict[str, Any], keep: np.ndarray) -> dict[str, Any]:
         if not mask.any():
             continue
         empty = None if value.dtype == object else 0
-        out[key] = np.where(mask, value, empty) if value.dtype != object else np.array([v if m else None for v, m in zip(value, mask)], dtype=object)
+        out[key] = (
+            np.where(mask, value, empty) if value.dtype != object else np.array([v if m else None for v, m in zip(value, mask, strict=True)], dtype=object)
+        )
         out[f"_{key}"] = mask
     return out
 

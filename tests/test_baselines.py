@@ -72,7 +72,7 @@ def test_mmfac_policy_equals_rust_mmfac_on_random_scenarios():
             return np.zeros((len(obs), 12), dtype=np.float32), None
 
     (rust,) = rollout(Zero(), "morphenv/GainTuning-v1", [({}, seeds)])
-    for a, b in zip(ours, rust):
+    for a, b in zip(ours, rust, strict=True):
         assert a["seed"] == b["seed"] and a["termination"] == b["termination"] == "none"
         assert a["length"] == 3600 and b["length"] == 360
         for k in INDICES:

@@ -3,6 +3,7 @@
 
 import csv
 import importlib.util
+import itertools
 import json
 import math
 import subprocess
@@ -179,7 +180,7 @@ def test_evaluate_paper_library_api():
 
 def test_phases_table():
     assert [p.name for p in paper.PHASES] == list("ABCDE")
-    assert all(a.end == b.start for a, b in zip(paper.PHASES, paper.PHASES[1:]))
+    assert all(a.end == b.start for a, b in itertools.pairwise(paper.PHASES))
     assert paper.PHASES[0].start == 0 and paper.PHASES[-1].end == 36
     assert paper.phase("C").desired_deg == (15.0, 2.0, 2.0)
 

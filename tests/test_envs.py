@@ -306,7 +306,7 @@ def test_max_episode_steps_means_gymnasiums_time_limit_in_every_way_of_making_an
     assert reference[-1][17] == np.float32(1 - limit * per_step / 3600), "time_left keeps the episode's own length"
     for name, rows in runs.items():
         assert len(rows) == len(reference), name
-        for k, (a, b) in enumerate(zip(rows, reference)):
+        for k, (a, b) in enumerate(zip(rows, reference, strict=True)):
             np.testing.assert_array_equal(a, b, err_msg=f"{name} step {k}")
 
 

@@ -58,7 +58,7 @@ def test_paper_trajectory_matches_golden(case, controller):
     assert now.shape == golden.shape == (36, len(morphenv.COLUMNS))
     scale = np.maximum(np.max(np.abs(golden), axis=0), 1e-300)
     err = np.max(np.abs(now - golden), axis=0) / scale
-    moved = {n: float(e) for n, e in zip(morphenv.COLUMNS, err) if e > 1e-9}
+    moved = {n: float(e) for n, e in zip(morphenv.COLUMNS, err, strict=True) if e > 1e-9}
     assert not moved, f"golden trajectory moved (relative to each column's range): {moved}"
 
 

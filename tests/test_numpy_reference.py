@@ -23,7 +23,7 @@ def test_open_loop_plant_follows_numpy_reference_over_1s(ref, case, substeps):
     theirs = ref.integrate_open_loop(deflections, case=case, substeps=substeps)
     assert ours.shape == theirs.shape == (101, 12)
     err = scaled_error(ours, theirs)
-    assert np.all(err <= 1e-9), dict(zip(morphenv.STATE_NAMES, err))
+    assert np.all(err <= 1e-9), dict(zip(morphenv.STATE_NAMES, err, strict=True))
 
 
 @pytest.mark.parametrize("case", [1, 2])
@@ -35,7 +35,7 @@ def test_closed_loop_mmfac_matches_numpy_reference(ref, case):
     names = [n for n in morphenv.COLUMNS if n in theirs["columns"]]
     assert len(names) == len(morphenv.COLUMNS)
     err = scaled_error(np.stack([ours[n] for n in names], 1), np.stack([theirs["columns"][n] for n in names], 1))
-    assert np.all(err <= 1e-8), {n: e for n, e in zip(names, err) if e > 1e-8}
+    assert np.all(err <= 1e-8), {n: e for n, e in zip(names, err, strict=True) if e > 1e-8}
 
 
 @pytest.mark.parametrize("case", [1, 2])

@@ -177,17 +177,17 @@ def test_columns_are_read_by_name(case1):
     (key, tr), *_ = [(k, v) for k, v in case1.items() if k[1] == "mmfac"]
     shuffled = Trajectory(dict(reversed(list(tr.columns.items()))), tr.indices, tr.termination, tr.meta)
     fig = plots.paper_figures({key: shuffled})["case1_attitude"]
-    for ax, column in zip(panels(fig), ("gamma", "psi", "phi")):
+    for ax, column in zip(panels(fig), ("gamma", "psi", "phi"), strict=True):
         np.testing.assert_array_equal(data_lines(ax)[0].get_ydata(), np.degrees(tr[column]))
 
 
 def test_error_figure_is_log_scale_and_resolves_1e_3_deg(figures, trajectories):
     for case in (1, 2):
-        for ax, column in zip(panels(figures[f"case{case}_error"]), ("gamma", "psi", "phi")):
+        for ax, column in zip(panels(figures[f"case{case}_error"]), ("gamma", "psi", "phi"), strict=True):
             assert ax.get_yscale() == "log"
             lo, hi = ax.get_ylim()
             assert lo <= 1e-4 and hi >= 1.0
-            for line, controller in zip(data_lines(ax), ("pd-mfac", "mmfac")):
+            for line, controller in zip(data_lines(ax), ("pd-mfac", "mmfac"), strict=True):
                 tr = trajectories[(case, controller)]
                 np.testing.assert_allclose(line.get_ydata(), np.abs(np.degrees(tr[f"{column}_ref"] - tr[column])))
 

@@ -278,7 +278,7 @@ def test_infos_carry_the_termination_every_step_and_the_reset_info_after_an_auto
     venv = MorphVecEnv("morphenv/Torque-v1", n_envs=2, seed=0, episode_steps=3)
     venv.reset()
     first = list(venv.reset_infos)
-    for t in range(3):
+    for _ in range(3):
         _, _, dones, infos = venv.step(np.zeros((2, 3)))
         assert all(info["termination"] == "none" for info in infos), infos
     assert dones.all()

@@ -38,7 +38,7 @@ def test_mmfac_beats_pd_mfac_on_ase_and_atae(runs, case):
 @pytest.mark.parametrize("key", list(TABLE6))
 def test_every_index_within_factor_3_of_table6(runs, key):
     ours = runs[key].indices
-    for name, paper in zip(("ase", "atae", "tec"), TABLE6[key]):
+    for name, paper in zip(("ase", "atae", "tec"), TABLE6[key], strict=True):
         assert paper / 3 <= ours[name] <= paper * 3, (key, name, ours[name], paper)
 
 

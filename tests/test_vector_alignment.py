@@ -49,7 +49,7 @@ def assert_info_equal(a, b, where):
             np.testing.assert_array_equal(x, y, err_msg=f"{where}.{key}")
             assert np.asarray(x).dtype == np.asarray(y).dtype, f"{where}.{key}: {np.asarray(x).dtype} vs {np.asarray(y).dtype}"
         else:
-            for i, (u, v) in enumerate(zip(x, y)):
+            for i, (u, v) in enumerate(zip(x, y, strict=True)):
                 if isinstance(u, np.ndarray):
                     np.testing.assert_array_equal(u, v, err_msg=f"{where}.{key}[{i}]")
                 else:
@@ -60,10 +60,10 @@ def assert_info_equal(a, b, where):
 def test_native_vector_env_matches_sync_vector_env(autoreset):
     sync, native = run("sync", autoreset), run("native", autoreset)
     saw = {"terminated": False, "truncated": False}
-    for t, (a, b) in enumerate(zip(sync, native)):
+    for t, (a, b) in enumerate(zip(sync, native, strict=True)):
         *arrays_a, info_a = a
         *arrays_b, info_b = b
-        for k, (x, y) in enumerate(zip(arrays_a, arrays_b)):
+        for k, (x, y) in enumerate(zip(arrays_a, arrays_b, strict=True)):
             np.testing.assert_array_equal(x, y, err_msg=f"step {t} item {k}")
         assert_info_equal(info_a, info_b, f"step {t}")
         if len(arrays_a) == 4:
