@@ -1,7 +1,11 @@
 """Type stubs of morphenv._core, the Rust extension. Every name here is documented; the Python
-modules (morphenv.control, morphenv.simulation) are the public face."""
+modules (morphenv.control, morphenv.simulation) are the public face.
 
-from typing import Any
+The classes are PyO3 classes: built by ``__new__`` (there is no ``__init__`` to override) and final
+(Python cannot subclass them); their attributes are read-only properties. ``python -m mypy.stubtest
+morphenv._core`` (``make lint``) checks this file against the built extension."""
+
+from typing import Any, final
 
 import numpy as np
 import numpy.typing as npt
@@ -35,10 +39,41 @@ GAIN_LOOPS: list[str]
 SCHEMAS: dict[str, list[dict[str, Any]]]
 __version__: str
 
+__all__ = [
+    "Mmfac",
+    "PdMfac",
+    "CfdlMfac",
+    "RudderMfac",
+    "Env",
+    "EnvBatch",
+    "OBS_NAMES",
+    "OBS_DIM",
+    "OBS_CLIP",
+    "MAX_NUM_ENVS",
+    "TERMINATION_NAMES",
+    "SCHEMAS",
+    "CHANNELS",
+    "GAIN_LOOPS",
+    "gain_set",
+    "env_info",
+    "simulate",
+    "integrate_open_loop",
+    "COLUMNS",
+    "STATE_NAMES",
+    "DEFAULT_SUBSTEPS",
+    "TORQUE_LIMIT",
+    "CONTROL_STEP",
+    "MAX_STEPS",
+    "MAX_SUBSTEPS",
+    "MAX_DELAY_STEPS",
+    "__version__",
+]
+
 def gain_set(overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     """The paper's gains with ``overrides`` ({loop: {channel: {gain: value}}}, any subset), validated:
     the whole table. ParameterError names a bad gain as loop.channel.name."""
 
+@final
 class Mmfac:
     """MMFAC, one channel: ``u = phi_hat (rho1 (x2d - x2) + rho2 (x2*(k+1) - x2)) / (lam + phi_hat^2)``
     saturated to ``u_max``, with ``x2d = (x1*(k+1) - x1) / dt``.
@@ -46,8 +81,8 @@ class Mmfac:
     eta in (0, 1], mu > 0, rho1 and rho2 in (0, 1], lam > 0, phi_init > eps, u_max > 0 (N m),
     dt > 0 (s), eps >= 0."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         eta: float,
         mu: float,
         rho1: float,
@@ -57,7 +92,7 @@ class Mmfac:
         u_max: float | None = None,
         dt: float | None = None,
         eps: float | None = None,
-    ) -> None:
+    ) -> Mmfac:
         """None: the paper's torque limit (TORQUE_LIMIT), control step (CONTROL_STEP), eps 1e-10."""
     @staticmethod
     def paper(channel: str) -> Mmfac:
@@ -72,12 +107,13 @@ class Mmfac:
     def reset(self) -> None:
         """Back to the start-up state (phi_hat = phi_init, no history)."""
 
+@final
 class PdMfac:
     """PD-MFAC, one channel. eta in (0, 1], mu > 0, rho in (0, 1], lam > 0, k_y >= 0, k_dy >= 0,
     |xi_init| > eps, u_max > 0 (N m), dt > 0 (s), eps >= 0 (default 1e-4: see docs/model.md#112-pd-mfac)."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         eta: float,
         mu: float,
         rho: float,
@@ -88,7 +124,7 @@ class PdMfac:
         u_max: float | None = None,
         dt: float | None = None,
         eps: float | None = None,
-    ) -> None:
+    ) -> PdMfac:
         """None: the paper's torque limit (TORQUE_LIMIT), control step (CONTROL_STEP), eps 1e-4."""
     @staticmethod
     def paper(channel: str) -> PdMfac:
@@ -101,12 +137,13 @@ class PdMfac:
     def params(self) -> dict[str, float]: ...
     def reset(self) -> None: ...
 
+@final
 class CfdlMfac:
     """CFDL-MFAC: ``u(k) = u(k-1) + rho phi_hat (y*(k+1) - y(k)) / (lam + phi_hat^2)``.
     eta in (0, 1], mu > 0, rho in (0, 1], lam > 0, |phi_init| > eps, u_max > 0 or None (no limit)."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         eta: float,
         mu: float,
         rho: float,
@@ -114,7 +151,7 @@ class CfdlMfac:
         phi_init: float,
         eps: float | None = None,
         u_max: float | None = None,
-    ) -> None: ...
+    ) -> CfdlMfac: ...
     def step(self, y: float, y_ref_next: float) -> float: ...
     @property
     def phi_hat(self) -> float: ...
@@ -122,12 +159,13 @@ class CfdlMfac:
     def params(self) -> dict[str, float]: ...
     def reset(self) -> None: ...
 
+@final
 class RudderMfac:
     """Rudder loop: ``delta(k) = delta(k-1) - rho phi_c e_M / (lam + phi_c^2)``, ``e_M = torque_cmd - torque``.
     eta in (0, 1], mu > 0, rho in (0, 1], lam > 0, phi_init > eps (N m/rad), delta_max > 0 (rad) or None."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         eta: float,
         mu: float,
         rho: float,
@@ -135,7 +173,7 @@ class RudderMfac:
         phi_init: float,
         eps: float | None = None,
         delta_max: float | None = None,
-    ) -> None: ...
+    ) -> RudderMfac: ...
     @staticmethod
     def paper(channel: str) -> RudderMfac:
         """Table 4 gains for "pitch", "yaw" or "roll", delta_max = 0.52 rad."""
@@ -170,12 +208,13 @@ def env_info(config: dict[str, Any] | None = None) -> dict[str, Any]:
     config (every field), act_dim, action_names, episode_control_steps, control_steps_per_env_step,
     env_steps_per_episode."""
 
+@final
 class Env:
     """One RL environment (kind torque, gain_tuning or residual); see morphenv.envs for the spec.
     ``config``: fields of SCHEMAS["env config"]. Bad config keys or values raise ParameterError
     naming them; a step before reset or after the end raises StateError."""
 
-    def __init__(self, config: dict[str, Any] | None = None) -> None: ...
+    def __new__(cls, config: dict[str, Any] | None = None) -> Env: ...
     def reset(self, seed: int | None = None) -> npt.NDArray[np.float32]:
         """Starts an episode; a seed reseeds the episode stream, None continues it. Returns (18,)."""
     def step(self, action: npt.ArrayLike) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]:
@@ -188,29 +227,44 @@ class Env:
         """The episode stream just before this episode was drawn (for pickling)."""
     def reset_from_stream_state(self, state: tuple[int, int, int, int]) -> npt.NDArray[np.float32]:
         """Restarts the episode episode_stream_state() described."""
-    obs_dim: int
-    act_dim: int
-    indices: dict[str, float]
-    time: float
-    step_index: int
-    #: Env steps of an episode that runs to its end (max_episode_steps included).
-    episode_steps: int
-    #: Control steps of the current episode's scenario.
-    episode_control_steps: int
-    episode_seed: int
-    episode_return: float
-    needs_reset: bool
-    kind: str
-    action_names: list[str]
-    torque_limit: tuple[float, float, float]
-    config: dict[str, Any]
+    @property
+    def obs_dim(self) -> int: ...
+    @property
+    def act_dim(self) -> int: ...
+    @property
+    def indices(self) -> dict[str, float]: ...
+    @property
+    def time(self) -> float: ...
+    @property
+    def step_index(self) -> int: ...
+    @property
+    def episode_steps(self) -> int:
+        """Env steps of an episode that runs to its end (max_episode_steps included)."""
+    @property
+    def episode_control_steps(self) -> int:
+        """Control steps of the current episode's scenario."""
+    @property
+    def episode_seed(self) -> int: ...
+    @property
+    def episode_return(self) -> float: ...
+    @property
+    def needs_reset(self) -> bool: ...
+    @property
+    def kind(self) -> str: ...
+    @property
+    def action_names(self) -> list[str]: ...
+    @property
+    def torque_limit(self) -> tuple[float, float, float]: ...
+    @property
+    def config(self) -> dict[str, Any]: ...
 
+@final
 class EnvBatch:
     """num_envs Envs stepped together in Rust (GIL released, a persistent thread pool, results
     identical for any thread count); autoreset "next_step" or "same_step". Sub-env i of a batch
     reset with seed s follows an Env reset with s + i."""
 
-    def __init__(self, config: dict[str, Any] | None = None, num_envs: int = 1, threads: int = 0, autoreset: str = "next_step") -> None: ...
+    def __new__(cls, config: dict[str, Any] | None = None, num_envs: int = 1, threads: int = 0, autoreset: str = "next_step") -> EnvBatch: ...
     def reset(self, seed: int | None = None) -> npt.NDArray[np.float32]:
         """(num_envs, 18) first observations."""
     def reset_each(self, seeds: list[int]) -> npt.NDArray[np.float32]:
@@ -229,12 +283,21 @@ class EnvBatch:
     def terminations(self) -> list[str]:
         """Reasons for the envs that ended at this step, in index order."""
     def termination_codes(self) -> npt.NDArray[np.uint8]: ...
-    num_envs: int
-    obs_dim: int
-    act_dim: int
-    threads: int
-    autoreset: str
-    kind: str
-    episode_steps: int
-    action_names: list[str]
-    config: dict[str, Any]
+    @property
+    def num_envs(self) -> int: ...
+    @property
+    def obs_dim(self) -> int: ...
+    @property
+    def act_dim(self) -> int: ...
+    @property
+    def threads(self) -> int: ...
+    @property
+    def autoreset(self) -> str: ...
+    @property
+    def kind(self) -> str: ...
+    @property
+    def episode_steps(self) -> int: ...
+    @property
+    def action_names(self) -> list[str]: ...
+    @property
+    def config(self) -> dict[str, Any]: ...
