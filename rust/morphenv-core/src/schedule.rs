@@ -119,8 +119,8 @@ with_x86_64_v3! {
                 }
                 term.add_over_substep(t0, h, &mut stages);
                 for (stage, inputs) in stages.iter().enumerate() {
-                    for c in 0..3 {
-                        disturbance[stage][c][j] = inputs.disturbance[c];
+                    for (c, &d) in inputs.disturbance.iter().enumerate() {
+                        disturbance[stage][c][j] = d;
                     }
                 }
             }
@@ -131,14 +131,14 @@ with_x86_64_v3! {
         let first = reference.segment_at(t[0]);
         if first == reference.segment_at(scenario.time(k0 + CHUNK)) {
             let attitude = reference.segments[first].1;
-            for a in 0..3 {
-                schedule.reference[a] = [attitude[a]; CHUNK + 1];
+            for (r, &x) in schedule.reference.iter_mut().zip(&attitude) {
+                *r = [x; CHUNK + 1];
             }
         } else {
             for j in 0..=CHUNK {
                 let attitude = reference.at(scenario.time(k0 + j));
-                for a in 0..3 {
-                    schedule.reference[a][j] = attitude[a];
+                for (r, &x) in schedule.reference.iter_mut().zip(&attitude) {
+                    r[j] = x;
                 }
             }
         }

@@ -7,6 +7,11 @@
 //! tones' `w t + phase`) take a Cody-Waite reduction by `pi/2` into the same kernel, which unlike
 //! libm's call can share SIMD registers across tones; beyond [`REDUCTION_LIMIT`] we defer to libm.
 
+#![allow(
+    clippy::excessive_precision,
+    reason = "fdlibm's constants digit for digit, so they can be checked against its source (the f64s are the same)"
+)]
+
 use std::f64::consts::{FRAC_2_PI, FRAC_PI_4};
 
 /// Largest `|x|` reduced here. The quotient `n = round(x 2 / pi)` then has at most 20 bits, so

@@ -47,15 +47,16 @@ pub fn value_from_py(name: &str, v: &Bound<'_, PyAny>) -> Result<Value> {
         return Ok(Value::Table(entries));
     }
     // NumPy and other number-likes: integers first (numpy.int64 has `__index__`), then reals.
-    if v.hasattr("__index__").unwrap_or(false) {
-        if let Ok(i) = v.call_method0("__index__").and_then(|i| i.extract::<i128>()) {
-            return Ok(Value::Int(i));
-        }
+    if v.hasattr("__index__").unwrap_or(false)
+        && let Ok(i) = v.call_method0("__index__").and_then(|i| i.extract::<i128>())
+    {
+        return Ok(Value::Int(i));
     }
-    if v.hasattr("__float__").unwrap_or(false) && !v.hasattr("__len__").unwrap_or(false) {
-        if let Ok(x) = v.call_method0("__float__").and_then(|x| x.extract::<f64>()) {
-            return Ok(Value::Float(x));
-        }
+    if v.hasattr("__float__").unwrap_or(false)
+        && !v.hasattr("__len__").unwrap_or(false)
+        && let Ok(x) = v.call_method0("__float__").and_then(|x| x.extract::<f64>())
+    {
+        return Ok(Value::Float(x));
     }
     Err(Error::invalid_value(
         name,

@@ -43,6 +43,9 @@ pub fn gain_set<'py>(py: Python<'py>, overrides: Option<&Bound<'py, PyAny>>) -> 
     value_to_py(py, &morphenv_core::schema::FieldType::to_value(&gains))
 }
 
+/// What [`simulate`] returns: `(data, (ase, atae, tec), termination)`.
+type SimulateOutput<'py> = (Bound<'py, PyArray2<f64>>, (f64, f64, f64), &'static str);
+
 /// Runs the paper scenario closed loop. Returns `(data, indices, termination)` where `data` is
 /// `(len(COLUMNS), rows)` and `indices` is `(ase, atae, tec)`.
 #[pyfunction]
@@ -53,7 +56,7 @@ pub fn simulate<'py>(
     controller: &str,
     seed: u64,
     options: Option<&Bound<'py, PyDict>>,
-) -> PyResult<(Bound<'py, PyArray2<f64>>, (f64, f64, f64), &'static str)> {
+) -> PyResult<SimulateOutput<'py>> {
     let (options, law) = guard(py, || {
         let options: RunOptions = config_from_py(options, |_| Ok(()))?;
         Ok((options, AttitudeLaw::by_name(controller)?))
@@ -94,5 +97,5 @@ pub fn integrate_open_loop<'py>(
         sim::integrate_open_loop(&scenario, &rows)
     })?;
     let flat: Vec<f64> = states.iter().flatten().copied().collect();
-    Ok(numpy::PyArray1::from_vec(py, flat).reshape([states.len(), 12])?)
+    numpy::PyArray1::from_vec(py, flat).reshape([states.len(), 12])
 }

@@ -30,9 +30,10 @@ impl Default for DivergenceLimits {
 }
 
 /// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Termination {
     /// Still running (or ran the full scenario).
+    #[default]
     None,
     NonFiniteState,
     AngleOfAttack,
@@ -77,12 +78,6 @@ pub fn termination_code(t: Termination) -> u8 {
         Termination::Sideslip => 3,
         Termination::EulerSingularity => 4,
         Termination::Altitude => 5,
-    }
-}
-
-impl Default for Termination {
-    fn default() -> Self {
-        Termination::None
     }
 }
 
