@@ -7,11 +7,6 @@
 //! actuators, presets), `schedule` (those schedules a chunk of steps at a time), [`control`] (CFDL-MFAC, PD-MFAC, MMFAC, rudder loop), [`sim`] (the closed
 //! loop and its trajectory), [`indices`] (ASE, ATAE, TEC), [`rng`] (a version-stable stream).
 
-#![allow(
-    clippy::neg_cmp_op_on_partial_ord,
-    reason = "`!(x > 0.0)` is how a check refuses NaN together with the out-of-range values"
-)]
-
 #[macro_use]
 mod cpu;
 

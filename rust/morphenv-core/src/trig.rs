@@ -11,6 +11,10 @@
     clippy::excessive_precision,
     reason = "fdlibm's constants digit for digit, so they can be checked against its source (the f64s are the same)"
 )]
+#![allow(
+    clippy::neg_cmp_op_on_partial_ord,
+    reason = "`!(|x| < limit)` sends NaN to the cold path in the one comparison the hot path can afford"
+)]
 
 use std::f64::consts::{FRAC_2_PI, FRAC_PI_4};
 
