@@ -215,6 +215,7 @@ pub struct LocalAtmosphere {
 }
 
 impl LocalAtmosphere {
+    /// The series about `base`, the [`us76`] state at the base altitude.
     pub fn new(base: &AtmosphereState) -> Self {
         let layer = base.layer;
         let (floor, lapse) = LAYERS[layer];

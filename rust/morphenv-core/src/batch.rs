@@ -51,8 +51,10 @@ pub enum AutoReset {
 }
 
 impl AutoReset {
+    /// The spellings [`AutoReset::by_name`] accepts (Gymnasium's `AutoresetMode.NEXT_STEP` and `SAME_STEP`).
     pub const NAMES: [&'static str; 2] = ["next_step", "same_step"];
 
+    /// The mode named `next_step` or `same_step`; any other name is refused, listing those.
     pub fn by_name(name: &str) -> Result<Self> {
         match name {
             "next_step" => Ok(AutoReset::NextStep),
@@ -61,6 +63,7 @@ impl AutoReset {
         }
     }
 
+    /// The mode's name, as [`AutoReset::by_name`] takes it.
     pub fn name(self) -> &'static str {
         match self {
             AutoReset::NextStep => "next_step",
@@ -164,26 +167,32 @@ impl EnvBatch {
         Ok(batch)
     }
 
+    /// Number of sub-envs, in `[1, MAX_NUM_ENVS]`.
     pub fn len(&self) -> usize {
         self.envs.len()
     }
 
+    /// Always false (a batch has at least one sub-env); beside [`EnvBatch::len`] for clippy's sake.
     pub fn is_empty(&self) -> bool {
         self.envs.is_empty()
     }
 
+    /// Action values per sub-env (the same for all: one config).
     pub fn act_dim(&self) -> usize {
         self.act_dim
     }
 
+    /// Observation values per sub-env, [`OBS_DIM`].
     pub fn obs_dim(&self) -> usize {
         OBS_DIM
     }
 
+    /// When a sub-env whose episode ended is reset.
     pub fn autoreset(&self) -> AutoReset {
         self.mode
     }
 
+    /// The config every sub-env was built from.
     pub fn config(&self) -> &EnvConfig {
         self.envs[0].config()
     }
@@ -391,14 +400,17 @@ impl EnvBatch {
         &self.obs
     }
 
+    /// Each sub-env's reward for the last step (0 for one that was only reset, under [`AutoReset::NextStep`]).
     pub fn rewards(&self) -> &[f64] {
         &self.rewards
     }
 
+    /// Per sub-env: the last step ended its episode by a divergence.
     pub fn terminated(&self) -> &[bool] {
         &self.terminated
     }
 
+    /// Per sub-env: the last step ended its episode at its length or time limit.
     pub fn truncated(&self) -> &[bool] {
         &self.truncated
     }

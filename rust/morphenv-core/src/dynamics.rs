@@ -15,17 +15,29 @@ pub type State = [f64; 12];
 
 /// Indices into [`State`].
 pub mod idx {
+    /// Airspeed `V`, m/s.
     pub const V: usize = 0;
+    /// Angle of attack `alpha`, rad.
     pub const ALPHA: usize = 1;
+    /// Sideslip angle `beta`, rad.
     pub const BETA: usize = 2;
+    /// Launch-frame position `X`, m.
     pub const X: usize = 3;
+    /// Launch-frame position `Y`, m: the altitude (Y points up).
     pub const Y: usize = 4;
+    /// Launch-frame position `Z`, m.
     pub const Z: usize = 5;
+    /// Body rate about x1 (roll), rad/s.
     pub const OMEGA_X: usize = 6;
+    /// Body rate about y1 (yaw), rad/s.
     pub const OMEGA_Y: usize = 7;
+    /// Body rate about z1 (pitch), rad/s.
     pub const OMEGA_Z: usize = 8;
+    /// Roll angle `gamma`, rad.
     pub const GAMMA: usize = 9;
+    /// Yaw angle `psi`, rad (the Euler kinematics are singular at +-90 deg).
     pub const PSI: usize = 10;
+    /// Pitch angle `phi`, rad.
     pub const PHI: usize = 11;
 }
 
@@ -99,7 +111,9 @@ pub struct Evaluation {
 /// The vehicle plus the effects switched on.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Plant {
+    /// Mass, geometry and coefficients.
     pub vehicle: Vehicle,
+    /// The optional effects, each off in the paper's model.
     pub options: PlantOptions,
 }
 

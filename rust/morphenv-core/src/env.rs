@@ -1,5 +1,5 @@
 //! Reinforcement-learning environments over the closed loop of [`crate::sim`]: the Rust side of
-//! `morphenv/Torque-v0`, `morphenv/GainTuning-v0` and `morphenv/Residual-v0`.
+//! `morphenv/Torque-v1`, `morphenv/GainTuning-v1` and `morphenv/Residual-v1`.
 //!
 //! An [`Env`] owns one [`Simulation`] and follows the Gymnasium protocol: [`Env::reset`] starts an
 //! episode and returns its first observation, [`Env::step`] applies an action and reports the
@@ -119,8 +119,10 @@ pub enum EnvKind {
 }
 
 impl EnvKind {
+    /// The spellings [`EnvKind::by_name`] accepts (the `kind` of an env config).
     pub const NAMES: [&'static str; 3] = ["torque", "gain_tuning", "residual"];
 
+    /// The kind named `torque`, `gain_tuning` or `residual`; any other name is refused, listing those.
     pub fn by_name(name: &str) -> Result<Self> {
         match name {
             "torque" => Ok(EnvKind::Torque),
@@ -130,6 +132,7 @@ impl EnvKind {
         }
     }
 
+    /// The kind's name, as [`EnvKind::by_name`] takes it.
     pub fn name(self) -> &'static str {
         match self {
             EnvKind::Torque => "torque",
@@ -356,6 +359,7 @@ impl EnvConfig {
 /// What one [`Env::step`] reports (the observation is read with [`Env::observe`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepResult {
+    /// This step's reward (see the module docs), including the divergence penalty on the step that diverged.
     pub reward: f64,
     /// The run diverged: `termination` says why.
     pub terminated: bool,
@@ -639,14 +643,17 @@ impl Env {
         obs
     }
 
+    /// The config the env was built from.
     pub fn config(&self) -> &EnvConfig {
         &self.config
     }
 
+    /// What the action means.
     pub fn kind(&self) -> EnvKind {
         self.config.kind
     }
 
+    /// Action values per step: 3, or 12 for [`EnvKind::GainTuning`].
     pub fn act_dim(&self) -> usize {
         self.config.kind.act_dim()
     }

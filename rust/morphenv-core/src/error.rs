@@ -17,7 +17,14 @@ pub enum Error {
         valid: String,
     },
     /// A name that is not one of the accepted choices.
-    UnknownChoice { name: String, value: String, choices: Vec<String> },
+    UnknownChoice {
+        /// What was being chosen (`controller`, `channel`, `autoreset`).
+        name: String,
+        /// The name given.
+        value: String,
+        /// The names accepted.
+        choices: Vec<String>,
+    },
     /// A config field name the config does not have.
     UnknownField {
         /// Which config (`env config`, `randomization`, `mmfac gain`).
@@ -30,21 +37,41 @@ pub enum Error {
         fields: Vec<String>,
     },
     /// A measurement or action that is NaN or infinite.
-    NonFinite { name: String, value: f64 },
+    NonFinite {
+        /// The measurement or action, with its index where it has one.
+        name: String,
+        /// NaN or an infinity.
+        value: f64,
+    },
     /// A value or request that is wrong as a whole (a schedule out of order, two settings that
     /// exclude each other).
-    Invalid { name: String, message: String },
+    Invalid {
+        /// The value or setting that is wrong.
+        name: String,
+        /// What is wrong with it, and what would do.
+        message: String,
+    },
     /// A request the object's current state does not allow (a step before `reset` or after the
     /// end of the run): no parameter is wrong, the call comes at the wrong time.
-    State { name: String, message: String },
+    State {
+        /// The call refused (`step`).
+        name: String,
+        /// Why now is the wrong time, and what to call first.
+        message: String,
+    },
     /// A bug in the core, caught where it cannot be left to unwind (a panic in a worker thread):
     /// not the caller's doing, so the binding raises `InternalError`, not `ParameterError`.
-    Internal { message: String },
+    Internal {
+        /// What went wrong (a panic's message), for the bug report.
+        message: String,
+    },
 }
 
+/// The core's result: every refusal is an [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
+    /// [`Error::InvalidParameter`]: `name` was `value`, outside `valid` (interval notation).
     pub fn invalid(name: impl Into<String>, value: impl fmt::Display, valid: impl Into<String>) -> Self {
         Error::InvalidParameter {
             name: name.into(),
@@ -53,6 +80,7 @@ impl Error {
         }
     }
 
+    /// [`Error::UnknownChoice`]: `name` was `value`, not one of `choices`.
     pub fn unknown(name: impl Into<String>, value: impl Into<String>, choices: &[&str]) -> Self {
         Error::UnknownChoice {
             name: name.into(),
@@ -61,6 +89,7 @@ impl Error {
         }
     }
 
+    /// [`Error::Invalid`]: `name` is wrong as a whole, `message` says how.
     pub fn invalid_value(name: impl Into<String>, message: impl Into<String>) -> Self {
         Error::Invalid {
             name: name.into(),

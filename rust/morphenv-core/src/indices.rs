@@ -39,6 +39,7 @@ impl IndexAccumulator {
         (sq, weighted, defl)
     }
 
+    /// Steps pushed so far.
     pub fn steps(&self) -> u64 {
         self.steps
     }

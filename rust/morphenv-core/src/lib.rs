@@ -7,6 +7,9 @@
 //! actuators, presets), `schedule` (those schedules a chunk of steps at a time), [`control`] (CFDL-MFAC, PD-MFAC, MMFAC, rudder loop), [`sim`] (the closed
 //! loop and its trajectory), [`indices`] (ASE, ATAE, TEC), [`rng`] (a version-stable stream).
 
+// Every public item says what it means (unit, valid range): CI denies this through clippy -D warnings.
+#![warn(missing_docs)]
+
 #[macro_use]
 mod cpu;
 

@@ -20,6 +20,7 @@ fn splitmix64(x: &mut u64) -> u64 {
 }
 
 impl StableRng {
+    /// The stream of `seed`, its state spread from the seed by SplitMix64 (as the xoshiro authors advise).
     pub fn seed_from_u64(seed: u64) -> Self {
         let mut x = seed;
         StableRng {
@@ -46,6 +47,7 @@ impl StableRng {
         StableRng { s }
     }
 
+    /// The next 64 uniformly distributed bits.
     pub fn next_u64(&mut self) -> u64 {
         let s = &mut self.s;
         let result = (s[0].wrapping_add(s[3])).rotate_left(23).wrapping_add(s[0]);

@@ -63,43 +63,60 @@ pub struct Vehicle {
     pub reference_length: f64,
     /// `J_x = jx0 + jx_span2 xi^2`, kg m^2. Defaults 30 and 20 (50 to 75 kg m^2 over the span range).
     pub jx0: f64,
+    /// The `xi^2` term of `J_x`, kg m^2.
     pub jx_span2: f64,
     /// `J_y = jy0 + jy_span2 xi^2`, kg m^2. Defaults 1030 and 20.
     pub jy0: f64,
+    /// The `xi^2` term of `J_y`, kg m^2.
     pub jy_span2: f64,
     /// `J_z = jz0 + jz_span2 xi^2`, kg m^2. Defaults 1000 and 0 (the outer wing moves along z1).
     pub jz0: f64,
+    /// The `xi^2` term of `J_z`, kg m^2.
     pub jz_span2: f64,
     /// Span ratio of the fully extended state: `e = (xi - 1) / (span_max - 1)`. Default 1.5.
     pub span_max: f64,
     /// `C_A = ca0 + ca_alpha2 alpha^2 + ca_e e`. Defaults 0.035, 0.15, 0.01.
     pub ca0: f64,
+    /// `C_A` per rad^2 of `alpha`.
     pub ca_alpha2: f64,
+    /// `C_A` per unit of `e`.
     pub ca_e: f64,
     /// `C_N = cn_alpha (1 + cn_alpha_e e) alpha`. Defaults 1.2, 0.2.
     pub cn_alpha: f64,
+    /// Relative change of `cn_alpha` per unit of `e`.
     pub cn_alpha_e: f64,
     /// `C_Z = cz_beta beta`. Default -0.6.
     pub cz_beta: f64,
     /// `C_m = cm_e e + (cm_alpha + cm_alpha_e e) alpha + cm_q (1 + cm_q_e e) w_z L/(2V) + cm_delta delta_z`.
     /// Defaults -0.0006, -0.013, 0.002, -0.3, 0.3, -0.0159.
     pub cm_e: f64,
+    /// `C_m` per rad of `alpha`.
     pub cm_alpha: f64,
+    /// `C_m` per rad of `alpha` and unit of `e`.
     pub cm_alpha_e: f64,
+    /// `C_m` per unit of the non-dimensional pitch rate (pitch damping).
     pub cm_q: f64,
+    /// Relative change of `cm_q` per unit of `e`.
     pub cm_q_e: f64,
+    /// `C_m` per rad of `delta_z` (negative: a positive deflection gives a negative moment).
     pub cm_delta: f64,
     /// `C_n = (cn_beta + cn_beta_e e) beta + cn_r w_y L/(2V) + cn_delta delta_y`.
     /// Defaults -0.0020, -0.0006, -0.3, -0.00487.
     pub cn_beta: f64,
+    /// `C_n` per rad of `beta` and unit of `e`.
     pub cn_beta_e: f64,
+    /// `C_n` per unit of the non-dimensional yaw rate (yaw damping).
     pub cn_r: f64,
+    /// `C_n` per rad of `delta_y` (negative).
     pub cn_delta: f64,
     /// `C_l = (cl_beta + cl_beta_e e) beta + cl_p xi^2 w_x L/(2V) + cl_delta delta_x`.
     /// Defaults -0.0010, -0.0005, -0.05, -0.0041.
     pub cl_beta: f64,
+    /// `C_l` per rad of `beta` and unit of `e`.
     pub cl_beta_e: f64,
+    /// `C_l` per unit of `xi^2` times the non-dimensional roll rate (roll damping).
     pub cl_p: f64,
+    /// `C_l` per rad of `delta_x` (negative).
     pub cl_delta: f64,
 }
 
@@ -149,6 +166,7 @@ impl Vehicle {
     /// Names accepted by [`Vehicle::by_name`].
     pub const NAMES: [&'static str; 1] = ["paper-surrogate"];
 
+    /// The vehicle named `paper-surrogate`; any other name is refused, listing [`Vehicle::NAMES`].
     pub fn by_name(name: &str) -> crate::Result<Self> {
         match name {
             "paper-surrogate" => Ok(Self::paper_surrogate()),

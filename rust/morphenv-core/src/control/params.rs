@@ -34,6 +34,7 @@ pub struct CfdlParams {
 }
 
 impl CfdlParams {
+    /// Refuses (naming the parameter and its range) any value outside the ranges above.
     pub fn validate(&self) -> Result<()> {
         check::in_left_open("eta", self.eta, 0.0, 1.0)?;
         check::positive("mu", self.mu)?;
@@ -125,6 +126,7 @@ impl PdMfacParams {
         }
     }
 
+    /// Refuses (naming the parameter and its range) any value outside the ranges above.
     pub fn validate(&self) -> Result<()> {
         check::positive("u_max", self.u_max)?;
         check::positive("dt", self.dt)?;
@@ -204,6 +206,7 @@ impl MmfacParams {
         }
     }
 
+    /// Refuses (naming the parameter and its range) any value outside the ranges above.
     pub fn validate(&self) -> Result<()> {
         check::positive("u_max", self.u_max)?;
         check::positive("dt", self.dt)?;
@@ -291,6 +294,8 @@ impl RudderParams {
         }
     }
 
+    /// Refuses (naming the parameter and its range) any value outside the ranges above; the limit is
+    /// named `delta_max`, as the rudder loop calls it.
     pub fn validate(&self) -> Result<()> {
         self.as_cfdl().validate().map_err(|e| match e {
             Error::InvalidParameter { name, value, valid } if name == "u_max" => Error::InvalidParameter {

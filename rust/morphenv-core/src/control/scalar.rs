@@ -102,6 +102,7 @@ pub struct CfdlMfac {
 }
 
 impl CfdlMfac {
+    /// A controller at its start-up state; refused when `params` are out of range.
     pub fn new(params: CfdlParams) -> Result<Self> {
         params.validate()?;
         Ok(CfdlMfac {
@@ -114,6 +115,7 @@ impl CfdlMfac {
         })
     }
 
+    /// The parameters in force.
     pub fn params(&self) -> &CfdlParams {
         &self.params
     }
@@ -125,10 +127,12 @@ impl CfdlMfac {
         Ok(())
     }
 
+    /// The current pseudo-partial-derivative estimate `phi_hat(k)`.
     pub fn phi_hat(&self) -> f64 {
         self.phi_hat
     }
 
+    /// Back to the start-up state (`phi_hat = phi_init`, no history), keeping the parameters.
     pub fn reset(&mut self) {
         *self = CfdlMfac {
             params: self.params,
@@ -179,6 +183,7 @@ pub struct PdMfac {
 }
 
 impl PdMfac {
+    /// A controller at its start-up state; refused when `params` are out of range.
     pub fn new(params: PdMfacParams) -> Result<Self> {
         params.validate()?;
         Ok(Self::fresh(params))
@@ -196,6 +201,7 @@ impl PdMfac {
         }
     }
 
+    /// The parameters in force.
     pub fn params(&self) -> &PdMfacParams {
         &self.params
     }
@@ -207,10 +213,12 @@ impl PdMfac {
         Ok(())
     }
 
+    /// The current pseudo-partial-derivative estimate `xi_hat(k)`.
     pub fn xi_hat(&self) -> f64 {
         self.xi_hat
     }
 
+    /// Back to the start-up state (`xi_hat = xi_init`, no history), keeping the parameters.
     pub fn reset(&mut self) {
         *self = Self::fresh(self.params);
     }
@@ -256,6 +264,7 @@ pub struct Mmfac {
 }
 
 impl Mmfac {
+    /// A controller at its start-up state; refused when `params` are out of range.
     pub fn new(params: MmfacParams) -> Result<Self> {
         params.validate()?;
         Ok(Self::fresh(params))
@@ -271,6 +280,7 @@ impl Mmfac {
         }
     }
 
+    /// The gains and limits in force.
     pub fn params(&self) -> &MmfacParams {
         &self.params
     }
@@ -282,10 +292,12 @@ impl Mmfac {
         Ok(())
     }
 
+    /// The current pseudo-partial-derivative estimate `phi_hat(k)` of the inner (rate) loop.
     pub fn phi_hat(&self) -> f64 {
         self.phi_hat
     }
 
+    /// Back to the start-up state (`phi_hat = phi_init`, no history), keeping the parameters.
     pub fn reset(&mut self) {
         *self = Self::fresh(self.params);
     }
@@ -323,6 +335,7 @@ pub struct RudderMfac {
 }
 
 impl RudderMfac {
+    /// A loop at its start-up state; refused when `params` are out of range.
     pub fn new(params: RudderParams) -> Result<Self> {
         params.validate()?;
         Ok(RudderMfac {
@@ -331,6 +344,7 @@ impl RudderMfac {
         })
     }
 
+    /// The parameters in force.
     pub fn params(&self) -> &RudderParams {
         &self.params
     }
@@ -343,10 +357,12 @@ impl RudderMfac {
         Ok(())
     }
 
+    /// The current estimate `phi_c(k)` of the moment per radian of deflection, N m/rad.
     pub fn phi_hat(&self) -> f64 {
         self.inner.phi_hat()
     }
 
+    /// Back to the start-up state (`phi_c = phi_init`, no history), keeping the parameters.
     pub fn reset(&mut self) {
         self.inner.reset();
     }

@@ -44,6 +44,7 @@ impl Default for Actuator {
 }
 
 impl Actuator {
+    /// Refuses (naming the parameter and its range) a limit, lag or rate limit outside its range above.
     pub fn validate(&self) -> Result<()> {
         RUDDER_LIMIT_RANGE.check("rudder_limit", self.limit)?;
         RUDDER_LAG_RANGE.check("rudder_lag", self.time_constant)?;

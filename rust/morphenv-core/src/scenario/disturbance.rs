@@ -13,13 +13,22 @@ use crate::rng::StableRng;
 pub enum DisturbanceTerm {
     /// `bias + amplitude sin(2 pi frequency t + phase)`; the paper's eq. 43 is one of these.
     Sinusoid {
+        /// Constant part per channel, N m, finite.
         bias: [f64; 3],
+        /// Amplitude per channel, N m, finite.
         amplitude: [f64; 3],
+        /// Hz, >= 0.
         frequency: f64,
+        /// rad, finite.
         phase: f64,
     },
     /// `amplitude` from `onset` (s) on.
-    Step { onset: f64, amplitude: [f64; 3] },
+    Step {
+        /// Time the step starts, s, >= 0.
+        onset: f64,
+        /// Torque per channel from then on, N m, finite.
+        amplitude: [f64; 3],
+    },
     /// Band-limited noise realised as a random-phase multisine: `tones` sinusoids per channel with
     /// frequencies uniform in `(0, cutoff]` Hz, scaled to standard deviation `std`. Smooth and a
     /// pure function of time, so RK4 stages see a consistent signal.
@@ -29,7 +38,9 @@ pub enum DisturbanceTerm {
 /// See [`DisturbanceTerm::Noise`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct BandLimitedNoise {
+    /// Standard deviation per channel (roll, yaw, pitch), N m, >= 0.
     pub std: [f64; 3],
+    /// Highest tone frequency, Hz, > 0.
     pub cutoff: f64,
     /// The tones, channel by channel, four to a chunk.
     chunks: Vec<ToneChunk>,

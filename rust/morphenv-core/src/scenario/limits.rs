@@ -14,6 +14,7 @@ pub struct DivergenceLimits {
     pub psi_max: f64,
     /// Altitude band, m: the atmosphere model covers 0 to 86 km. Defaults 0 and 86 000.
     pub altitude_min: f64,
+    /// Upper end of the altitude band, m.
     pub altitude_max: f64,
 }
 
@@ -35,14 +36,20 @@ pub enum Termination {
     /// Still running (or ran the full scenario).
     #[default]
     None,
+    /// Some state element became NaN or infinite, or the airspeed fell to 0 or below.
     NonFiniteState,
+    /// `|alpha|` passed [`DivergenceLimits::alpha_max`].
     AngleOfAttack,
+    /// `|beta|` passed [`DivergenceLimits::beta_max`].
     Sideslip,
+    /// `|psi|` passed [`DivergenceLimits::psi_max`], near the Euler singularity.
     EulerSingularity,
+    /// The altitude left `[altitude_min, altitude_max]`.
     Altitude,
 }
 
 impl Termination {
+    /// The reason's name in trajectories, infos and `TERMINATION_NAMES`.
     pub fn as_str(self) -> &'static str {
         match self {
             Termination::None => "none",
@@ -54,6 +61,7 @@ impl Termination {
         }
     }
 
+    /// Whether the run was stopped by a divergence limit (anything but [`Termination::None`]).
     pub fn is_divergence(self) -> bool {
         self != Termination::None
     }

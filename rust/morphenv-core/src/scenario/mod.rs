@@ -36,7 +36,9 @@ pub const TIME_SLACK: f64 = 1e-9;
 /// an extra torque held over the step (the `Ideal` actuator's command), N m.
 #[derive(Clone, Copy)]
 pub struct ScenarioStages<'a> {
+    /// The scenario whose schedules give the stage inputs.
     pub scenario: &'a Scenario,
+    /// Torque added to the disturbance over the whole step, axis order, N m.
     pub applied: [f64; 3],
 }
 
@@ -78,15 +80,21 @@ pub struct Scenario {
     pub substeps: usize,
     /// State at `t = 0`. Default: Table 2 of the paper.
     pub initial_state: State,
+    /// The span ratio over time. Default: the paper's (State I to II over 10-13 s and back over 23-26 s).
     pub morphing: MorphingSchedule,
+    /// The attitude the controllers track. Default: the paper's phases A-E.
     pub reference: AttitudeReference,
     /// Terms summed into the disturbance torque. Default none (Case 1).
     pub disturbance: Vec<DisturbanceTerm>,
+    /// Noise on the measured angles and rates. Default none (the paper).
     pub sensor_noise: SensorNoise,
     /// Measurement delay, control steps, in `[0, MAX_DELAY_STEPS]`. Default 0.
     pub delay_steps: usize,
+    /// The rudders between the controllers and the plant. Default: the paper's 0.52 rad limit, no lag.
     pub actuator: Actuator,
+    /// The vehicle and its model's options. Default: the paper-surrogate vehicle.
     pub plant: Plant,
+    /// When the run counts as diverged and stops.
     pub limits: DivergenceLimits,
 }
 
@@ -126,6 +134,7 @@ impl Default for Scenario {
 }
 
 impl Scenario {
+    /// The cases [`Scenario::paper`] accepts.
     pub const CASES: [&'static str; 2] = ["1", "2"];
 
     /// The paper scenario: Case 1 without disturbance, Case 2 with eq. 43.
@@ -141,6 +150,8 @@ impl Scenario {
         })
     }
 
+    /// Refuses (naming the field and its range) a scenario the simulation cannot run: every
+    /// field in its range, schedules in time order, the initial state finite and within the limits.
     pub fn validate(&self) -> Result<()> {
         check::in_left_open("dt", self.dt, 0.0, 1.0)?;
         check_steps("steps", self.steps)?;

@@ -12,8 +12,10 @@ pub enum RampShape {
 }
 
 impl RampShape {
+    /// The spellings [`RampShape::by_name`] accepts.
     pub const NAMES: [&'static str; 2] = ["smoothstep", "linear"];
 
+    /// The shape named `smoothstep` or `linear`; any other name is refused, listing those.
     pub fn by_name(name: &str) -> Result<Self> {
         match name {
             "smoothstep" => Ok(RampShape::Smoothstep),
@@ -41,6 +43,7 @@ pub struct MorphSegment {
     pub duration: f64,
     /// Span ratio at the end of the ramp, in `[1, span_max]` of the vehicle.
     pub target: f64,
+    /// How the span moves between the two.
     pub shape: RampShape,
 }
 
@@ -77,6 +80,8 @@ impl MorphingSchedule {
         }
     }
 
+    /// Refuses (naming the segment's field) an initial value or target outside `[1, span_max]`, a
+    /// negative onset, a non-positive duration, or ramps out of order or overlapping.
     pub fn validate(&self, span_max: f64) -> Result<()> {
         check::in_closed("morphing.initial", self.initial, 1.0, span_max)?;
         let mut end = f64::NEG_INFINITY;

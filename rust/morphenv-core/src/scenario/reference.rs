@@ -21,6 +21,8 @@ impl AttitudeReference {
         }
     }
 
+    /// Refuses (naming the segment) an empty reference, a first onset other than 0, onsets that do
+    /// not increase, or an angle outside `[-1.4, 1.4]` rad.
     pub fn validate(&self) -> Result<()> {
         if self.segments.is_empty() {
             return Err(Error::invalid_value("reference", "needs at least one segment"));

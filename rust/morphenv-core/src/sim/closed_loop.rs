@@ -154,10 +154,12 @@ impl Simulation {
         }
     }
 
+    /// The scenario being flown.
     pub fn scenario(&self) -> &Scenario {
         &self.scenario
     }
 
+    /// The controllers' configuration (law, limits, actuation) the run was built with.
     pub fn config(&self) -> &ControllerConfig {
         &self.config
     }
@@ -205,6 +207,7 @@ impl Simulation {
         Ok(())
     }
 
+    /// The true state at [`Simulation::time`] (not the measured one the controllers see).
     pub fn state(&self) -> &State {
         &self.state
     }
@@ -214,14 +217,17 @@ impl Simulation {
         self.step
     }
 
+    /// The current time, s: the start of the next step.
     pub fn time(&self) -> f64 {
         self.scenario.time(self.step)
     }
 
+    /// Why the run ended, or [`Termination::None`] while it runs (and once it ran all its steps).
     pub fn termination(&self) -> Termination {
         self.termination
     }
 
+    /// The indices over the steps run so far.
     pub fn indices(&self) -> Indices {
         self.indices.indices()
     }

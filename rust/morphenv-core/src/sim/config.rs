@@ -82,6 +82,7 @@ impl ControllerConfig {
         }
     }
 
+    /// Refuses (naming the gain or channel) a gain out of its range or a torque limit <= 0.
     pub fn validate(&self) -> Result<()> {
         self.gains.validate()?;
         for c in Channel::ALL {

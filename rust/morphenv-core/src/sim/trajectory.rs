@@ -9,7 +9,9 @@ use crate::scenario::Termination;
 /// One trajectory row: the state at `t` and what acted over `[t, t + T]`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Row {
+    /// Time, s.
     pub t: f64,
+    /// The true state at `t`, [`State`] order.
     pub state: State,
     /// `[gamma_ref, psi_ref, phi_ref]` at `t` (body-axis order), rad.
     pub reference: [f64; 3],
@@ -21,10 +23,13 @@ pub struct Row {
     pub moment: [f64; 3],
     /// Disturbance torque at `t`, N m.
     pub disturbance: [f64; 3],
+    /// Span ratio `xi` at `t`.
     pub span: f64,
+    /// Principal inertias at `t`, kg m^2.
     pub inertia: [f64; 3],
     /// Dynamic pressure, Pa.
     pub dynamic_pressure: f64,
+    /// Mach number at `t`.
     pub mach: f64,
     /// This step's contributions to the index sums: squared error, time-weighted |error|, |deflection|.
     pub contributions: (f64, f64, f64),
@@ -103,7 +108,9 @@ pub struct Trajectory {
     data: Vec<MaybeUninit<f64>>,
     capacity: usize,
     rows: usize,
+    /// The run's indices over its recorded steps.
     pub indices: Indices,
+    /// Why the run ended ([`Termination::None`]: it ran all its steps).
     pub termination: Termination,
 }
 
@@ -123,6 +130,7 @@ impl Trajectory {
     }
 
     #[inline]
+    /// Appends `row`, growing the store when it is full.
     pub fn push(&mut self, row: &Row) {
         if self.rows == self.capacity {
             self.grow();
@@ -150,6 +158,7 @@ impl Trajectory {
         self.capacity = capacity;
     }
 
+    /// Rows recorded.
     pub fn rows(&self) -> usize {
         self.rows
     }
