@@ -3,6 +3,7 @@ scoring harness (morphenv.rollout, morphenv.statistics, morphenv.report, `morphe
 of this needs SB3."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -93,14 +94,14 @@ def test_predict_batches_and_episode_start():
         again, _ = p.predict(np.stack([obs, obs, obs]), episode_start=np.array([True, False, False]))
         np.testing.assert_array_equal(again[0], single)
         assert np.all(np.abs(batch) <= 1)
-        with pytest.raises(ParameterError):
+        with pytest.raises(ParameterError, match=re.escape("observation must have shape (18,) or (n, 18), got (17,)")):
             p.predict(np.zeros(17))
-        with pytest.raises(ParameterError):
+        with pytest.raises(ParameterError, match="observation must be finite"):
             p.predict(np.full(18, np.nan))
     assert isinstance(make_baseline("pd-mfac"), PdMfacPolicy)
     with pytest.raises(ParameterError, match="pd-mfac"):
         make_baseline("PD_MFAC")  # one spelling of every controller name
-    with pytest.raises(ParameterError):
+    with pytest.raises(ParameterError, match="unknown baseline 'lqr': valid choices are 'mmfac', 'pd-mfac'"):
         make_baseline("lqr")
 
 

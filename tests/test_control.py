@@ -1,6 +1,7 @@
 """The controller classes: API shape, agreement with the NumPy reference, bad input."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -101,7 +102,7 @@ BAD = [
 
 @pytest.mark.parametrize("cls,ok,name,value,valid", BAD, ids=[f"{b[0].__name__}-{b[2]}-{b[3]}" for b in BAD])
 def test_bad_parameter_names_itself_and_its_range(cls, ok, name, value, valid):
-    with pytest.raises(ValueError) as info:
+    with pytest.raises(ValueError, match=re.escape(name)) as info:
         cls(**{**ok, name: value})
     assert isinstance(info.value, ParameterError) and isinstance(info.value, MorphenvError)
     msg = str(info.value)
@@ -119,7 +120,7 @@ def test_non_finite_measurement_is_refused_and_state_unchanged(bad):
     for c in (twin_a, twin_b):
         c.step(0.1, 0.0, 0.2, 0.0)
         c.step(0.11, 0.5, 0.2, 0.0)
-    with pytest.raises(ValueError, match="x2"):
+    with pytest.raises(ValueError, match=r"^x2 = -?(NaN|inf) is not finite"):
         twin_a.step(0.12, bad, 0.2, 0.0)
     assert twin_a.phi_hat == twin_b.phi_hat
     assert twin_a.step(0.12, 0.7, 0.2, 0.0) == twin_b.step(0.12, 0.7, 0.2, 0.0)
@@ -127,16 +128,16 @@ def test_non_finite_measurement_is_refused_and_state_unchanged(bad):
     r_a, r_b = control.RudderMfac.paper("yaw"), control.RudderMfac.paper("yaw")
     for r in (r_a, r_b):
         r.step(1.0, 2.0)
-    with pytest.raises(ValueError, match="torque_cmd"):
+    with pytest.raises(ValueError, match=r"^torque_cmd = -?(NaN|inf) is not finite"):
         r_a.step(1.0, bad)
     assert r_a.step(3.0, 5.0) == r_b.step(3.0, 5.0)
 
     p_a, p_b = control.PdMfac.paper("roll"), control.PdMfac.paper("roll")
-    with pytest.raises(ValueError, match="y"):
+    with pytest.raises(ValueError, match=r"^y = -?(NaN|inf) is not finite"):
         p_a.step(bad, 0.1)
     assert p_a.step(0.0, 0.1) == p_b.step(0.0, 0.1)
 
 
 def test_wrong_types_raise_type_error_not_panic():
-    with pytest.raises(TypeError):
+    with pytest.raises(TypeError, match="must be real number, not str"):
         control.Mmfac.paper("pitch").step("a", 0.0, 0.0, 0.0)

@@ -1,6 +1,7 @@
 """The Gymnasium environments: checker, determinism, vector alignment, pickling, bad input."""
 
 import pickle
+import re
 import warnings
 
 import gymnasium as gym
@@ -171,11 +172,11 @@ def test_non_finite_action_raises_and_leaves_the_env_untouched(bad):
     a, b = gym.make("morphenv/Torque-v1").unwrapped, gym.make("morphenv/Torque-v1").unwrapped
     a.reset(seed=1), b.reset(seed=1)
     a.step([0.1, 0.2, 0.3]), b.step([0.1, 0.2, 0.3])
-    with pytest.raises(ValueError, match="action"):
+    with pytest.raises(ValueError, match=r"^action\[1\] = -?(NaN|inf) is not finite"):
         a.step([0.1, bad, 0.3])
-    with pytest.raises(ValueError, match="shape"):
+    with pytest.raises(ValueError, match=re.escape("action: must have shape (3,), got (2,)")):
         a.step([0.1, 0.2])
-    with pytest.raises(ValueError, match="shape"):
+    with pytest.raises(ValueError, match=re.escape("action: must have shape (3,), got (2, 3)")):
         a.step(np.zeros((2, 3)))
     np.testing.assert_array_equal(a.step([0.0, 0.1, -0.1])[0], b.step([0.0, 0.1, -0.1])[0])
 
@@ -186,9 +187,9 @@ def test_vector_env_refuses_a_nan_anywhere_and_changes_nothing():
     vec.reset(seed=0), twin.reset(seed=0)
     bad = np.zeros((4, 3))
     bad[3, 2] = np.nan
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=re.escape("actions[3][2] = NaN is not finite")):
         vec.step(bad)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=re.escape("actions: must have shape (4, 3), got (3, 3)")):
         vec.step(np.zeros((3, 3)))
     np.testing.assert_array_equal(vec.step(np.ones((4, 3)) * 0.1)[0], twin.step(np.ones((4, 3)) * 0.1)[0])
 
@@ -261,7 +262,7 @@ def test_truncation_is_observable_and_reports_indices():
         assert trunc == (k == 49) and not term
     assert obs[17] == 0.0
     assert set(info) >= {"ase", "atae", "tec", "termination"} and info["termination"] == "none"
-    with pytest.raises(StateError):
+    with pytest.raises(StateError, match="step: the episode has ended or not started: call reset first"):
         env.unwrapped.step(np.zeros(3))
     assert not issubclass(StateError, ValueError), "stepping after the end is no parameter error"
 

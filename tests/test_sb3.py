@@ -1,6 +1,7 @@
 """The stable-baselines3 adapter: SB3's env checker, MorphVecEnv's terminal observations, Monitor-style
 episode infos and seeding, modelled on SB3's own tests/test_vec_envs.py."""
 
+import re
 import warnings
 
 import gymnasium as gym
@@ -190,13 +191,13 @@ def test_attributes_methods_and_wrappers():
     assert venv.get_attr("spec")[0].id == "morphenv/GainTuning-v1"
     assert venv.get_attr("max_episode_steps") == [4, 4, 4]
     assert venv.has_attr("action_names") and not venv.has_attr("no_such_thing")
-    with pytest.raises(AttributeError):
+    with pytest.raises(AttributeError, match="no_such_thing"):
         venv.get_attr("no_such_thing")
     venv.set_attr("flag", 5, indices=1)
     assert venv.get_attr("flag", indices=[1]) == [5]
     assert venv.env_method("get_wrapper_attr", "kind") == ["gain_tuning"] * 3
     assert venv.env_method("render") == [None] * 3
-    with pytest.raises(AttributeError):
+    with pytest.raises(AttributeError, match="no_such_method"):
         venv.env_method("no_such_method")
     assert venv.env_is_wrapped(Monitor) == [True] * 3  # its episode infos are Monitor's
     assert venv.env_is_wrapped(gym.wrappers.TimeLimit) == [False] * 3
@@ -240,11 +241,11 @@ def test_ppo_logs_episode_returns_from_the_infos():
 def test_bad_input():
     with pytest.raises(ParameterError, match="unknown env id"):
         MorphVecEnv("morphenv/Nope-v0")
-    with pytest.raises(ValueError, match="bogus"):
+    with pytest.raises(ValueError, match="unknown keyword argument 'bogus'"):
         MorphVecEnv("morphenv/Torque-v1", bogus=1)
-    with pytest.raises(ValueError, match="n_envs"):
+    with pytest.raises(ValueError, match=re.escape("n_envs = 0 is out of range")):
         MorphVecEnv("morphenv/Torque-v1", n_envs=0)
-    with pytest.raises(ValueError, match="render"):
+    with pytest.raises(ValueError, match="does not render"):
         MorphVecEnv("morphenv/Torque-v1", render_mode="rgb_array")
     venv = MorphVecEnv("morphenv:morphenv/Torque-v1", n_envs=2, seed=0)
     assert venv.env_id == "morphenv/Torque-v1"
@@ -253,9 +254,9 @@ def test_bad_input():
     obs = venv.reset()
     bad = np.zeros((2, 3))
     bad[1, 2] = np.nan
-    with pytest.raises(ValueError):
+    with pytest.raises(ParameterError, match=re.escape("actions[1][2] = NaN is not finite")):
         venv.step(bad)
-    with pytest.raises(ValueError):
+    with pytest.raises(ParameterError, match=re.escape("actions: must have shape (2, 3), got (2, 4)")):
         venv.step(np.zeros((2, 4)))
     after, _, _, _ = venv.step(np.zeros((2, 3)))  # the refused steps changed nothing
     ref = MorphVecEnv("morphenv/Torque-v1", n_envs=2, seed=0)

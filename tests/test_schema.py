@@ -3,6 +3,7 @@ shows, and one channel order (body axes x, y, z: roll, yaw, pitch) holds in ever
 
 import inspect
 import math
+import re
 
 import gymnasium as gym
 import numpy as np
@@ -55,7 +56,7 @@ def test_simulate_overrides_are_the_run_options_schema():
         if name != "gains":
             assert OVERRIDES[name] == schema.field_line(f), name
     # the docs a user reads show the same ranges the core enforces
-    with pytest.raises(ParameterError) as info:
+    with pytest.raises(ParameterError, match="delay_steps") as info:
         morphenv.simulate(delay_steps=10**6)
     assert info.value.valid in fields["delay_steps"]["valid"]
 
@@ -69,10 +70,10 @@ def test_defaults_come_from_the_core():
 
 
 def test_parameter_errors_carry_the_name_and_the_valid_range():
-    with pytest.raises(ParameterError) as info:
+    with pytest.raises(ParameterError, match="rudder_limit") as info:
         morphenv.simulate(rudder_limit=2.0)
     assert (info.value.name, info.value.valid) == ("rudder_limit", "(0, 1]")
-    with pytest.raises(ParameterError) as info:
+    with pytest.raises(ParameterError, match=re.escape("randomization.speed_min")) as info:
         gym.make("morphenv/Torque-v1", randomization={"speed_min": -1.0})
     assert info.value.name == "randomization.speed_min"
 

@@ -1,6 +1,7 @@
 """morphenv.simulate: the paper reproduction, the trajectory's shape, bad input, determinism."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -173,7 +174,7 @@ BAD_CALLS = [
 
 @pytest.mark.parametrize("kwargs,named", BAD_CALLS, ids=[str(k) for k, _ in BAD_CALLS])
 def test_bad_input_is_a_value_error_naming_the_parameter(kwargs, named):
-    with pytest.raises(ValueError) as info:
+    with pytest.raises(ValueError, match=re.escape(named)) as info:
         morphenv.simulate(**kwargs)
     assert isinstance(info.value, ParameterError)
     assert named in str(info.value), str(info.value)
