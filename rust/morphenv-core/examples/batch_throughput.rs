@@ -1,34 +1,35 @@
 //! Throughput of the pure-Rust batch step ([`EnvBatch::step`]), no Python: the baseline that
 //! `benchmarks/bench_envs.py` holds the Python vector env against.
 //!
-//! The batch is the one `gym.make_vec("morphenv/Torque-v0", num_envs=N,
+//! The batch is the one `gym.make_vec("morphenv/Torque-v1", num_envs=N,
 //! vectorization_mode="vector_entry_point")` builds: default [`EnvConfig`] (Torque kind, random
 //! scenario, rudder MFAC actuation, 3600-step episodes), NextStep autoreset, reset with seed 0,
 //! then stepped with a preallocated all-zero action, so it runs through episode ends and
-//! autoresets exactly like the Python side.
+//! autoresets exactly like the Python side. `--kind gain_tuning` (or `residual`) builds that
+//! kind instead, otherwise the same (a GainTuning step runs its 10 control steps).
 //!
 //! Two ways to run it:
 //!
 //! ```text
-//! cargo run --release -p morphenv-core --example batch_throughput -- [N ...] [--threads T] [--seconds S]
-//! cargo run --release -p morphenv-core --example batch_throughput -- --serve
+//! cargo run --release -p morphenv-core --example batch_throughput -- [N ...] [--threads T] [--seconds S] [--kind K]
+//! cargo run --release -p morphenv-core --example batch_throughput -- --serve [--kind K]
 //! ```
 //!
 //! The first times each `N` (default 1 16 256 1024) for about `S` seconds (default 1) and prints
-//! one JSON object per line. With `--serve` it reads requests `N THREADS STEPS` from stdin, one a
+//! one JSON object per line; `--threads 1` against the default 0 shows what the thread pool gains. With `--serve` it reads requests `N THREADS STEPS` from stdin, one a
 //! line, and answers each with one JSON line, keeping one batch per `(N, THREADS)` alive between
 //! requests; the Python benchmark drives it this way so it can alternate the Rust and Python
 //! contenders within one run. `THREADS` 0 is the automatic choice, as in Python.
 //!
-//! Each answer: `{"num_envs", "threads" (as asked), "resolved_threads", "steps", "seconds",
-//! "steps_per_s"}` with `steps_per_s = num_envs * steps / seconds`.
+//! Each answer: `{"kind", "num_envs", "threads" (as asked), "resolved_threads", "steps", "seconds",
+//! "steps_per_s"}` with `steps_per_s = num_envs * steps / seconds` (env steps).
 
 use std::collections::HashMap;
 use std::io::{BufRead, Write};
 use std::time::Instant;
 
 use morphenv_core::batch::{AutoReset, EnvBatch};
-use morphenv_core::env::EnvConfig;
+use morphenv_core::env::{EnvConfig, EnvKind};
 
 struct Bench {
     batch: EnvBatch,
@@ -37,8 +38,12 @@ struct Bench {
 }
 
 impl Bench {
-    fn new(num_envs: usize, threads: usize) -> Self {
-        let mut batch = EnvBatch::new(EnvConfig::default(), num_envs, AutoReset::NextStep).expect("default config is valid");
+    fn new(kind: EnvKind, num_envs: usize, threads: usize) -> Self {
+        let config = EnvConfig {
+            kind,
+            ..EnvConfig::default()
+        };
+        let mut batch = EnvBatch::new(config, num_envs, AutoReset::NextStep).expect("default config is valid");
         batch.reset(Some(0), threads);
         let actions = vec![0.0; num_envs * batch.act_dim()];
         Bench { batch, actions, threads }
@@ -57,7 +62,8 @@ impl Bench {
     fn report(&self, steps: usize, seconds: f64) -> String {
         let n = self.batch.len();
         format!(
-            "{{\"num_envs\": {n}, \"threads\": {}, \"resolved_threads\": {}, \"steps\": {steps}, \"seconds\": {seconds:.9}, \"steps_per_s\": {:.1}}}",
+            "{{\"kind\": \"{}\", \"num_envs\": {n}, \"threads\": {}, \"resolved_threads\": {}, \"steps\": {steps}, \"seconds\": {seconds:.9}, \"steps_per_s\": {:.1}}}",
+            self.batch.config().kind.name(),
             self.threads,
             self.batch.resolve_threads(self.threads),
             (n * steps) as f64 / seconds
@@ -75,7 +81,7 @@ fn parse<T: std::str::FromStr>(what: &str, s: Option<String>) -> T {
     s.parse().unwrap_or_else(|_| fail(&format!("bad {what}: {s:?}")))
 }
 
-fn serve() {
+fn serve(kind: EnvKind) {
     let mut benches: HashMap<(usize, usize), Bench> = HashMap::new();
     let stdout = std::io::stdout();
     for line in std::io::stdin().lock().lines() {
@@ -97,7 +103,7 @@ fn serve() {
             fail(&format!("bad request {line:?}: N and STEPS must be >= 1"));
         }
         let bench = benches.entry((n, threads)).or_insert_with(|| {
-            let mut b = Bench::new(n, threads);
+            let mut b = Bench::new(kind, n, threads);
             b.run(3); // first steps start the thread pool and warm the caches
             b
         });
@@ -113,18 +119,27 @@ fn main() {
     let mut sizes = Vec::new();
     let mut threads = 0usize;
     let mut seconds = 1.0f64;
+    let mut kind = EnvKind::Torque;
+    let mut serving = false;
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
         match arg.as_str() {
-            "--serve" => return serve(),
+            "--serve" => serving = true,
             "--threads" => threads = parse("--threads", args.next()),
             "--seconds" => seconds = parse("--seconds", args.next()),
+            "--kind" => {
+                let name: String = parse("--kind", args.next());
+                kind = EnvKind::by_name(&name).unwrap_or_else(|e| fail(&e.to_string()));
+            }
             "-h" | "--help" => {
-                println!("usage: batch_throughput [N ...] [--threads T] [--seconds S] | --serve");
+                println!("usage: batch_throughput [N ...] [--threads T] [--seconds S] [--kind K] | --serve [--kind K]");
                 return;
             }
             other => sizes.push(parse::<usize>("N", Some(other.to_string()))),
         }
+    }
+    if serving {
+        return serve(kind);
     }
     if sizes.is_empty() {
         sizes = vec![1, 16, 256, 1024];
@@ -133,7 +148,7 @@ fn main() {
         if n == 0 {
             fail("N must be >= 1");
         }
-        let mut bench = Bench::new(n, threads);
+        let mut bench = Bench::new(kind, n, threads);
         // Calibrate on ~0.1 s, then time about `seconds`.
         let mut steps = 1;
         while bench.run(steps) < 0.1 / 8.0 {

@@ -481,42 +481,6 @@ fn bad_configs_are_refused() {
     assert!(AutoReset::by_name("sometimes").is_err());
 }
 
-/// Throughput of the pure-Rust batch. `cargo test -p morphenv-core --release --test env -- --ignored --nocapture`
-#[test]
-#[ignore]
-fn batch_throughput() {
-    for kind in [EnvKind::Torque, EnvKind::GainTuning] {
-        for n in [1usize, 16, 256, 1024] {
-            for threads in [1, 0] {
-                let mut batch = EnvBatch::new(
-                    EnvConfig {
-                        kind,
-                        ..EnvConfig::default()
-                    },
-                    n,
-                    AutoReset::NextStep,
-                )
-                .unwrap();
-                batch.reset(Some(0), threads);
-                let actions = vec![0.0; n * kind.act_dim()];
-                let reps = (400_000 / n / if kind == EnvKind::GainTuning { 10 } else { 1 }).max(20);
-                let t0 = std::time::Instant::now();
-                for _ in 0..reps {
-                    batch.step(&actions, threads).unwrap();
-                }
-                let dt = t0.elapsed().as_secs_f64();
-                println!(
-                    "{kind:?} n={n:5} threads={} ({}): {:10.0} env-steps/s, {:8.2} us/batch step",
-                    threads,
-                    batch.resolve_threads(threads),
-                    (reps * n) as f64 / dt,
-                    dt / reps as f64 * 1e6
-                );
-            }
-        }
-    }
-}
-
 #[test]
 fn reset_from_episode_stream_state_restarts_the_episode_and_the_stream() {
     let config = EnvConfig {
