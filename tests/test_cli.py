@@ -201,7 +201,7 @@ def test_score_is_a_subcommand_with_its_options(capsys):
     assert main(["--help"]) == 0
     assert "score" in capsys.readouterr().out
     assert main(["score", "--help"]) == 0
-    out = capsys.readouterr().out
+    out = " ".join(capsys.readouterr().out.split())  # argparse wraps at the terminal's width (80 on CI)
     for option in ("--policy P", "--env ID", "--env-kwargs JSON", "--episodes N", "--seed S", "--device DEV", "--json"):
         assert option in out
     assert "mmfac or pd-mfac" in out and "register_loader" in out
