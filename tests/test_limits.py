@@ -39,3 +39,15 @@ def test_make_vec_with_too_many_envs_is_a_parameter_error_naming_the_bound():
 def test_an_episode_longer_than_the_bound_is_a_parameter_error_naming_it():
     with pytest.raises(morphenv.ParameterError, match=rf"^episode_steps = {2**63} .*\[1, {_core.MAX_STEPS}\]"):
         _core.Env({"episode_steps": 2**63})
+
+
+def test_a_torque_env_spun_by_full_torque_terminates_at_the_body_rate_limit_not_later():
+    # Full torque on every channel once spun the vehicle past 180 deg/s from step 81 on, and only
+    # the sideslip limit ended it, at step 324; on the roll channel alone it ran to the time limit.
+    env = gym.make("morphenv/Torque-v0", scenario="paper", case=1)
+    env.reset(seed=0)
+    for step in range(1, 3601):
+        _, _, terminated, truncated, info = env.step([1.0, 1.0, 1.0])
+        if terminated or truncated:
+            break
+    assert terminated and info["termination"] == "body_rate_limit" and step < 100, (step, info["termination"])

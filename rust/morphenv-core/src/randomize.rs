@@ -283,6 +283,38 @@ impl Randomization {
         check_range("phi_ref", self.phi_ref_min_deg, self.phi_ref_max_deg, -reference, reference)?;
         check_range("psi_ref", self.psi_ref_min_deg, self.psi_ref_max_deg, -reference, reference)?;
         check_range("gamma_ref", self.gamma_ref_min_deg, self.gamma_ref_max_deg, -reference, reference)?;
+        // The first reference segment is drawn from these ranges too: every start must lie within
+        // the attitude-error limit of it, or a drawn scenario would start diverged.
+        let error_max = limits.attitude_error_max.to_degrees();
+        for (name, start, desired) in [
+            (
+                "phi",
+                [self.phi_min_deg, self.phi_max_deg],
+                [self.phi_ref_min_deg, self.phi_ref_max_deg],
+            ),
+            (
+                "psi",
+                [self.psi_min_deg, self.psi_max_deg],
+                [self.psi_ref_min_deg, self.psi_ref_max_deg],
+            ),
+            (
+                "gamma",
+                [self.gamma_min_deg, self.gamma_max_deg],
+                [self.gamma_ref_min_deg, self.gamma_ref_max_deg],
+            ),
+        ] {
+            let widest = (desired[1] - start[0]).max(start[1] - desired[0]);
+            if widest > error_max {
+                return Err(Error::invalid_value(
+                    format!("{name}_min_deg"),
+                    format!(
+                        "the initial range [{}, {}] deg and the reference range [{}, {}] deg are up to {widest} deg apart: \
+                         at most the attitude error limit, {error_max} deg",
+                        start[0], start[1], desired[0], desired[1]
+                    ),
+                ));
+            }
+        }
 
         check_probability("sinusoid_probability", self.sinusoid_probability)?;
         check_range("sinusoid_scale", self.sinusoid_scale_min, self.sinusoid_scale_max, 0.0, 1e6)?;

@@ -1,6 +1,6 @@
 //! When a run counts as diverged, and how a run ended.
 
-use crate::dynamics::State;
+use crate::dynamics::{State, idx};
 
 /// When a run counts as diverged. A diverged run ends with the reason; nothing non-finite is
 /// ever integrated further.
@@ -15,6 +15,18 @@ pub struct DivergenceLimits {
     /// Altitude band, m: the atmosphere model covers 0 to 86 km. Defaults 0 and 86 000.
     pub altitude_min: f64,
     pub altitude_max: f64,
+    /// Largest `|reference - attitude|` of any channel ([`attitude_error`]), rad. Default `pi`
+    /// (half a turn): roll and pitch have no limit of their own, so without this a vehicle
+    /// tumbling round and round flew its episode to the end. The paper's runs stay within
+    /// 11 deg, random scenarios of the default ranges under MMFAC or PD-MFAC within 31 deg,
+    /// and completed runs whose references step across the whole valid range (160 deg) within
+    /// 128 deg: an error past half a turn is no transient.
+    pub attitude_error_max: f64,
+    /// Largest `|omega|` about any body axis, rad/s. Default `pi` (half a turn a second). The
+    /// paper's runs stay within 13 deg/s, random scenarios under MMFAC, PD-MFAC or random
+    /// GainTuning actions within 25 deg/s, completed runs with the widest references within
+    /// 135 deg/s; a full torque held on the roll channel passes 180 deg/s within a second.
+    pub body_rate_max: f64,
 }
 
 impl Default for DivergenceLimits {
@@ -25,8 +37,18 @@ impl Default for DivergenceLimits {
             psi_max: 1.48,
             altitude_min: 0.0,
             altitude_max: crate::atmosphere::MAX_ALTITUDE,
+            attitude_error_max: std::f64::consts::PI,
+            body_rate_max: std::f64::consts::PI,
         }
     }
+}
+
+/// `reference - attitude` per channel in axis order (roll `gamma`, yaw `psi`, pitch `phi`) for a
+/// reference `[phi, psi, gamma]` (as [`AttitudeReference::at`](super::AttitudeReference::at)
+/// gives it): the error the indices accumulate and the divergence check bounds.
+#[inline(always)]
+pub fn attitude_error(s: &State, reference: [f64; 3]) -> [f64; 3] {
+    [reference[2] - s[idx::GAMMA], reference[1] - s[idx::PSI], reference[0] - s[idx::PHI]]
 }
 
 /// How a run ended.
@@ -39,6 +61,10 @@ pub enum Termination {
     Sideslip,
     EulerSingularity,
     Altitude,
+    /// Some channel's [`attitude_error`] passed [`DivergenceLimits::attitude_error_max`].
+    AttitudeError,
+    /// Some body rate passed [`DivergenceLimits::body_rate_max`].
+    BodyRate,
 }
 
 impl Termination {
@@ -50,6 +76,8 @@ impl Termination {
             Termination::Sideslip => "beta_limit",
             Termination::EulerSingularity => "euler_singularity",
             Termination::Altitude => "altitude_limit",
+            Termination::AttitudeError => "attitude_error_limit",
+            Termination::BodyRate => "body_rate_limit",
         }
     }
 
@@ -59,13 +87,15 @@ impl Termination {
 }
 
 /// Every [`Termination`], indexed by its [`termination_code`].
-pub const TERMINATIONS: [Termination; 6] = [
+pub const TERMINATIONS: [Termination; 8] = [
     Termination::None,
     Termination::NonFiniteState,
     Termination::AngleOfAttack,
     Termination::Sideslip,
     Termination::EulerSingularity,
     Termination::Altitude,
+    Termination::AttitudeError,
+    Termination::BodyRate,
 ];
 
 /// A small integer per [`Termination`] (0 for `None`), its index in [`TERMINATIONS`].
@@ -77,6 +107,8 @@ pub fn termination_code(t: Termination) -> u8 {
         Termination::Sideslip => 3,
         Termination::EulerSingularity => 4,
         Termination::Altitude => 5,
+        Termination::AttitudeError => 6,
+        Termination::BodyRate => 7,
     }
 }
 
@@ -86,11 +118,23 @@ impl Default for Termination {
     }
 }
 
+/// The largest `|v|`, by comparisons that compile to one `max` instruction each (`f64::max`'s
+/// NaN rule costs more, and a NaN state fails the finiteness test anyway).
+#[inline(always)]
+fn largest_magnitude([a, b, c]: [f64; 3]) -> f64 {
+    let larger = |x: f64, y: f64| if x > y { x } else { y };
+    larger(larger(a.abs(), b.abs()), c.abs())
+}
+
 impl DivergenceLimits {
-    /// The reason `s` counts as diverged, or `Termination::None`.
-    #[inline]
-    pub fn check(&self, s: &State) -> Termination {
-        use crate::dynamics::idx;
+    /// The reason `s` counts as diverged, or `Termination::None`, with `reference` (`[phi, psi,
+    /// gamma]`) the attitude desired at its time.
+    // Always inlined: every step calls it, and once the limits on attitude error and rates
+    // made it too long for `#[inline]`, it ran out of line in the baseline copy, not in the
+    // step's x86-64-v3 one: 88 instructions a call, where inlined it costs the step 22 more
+    // than without those two limits.
+    #[inline(always)]
+    pub fn check(&self, s: &State, reference: [f64; 3]) -> Termination {
         // Every step passes: test it all at once, without a branch per condition, and look for
         // the reason only when something fails.
         // `x * 0` is zero for a finite `x` and NaN otherwise: summed in four lanes, a few SIMD
@@ -100,7 +144,11 @@ impl DivergenceLimits {
             zeros[i % 4] += x * 0.0;
         }
         let finite = (zeros[0] + zeros[1]) + (zeros[2] + zeros[3]) == 0.0;
+        let error = attitude_error(s, reference);
+        let rates = [s[idx::OMEGA_X], s[idx::OMEGA_Y], s[idx::OMEGA_Z]];
         let within = finite
+            & (largest_magnitude(error) <= self.attitude_error_max)
+            & (largest_magnitude(rates) <= self.body_rate_max)
             & (s[idx::V] > 0.0)
             & (s[idx::ALPHA].abs() <= self.alpha_max)
             & (s[idx::BETA].abs() <= self.beta_max)
@@ -120,6 +168,10 @@ impl DivergenceLimits {
             Termination::EulerSingularity
         } else if s[idx::Y] < self.altitude_min || s[idx::Y] > self.altitude_max {
             Termination::Altitude
+        } else if error.iter().any(|e| e.abs() > self.attitude_error_max) {
+            Termination::AttitudeError
+        } else if rates.iter().any(|w| w.abs() > self.body_rate_max) {
+            Termination::BodyRate
         } else {
             Termination::None
         }
@@ -131,21 +183,66 @@ mod tests {
     use super::*;
     use crate::scenario::paper_initial_state;
 
+    /// The paper's first reference, `[phi, psi, gamma]` = (10, 0, 0) deg.
+    const REFERENCE: [f64; 3] = [0.17453292519943295, 0.0, 0.0];
+
     #[test]
     fn a_non_finite_element_anywhere_in_the_state_is_a_divergence() {
         let limits = DivergenceLimits::default();
         let mut s = paper_initial_state();
-        assert_eq!(limits.check(&s), Termination::None);
+        assert_eq!(limits.check(&s, REFERENCE), Termination::None);
         // Signed zeros and the largest finite values are finite.
         s[crate::dynamics::idx::X] = -0.0;
         s[crate::dynamics::idx::Z] = f64::MAX;
-        assert_eq!(limits.check(&s), Termination::None);
+        assert_eq!(limits.check(&s, REFERENCE), Termination::None);
         for i in 0..12 {
             for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
                 let mut t = s;
                 t[i] = bad;
-                assert_eq!(limits.check(&t), Termination::NonFiniteState, "element {i} = {bad}");
+                assert_eq!(limits.check(&t, REFERENCE), Termination::NonFiniteState, "element {i} = {bad}");
             }
+        }
+    }
+
+    #[test]
+    fn an_attitude_error_or_body_rate_past_its_limit_is_a_divergence_with_its_own_reason() {
+        let limits = DivergenceLimits::default();
+        let s = paper_initial_state();
+        for (i, reference_index) in [(idx::GAMMA, 2), (idx::PSI, 1), (idx::PHI, 0)] {
+            // psi's own limit is tighter: move the reference instead of the attitude.
+            let mut reference = [s[idx::PHI], s[idx::PSI], s[idx::GAMMA]];
+            reference[reference_index] = s[i] + limits.attitude_error_max;
+            assert_eq!(limits.check(&s, reference), Termination::None, "state {i} at the limit");
+            reference[reference_index] = s[i] - limits.attitude_error_max * (1.0 + 1e-12);
+            assert_eq!(limits.check(&s, reference), Termination::AttitudeError, "state {i}");
+        }
+        for i in [idx::OMEGA_X, idx::OMEGA_Y, idx::OMEGA_Z] {
+            let mut t = s;
+            t[i] = -limits.body_rate_max;
+            assert_eq!(limits.check(&t, REFERENCE), Termination::None, "state {i} at the limit");
+            t[i] = limits.body_rate_max * (1.0 + 1e-12);
+            assert_eq!(limits.check(&t, REFERENCE), Termination::BodyRate, "state {i}");
+        }
+    }
+
+    #[test]
+    fn termination_codes_are_stable_and_new_reasons_come_after_the_old_ones() {
+        let names = TERMINATIONS.map(Termination::as_str);
+        assert_eq!(
+            names,
+            [
+                "none",
+                "non_finite_state",
+                "alpha_limit",
+                "beta_limit",
+                "euler_singularity",
+                "altitude_limit",
+                "attitude_error_limit",
+                "body_rate_limit",
+            ]
+        );
+        for (code, t) in TERMINATIONS.into_iter().enumerate() {
+            assert_eq!(termination_code(t) as usize, code, "{}", t.as_str());
         }
     }
 }

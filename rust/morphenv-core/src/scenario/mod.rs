@@ -14,7 +14,7 @@ mod reference;
 
 pub use actuator::{Actuator, SensorNoise};
 pub use disturbance::{BandLimitedNoise, DisturbanceTerm};
-pub use limits::{DivergenceLimits, TERMINATIONS, Termination, termination_code};
+pub use limits::{DivergenceLimits, TERMINATIONS, Termination, attitude_error, termination_code};
 pub use morphing::{MorphSegment, MorphingSchedule, RampShape};
 pub use reference::AttitudeReference;
 
@@ -150,11 +150,12 @@ impl Scenario {
         for (name, v) in crate::dynamics::STATE_NAMES.iter().zip(&self.initial_state) {
             check::finite(format_args!("initial_state.{name}"), *v)?;
         }
-        if self.limits.check(&self.initial_state).is_divergence() {
+        // The reference first: the initial attitude is checked against its first segment.
+        self.reference.validate()?;
+        if self.limits.check(&self.initial_state, self.reference.at(0.0)).is_divergence() {
             return Err(Error::invalid_value("initial_state", "is outside the divergence limits"));
         }
         self.morphing.validate(self.plant.vehicle.span_max)?;
-        self.reference.validate()?;
         for (i, d) in self.disturbance.iter().enumerate() {
             d.validate(i)?;
         }

@@ -9,7 +9,7 @@ use crate::dynamics::{AngleTrig, StageSource, State, euler_rates, idx};
 use crate::error::{Error, Result, check};
 use crate::indices::{IndexAccumulator, Indices};
 use crate::rng::StableRng;
-use crate::scenario::{Scenario, ScenarioStages, Termination};
+use crate::scenario::{Scenario, ScenarioStages, Termination, attitude_error};
 use crate::schedule::{Schedule, ScheduledStep};
 use crate::vehicle::SpanTerms;
 
@@ -356,11 +356,7 @@ impl Simulation {
             stages,
         );
 
-        let error = [
-            reference[2] - self.state[idx::GAMMA],
-            reference[1] - self.state[idx::PSI],
-            reference[0] - self.state[idx::PHI],
-        ];
+        let error = attitude_error(&self.state, reference);
         let contributions = self.indices.push(error, deflection);
         let row = Row {
             t,
@@ -379,7 +375,7 @@ impl Simulation {
 
         self.deflection = deflection;
         self.step += 1;
-        self.termination = scenario.limits.check(&next);
+        self.termination = scenario.limits.check(&next, next_reference);
         if !self.termination.is_divergence() {
             self.state = next;
             self.trig = AngleTrig::of(&self.state);
