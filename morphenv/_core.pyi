@@ -113,8 +113,11 @@ OBS_DIM: int
 OBS_CLIP: float
 #: Most sub-envs of an EnvBatch.
 MAX_NUM_ENVS: int
-#: Termination reasons, indexed by EnvBatch.termination_codes().
+#: Termination reasons, indexed by EnvBatch.termination_codes(): "none" (the run reached its end)
+#: first, then the divergence limits.
 TERMINATION_NAMES: list[str]
+#: The reasons that make a run a failure (the core's one definition: a divergence limit ended it).
+FAILURE_TERMINATIONS: list[str]
 #: Keys an Env / EnvBatch config dict accepts (morphenv.envs.core_config builds them).
 ENV_CONFIG_KEYS: list[str]
 #: The randomised scenario's ranges (units in the names: m/s, m, deg, s, N m, Hz).

@@ -51,3 +51,10 @@ def test_a_torque_env_spun_by_full_torque_terminates_at_the_body_rate_limit_not_
         if terminated or truncated:
             break
     assert terminated and info["termination"] == "body_rate_limit" and step < 100, (step, info["termination"])
+
+
+def test_the_failure_reasons_come_from_the_core_and_are_every_reason_but_reaching_the_end():
+    assert _core.TERMINATION_NAMES[0] == "none"
+    assert _core.FAILURE_TERMINATIONS == _core.TERMINATION_NAMES[1:]
+    assert {"attitude_error_limit", "body_rate_limit"} <= set(_core.FAILURE_TERMINATIONS)
+    assert morphenv.simulate(scenario="paper", case=1).termination not in _core.FAILURE_TERMINATIONS

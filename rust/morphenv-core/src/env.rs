@@ -490,7 +490,7 @@ impl Env {
             }
         };
         let termination = self.sim.termination();
-        let terminated = termination.is_divergence();
+        let terminated = termination.is_failure();
         let truncated = !terminated && self.sim.step_index() >= self.config.episode_steps;
         if terminated {
             reward -= self.config.reward.divergence * self.steps_left() as f64;

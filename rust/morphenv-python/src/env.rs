@@ -22,10 +22,10 @@
 //! | `residual_limit` | float | 50 | Residual's torque at action 1, N m |
 //! | `randomization` | dict | `{}` | overrides of `Randomization` fields (floats; only with `scenario="random"`) |
 
-use morphenv_core::batch::{AutoReset, EnvBatch, TERMINATIONS, termination_code};
+use morphenv_core::batch::{AutoReset, EnvBatch};
 use morphenv_core::env::{Env, EnvConfig, EnvKind, OBS_DIM, RewardWeights, ScenarioSource};
 use morphenv_core::randomize::Randomization;
-use morphenv_core::scenario::SensorNoise;
+use morphenv_core::scenario::{SensorNoise, TERMINATIONS, termination_code};
 use morphenv_core::sim::Actuation;
 use morphenv_core::{Error, Result};
 use numpy::{PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
@@ -655,6 +655,8 @@ pub fn add_constants(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OBS_CLIP", morphenv_core::env::OBS_CLIP)?;
     m.add("MAX_NUM_ENVS", morphenv_core::batch::MAX_NUM_ENVS)?;
     m.add("TERMINATION_NAMES", TERMINATIONS.iter().map(|t| t.as_str()).collect::<Vec<_>>())?;
+    let failures = TERMINATIONS.iter().filter(|t| t.is_failure()).map(|t| t.as_str());
+    m.add("FAILURE_TERMINATIONS", failures.collect::<Vec<_>>())?;
     m.add("ENV_CONFIG_KEYS", CONFIG_KEYS.to_vec())?;
     m.add("RANDOMIZATION_DEFAULTS", {
         let d = PyDict::new(m.py());

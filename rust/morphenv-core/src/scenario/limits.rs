@@ -81,8 +81,17 @@ impl Termination {
         }
     }
 
-    pub fn is_divergence(self) -> bool {
+    /// Whether the run failed. This is morphenv's one definition of a failure, which the closed
+    /// loop's end, the env's `terminated` and every count of failures use: a run fails when a
+    /// divergence limit ([`DivergenceLimits`]) ends it, whatever the reason; a run that reaches
+    /// the end of its scenario or episode ([`Termination::None`]) has not failed.
+    pub fn is_failure(self) -> bool {
         self != Termination::None
+    }
+
+    /// [`Termination::is_failure`] by its older name: a failure is a divergence.
+    pub fn is_divergence(self) -> bool {
+        self.is_failure()
     }
 }
 
@@ -243,6 +252,8 @@ mod tests {
         );
         for (code, t) in TERMINATIONS.into_iter().enumerate() {
             assert_eq!(termination_code(t) as usize, code, "{}", t.as_str());
+            // Every reason a divergence limit gives is a failure; only reaching the end is not.
+            assert_eq!(t.is_failure(), t != Termination::None, "{}", t.as_str());
         }
     }
 }

@@ -152,7 +152,7 @@ impl Scenario {
         }
         // The reference first: the initial attitude is checked against its first segment.
         self.reference.validate()?;
-        if self.limits.check(&self.initial_state, self.reference.at(0.0)).is_divergence() {
+        if self.limits.check(&self.initial_state, self.reference.at(0.0)).is_failure() {
             return Err(Error::invalid_value("initial_state", "is outside the divergence limits"));
         }
         self.morphing.validate(self.plant.vehicle.span_max)?;

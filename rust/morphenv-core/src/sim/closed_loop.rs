@@ -175,7 +175,7 @@ impl Simulation {
 
     /// True once the run diverged or ran all its steps.
     pub fn is_done(&self) -> bool {
-        self.termination.is_divergence() || self.step >= self.scenario.steps
+        self.termination.is_failure() || self.step >= self.scenario.steps
     }
 
     /// MMFAC's current estimates `phi_hat`, axis order (None under PD-MFAC).
@@ -376,7 +376,7 @@ impl Simulation {
         self.deflection = deflection;
         self.step += 1;
         self.termination = scenario.limits.check(&next, next_reference);
-        if !self.termination.is_divergence() {
+        if !self.termination.is_failure() {
             self.state = next;
             self.trig = AngleTrig::of(&self.state);
             let m = self.sense();
