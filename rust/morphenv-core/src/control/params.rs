@@ -47,7 +47,7 @@ impl CfdlParams {
                 format!("|phi_init| > eps = {}", self.eps),
             ));
         }
-        if !(self.u_max > 0.0) {
+        if self.u_max.is_nan() || self.u_max <= 0.0 {
             return Err(Error::invalid("u_max", self.u_max, "(0, inf]"));
         }
         Ok(())

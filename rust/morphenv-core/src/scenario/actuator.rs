@@ -36,7 +36,7 @@ impl Actuator {
     pub fn validate(&self) -> Result<()> {
         check::in_left_open("rudder_limit", self.limit, 0.0, 1.0)?;
         check::non_negative("rudder_lag", self.time_constant)?;
-        if !(self.rate_limit > 0.0) {
+        if self.rate_limit.is_nan() || self.rate_limit <= 0.0 {
             return Err(Error::invalid("rudder_rate_limit", self.rate_limit, "(0, inf]"));
         }
         Ok(())

@@ -216,8 +216,8 @@ impl DisturbanceTerm {
             DisturbanceTerm::Step { onset, amplitude } => {
                 for (i, t) in [t0, t0 + 0.5 * h, t0 + h].into_iter().enumerate() {
                     if t + TIME_SLACK >= *onset {
-                        for c in 0..3 {
-                            out[i].disturbance[c] += amplitude[c];
+                        for (d, a) in out[i].disturbance.iter_mut().zip(amplitude) {
+                            *d += a;
                         }
                     }
                 }

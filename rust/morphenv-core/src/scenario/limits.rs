@@ -52,9 +52,10 @@ pub fn attitude_error(s: &State, reference: [f64; 3]) -> [f64; 3] {
 }
 
 /// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Termination {
     /// Still running (or ran the full scenario).
+    #[default]
     None,
     NonFiniteState,
     AngleOfAttack,
@@ -118,12 +119,6 @@ pub fn termination_code(t: Termination) -> u8 {
         Termination::Altitude => 5,
         Termination::AttitudeError => 6,
         Termination::BodyRate => 7,
-    }
-}
-
-impl Default for Termination {
-    fn default() -> Self {
-        Termination::None
     }
 }
 
