@@ -471,15 +471,14 @@ impl PyEnvBatch {
     }
 }
 
-/// A new C-contiguous `(data.len() / cols, cols)` array holding a copy of `data`.
+/// A new C-contiguous `(data.len() / cols, cols)` array holding a copy of `data` (numpy copies a
+/// contiguous view with one `memcpy`).
 fn matrix<'py, T: numpy::Element + Copy>(py: Python<'py>, data: &[T], cols: usize) -> PyResult<Bound<'py, PyArray2<T>>> {
-    // SAFETY: the array is new, C-contiguous and of exactly `data.len()` elements, and every one
-    // of them is written before it is handed to Python.
-    let array = unsafe { PyArray2::<T>::new(py, [data.len() / cols, cols], false) };
-    unsafe { array.as_slice_mut() }
-        .expect("a new array is contiguous")
-        .copy_from_slice(data);
-    Ok(array)
+    let view = numpy::ndarray::ArrayView2::from_shape((data.len() / cols, cols), data).map_err(|e| {
+        let message = format!("a buffer of {} values is not rows of {cols}: {e}", data.len());
+        to_pyerr(py, Error::Internal { message })
+    })?;
+    Ok(PyArray2::from_array(py, &view))
 }
 
 #[pymethods]
