@@ -2,7 +2,7 @@
 
 >>> from stable_baselines3 import PPO
 >>> from morphenv.sb3 import MorphVecEnv
->>> venv = MorphVecEnv("morphenv/GainTuning-v0", n_envs=8, seed=0)
+>>> venv = MorphVecEnv("morphenv/GainTuning-v1", n_envs=8, seed=0)
 >>> model = PPO("MlpPolicy", venv, seed=0).learn(100_000)      # doctest: +SKIP
 
 All ``n_envs`` sub-environments live in one :class:`morphenv._core.EnvBatch` (autoreset
@@ -24,9 +24,11 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
 from morphenv import _core
-from morphenv.envs import ENV_IDS, OBS_CLIP, OBS_DIM, MorphEnv, core_config
-from morphenv.errors import ParameterError
-from morphenv.evaluate import resolve_env_id
+
+TERMINATION_NAMES = np.array(_core.TERMINATION_NAMES, dtype=object)
+from morphenv.envs import ENV_IDS, OBS_CLIP, OBS_DIM, MorphEnv, core_config, resolve_env_id
+from morphenv._checks import check_int, check_seed
+from morphenv.errors import ParameterError, StateError
 
 __all__ = ["MorphVecEnv", "resolve_env_id"]
 
@@ -35,7 +37,7 @@ class MorphVecEnv(VecEnv):
     """``n_envs`` copies of a morphenv env as one stable-baselines3 ``VecEnv``, stepped in Rust.
 
     Args:
-        env_id: ``"morphenv/Torque-v0"``, ``"morphenv/GainTuning-v0"`` or ``"morphenv/Residual-v0"``.
+        env_id: ``"morphenv/Torque-v1"``, ``"morphenv/GainTuning-v1"`` or ``"morphenv/Residual-v1"``.
         n_envs: number of sub-environments.
         seed: if given, the first :meth:`reset` seeds sub-env ``i`` with ``seed + i`` (as
             :meth:`seed` does); otherwise the first reset draws a random base seed.
@@ -68,23 +70,21 @@ class MorphVecEnv(VecEnv):
       returns ``None``: use a single env to render) and ``get_episode_seed``.
     """
 
-    def __init__(self, env_id: str = "morphenv/Torque-v0", n_envs: int = 1, seed: int | None = None, threads: int = 0, **env_kwargs: Any) -> None:
+    def __init__(self, env_id: str = "morphenv/Torque-v1", n_envs: int = 1, seed: int | None = None, threads: int = 0, **env_kwargs: Any) -> None:
         self.env_id = resolve_env_id(env_id)
-        self.kind = ENV_IDS[self.env_id][0]
+        self.kind = ENV_IDS[self.env_id]
         render_mode = env_kwargs.pop("render_mode", None)
         if render_mode is not None:
-            raise ParameterError(f"MorphVecEnv does not render (render_mode={render_mode!r}); render a single env instead")
-        if isinstance(n_envs, bool) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
-            raise ParameterError(f"n_envs must be an int >= 1, got {n_envs!r}")
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
-            raise ParameterError(f"seed must be None or an int >= 0, got {seed!r}")
+            raise ParameterError(f"MorphVecEnv does not render (render_mode={render_mode!r}); render a single env instead", name="render_mode")
+        check_int("n_envs", n_envs, 1)
+        check_seed("seed", seed)
         self.env_kwargs = dict(env_kwargs)
         self.config = core_config(self.kind, **env_kwargs)
         self._batch = _core.EnvBatch(self.config, num_envs=int(n_envs), threads=threads, autoreset="same_step")
         n = int(n_envs)
         self._attrs: list[dict[str, Any]] = [{} for _ in range(n)]
         self.spec = gym.spec(self.env_id)
-        self.max_episode_steps = int(env_kwargs.get("max_episode_steps") or ENV_IDS[self.env_id][1])
+        self.max_episode_steps = self._batch.episode_steps
         observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, shape=(OBS_DIM,), dtype=np.float32)
         action_space = spaces.Box(-1.0, 1.0, shape=(self._batch.act_dim,), dtype=np.float32)
         self.num_envs = n  # get_attr("render_mode") runs inside VecEnv.__init__
@@ -124,16 +124,22 @@ class MorphVecEnv(VecEnv):
 
     def step_wait(self) -> VecEnvStepReturn:
         if not self._started:
-            raise ParameterError("MorphVecEnv.step before reset: call reset() first")
+            raise StateError("MorphVecEnv.step before reset: call reset() first")
         actions, self._actions = self._actions, None
         if actions is None:
             raise ParameterError("step_wait without step_async")
         obs, rewards, terminated, truncated = self._batch.step(actions)
         self._lengths += 1
         dones = terminated | truncated
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        # The single env's step info: the termination reason on every step, as DummyVecEnv over it gives.
+        names = TERMINATION_NAMES[self._batch.termination_codes()]
+        infos: list[dict[str, Any]] = [{"termination": str(t)} for t in names]
         if dones.any():
             self._end_infos(infos, dones, terminated, truncated)
+            # The autoreset's info, where DummyVecEnv puts it.
+            seeds = self._batch.episode_seeds()
+            for i in np.flatnonzero(dones):
+                self.reset_infos[i] = {"episode_seed": int(seeds[i])}
         return obs, rewards.astype(np.float32), dones, infos
 
     def _end_infos(self, infos: list[dict[str, Any]], dones: np.ndarray, terminated: np.ndarray, truncated: np.ndarray) -> None:
@@ -141,15 +147,13 @@ class MorphVecEnv(VecEnv):
         final = self._batch.final_observations()
         indices = self._batch.episode_indices()
         returns = self._batch.episode_returns()
-        reasons = self._batch.terminations()
         elapsed = round(time.time() - self.t_start, 6)
-        for j, i in enumerate(ended):
+        for i in ended:
             info = infos[i]
             info["terminal_observation"] = final[i].copy()
             info["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             info["episode"] = {"r": float(returns[i]), "l": int(self._lengths[i]), "t": elapsed}
             info["ase"], info["atae"], info["tec"] = (float(v) for v in indices[i])
-            info["termination"] = reasons[j]
         self._lengths[ended] = 0
 
     def close(self) -> None:

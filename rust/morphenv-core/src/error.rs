@@ -18,10 +18,25 @@ pub enum Error {
     },
     /// A name that is not one of the accepted choices.
     UnknownChoice { name: String, value: String, choices: Vec<String> },
+    /// A config field name the config does not have.
+    UnknownField {
+        /// Which config (`env config`, `randomization`, `mmfac gain`).
+        config: String,
+        /// The whole dotted name asked for (`gains.mmfac.pitch.u_max`).
+        path: String,
+        /// The part of it that is not a field (`u_max`).
+        field: String,
+        /// The fields the config has.
+        fields: Vec<String>,
+    },
     /// A measurement or action that is NaN or infinite.
     NonFinite { name: String, value: f64 },
-    /// A value or request that is wrong as a whole (a schedule out of order, a step after the end).
+    /// A value or request that is wrong as a whole (a schedule out of order, two settings that
+    /// exclude each other).
     Invalid { name: String, message: String },
+    /// A request the object's current state does not allow (a step before `reset` or after the
+    /// end of the run): no parameter is wrong, the call comes at the wrong time.
+    State { name: String, message: String },
     /// A bug in the core, caught where it cannot be left to unwind (a panic in a worker thread):
     /// not the caller's doing, so the binding raises `InternalError`, not `ParameterError`.
     Internal { message: String },
@@ -53,6 +68,37 @@ impl Error {
         }
     }
 
+    /// A request refused because of the object's state, not its parameters.
+    pub fn state(name: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::State {
+            name: name.into(),
+            message: message.into(),
+        }
+    }
+
+    /// The parameter (or operation) the error is about.
+    pub fn name(&self) -> &str {
+        match self {
+            Error::InvalidParameter { name, .. }
+            | Error::UnknownChoice { name, .. }
+            | Error::UnknownField { path: name, .. }
+            | Error::NonFinite { name, .. }
+            | Error::Invalid { name, .. }
+            | Error::State { name, .. } => name,
+            Error::Internal { .. } => "internal",
+        }
+    }
+
+    /// What is valid, where the error says: a range (`(0, 1]`), the choices, or "finite".
+    pub fn valid(&self) -> Option<String> {
+        match self {
+            Error::InvalidParameter { valid, .. } => Some(valid.clone()),
+            Error::UnknownChoice { choices, .. } | Error::UnknownField { fields: choices, .. } => Some(choices.join(", ")),
+            Error::NonFinite { .. } => Some("a finite number".into()),
+            Error::Invalid { .. } | Error::State { .. } | Error::Internal { .. } => None,
+        }
+    }
+
     /// [`Error::Internal`] from a caught panic's payload, with its message when it has one.
     pub fn from_panic(payload: &(dyn std::any::Any + Send)) -> Self {
         let message = payload
@@ -77,8 +123,23 @@ impl Error {
                 value,
                 choices,
             },
+            Error::UnknownField {
+                config,
+                path,
+                field,
+                fields,
+            } => Error::UnknownField {
+                config,
+                path: scoped(path),
+                field,
+                fields,
+            },
             Error::NonFinite { name, value } => Error::NonFinite { name: scoped(name), value },
             Error::Invalid { name, message } => Error::Invalid {
+                name: scoped(name),
+                message,
+            },
+            Error::State { name, message } => Error::State {
                 name: scoped(name),
                 message,
             },
@@ -96,8 +157,20 @@ impl fmt::Display for Error {
             Error::UnknownChoice { name, value, choices } => {
                 write!(f, "unknown {name} {value:?}: valid choices are {}", choices.join(", "))
             }
+            Error::UnknownField {
+                config,
+                path,
+                field,
+                fields,
+            } => {
+                write!(f, "unknown {config} field {field:?}")?;
+                if path != field {
+                    write!(f, " in {path:?}")?;
+                }
+                write!(f, ": valid fields are {}", fields.join(", "))
+            }
             Error::NonFinite { name, value } => write!(f, "{name} = {value} is not finite: it must be a finite number"),
-            Error::Invalid { name, message } => write!(f, "{name}: {message}"),
+            Error::Invalid { name, message } | Error::State { name, message } => write!(f, "{name}: {message}"),
             Error::Internal { message } => write!(f, "internal error in morphenv's Rust core (please report): {message}"),
         }
     }

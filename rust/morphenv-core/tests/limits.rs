@@ -56,7 +56,7 @@ fn episode_length_and_decision_interval_beyond_the_bound_are_refused_naming_it()
         (
             "episode_steps",
             EnvConfig {
-                episode_steps: 1 << 63,
+                episode_steps: Some(1 << 63),
                 ..EnvConfig::default()
             },
         ),

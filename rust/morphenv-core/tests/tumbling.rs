@@ -3,7 +3,7 @@
 //! round and round "completed" (an early SAC policy: 4 of 20 episodes did, ASE 696,245 rad^2).
 
 use morphenv_core::dynamics::{State, idx};
-use morphenv_core::env::{Env, EnvConfig, EnvKind, ScenarioSource};
+use morphenv_core::env::{Env, EnvConfig, EnvKind, ScenarioKind};
 use morphenv_core::randomize::Randomization;
 use morphenv_core::rng::StableRng;
 use morphenv_core::scenario::{DivergenceLimits, Scenario, Termination, attitude_error};
@@ -48,7 +48,7 @@ fn no_torque_env_episode_under_random_torques_runs_to_the_end_tumbling() {
     let limits = DivergenceLimits::default();
     let mut env = Env::new(EnvConfig {
         kind: EnvKind::Torque,
-        scenario: ScenarioSource::Random(Randomization::default()),
+        scenario: ScenarioKind::Random,
         ..EnvConfig::default()
     })
     .unwrap();
@@ -79,7 +79,8 @@ fn full_torque_on_every_channel_in_a_torque_env_ends_at_the_body_rate_limit() {
     // Before: beta_limit at step 324, after spinning past 180 deg/s from step 81 on.
     let mut env = Env::new(EnvConfig {
         kind: EnvKind::Torque,
-        scenario: ScenarioSource::Paper { case: 1 },
+        scenario: ScenarioKind::Paper,
+        case: Some(1),
         ..EnvConfig::default()
     })
     .unwrap();

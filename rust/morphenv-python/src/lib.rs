@@ -4,6 +4,7 @@
 mod control;
 mod env;
 mod errors;
+mod schema;
 mod sim;
 mod utils;
 
@@ -18,11 +19,16 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::PyEnv>()?;
     m.add_class::<env::PyEnvBatch>()?;
     env::add_constants(m)?;
+    schema::add_schemas(m)?;
+    m.add_function(wrap_pyfunction!(sim::gain_set, m)?)?;
+    m.add_function(wrap_pyfunction!(env::env_info, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::integrate_open_loop, m)?)?;
     m.add("COLUMNS", morphenv_core::sim::COLUMNS.to_vec())?;
     m.add("STATE_NAMES", morphenv_core::dynamics::STATE_NAMES.to_vec())?;
     m.add("DEFAULT_SUBSTEPS", morphenv_core::scenario::DEFAULT_SUBSTEPS)?;
+    m.add("TORQUE_LIMIT", morphenv_core::control::PAPER_TORQUE_LIMIT)?;
+    m.add("CONTROL_STEP", morphenv_core::scenario::PAPER_DT)?;
     m.add("MAX_STEPS", morphenv_core::scenario::MAX_STEPS)?;
     m.add("MAX_SUBSTEPS", morphenv_core::scenario::MAX_SUBSTEPS)?;
     m.add("MAX_DELAY_STEPS", morphenv_core::scenario::MAX_DELAY_STEPS)?;

@@ -1,8 +1,8 @@
-//! The paper's controllers (equations.md section 6): CFDL-MFAC, PD-MFAC, MMFAC and the
+//! The paper's controllers (docs/model.md section 11): CFDL-MFAC, PD-MFAC, MMFAC and the
 //! rudder-deflection MFAC loop. Each is a SISO loop with a parameter struct that validates its
 //! ranges and carries the paper's Tables 3-5 as presets per channel.
 //!
-//! Start-up (section 6.0): at the first step there is no history, so every difference is 0, no
+//! Start-up (docs/model.md section 11): at the first step there is no history, so every difference is 0, no
 //! estimate update happens and the previous input is 0. A `step` whose inputs are not finite is
 //! refused with [`Error::NonFinite`] and changes nothing.
 //!
@@ -30,7 +30,7 @@ pub enum Channel {
 impl Channel {
     /// In body-axis order x, y, z.
     pub const ALL: [Channel; 3] = [Channel::Roll, Channel::Yaw, Channel::Pitch];
-    pub const NAMES: [&'static str; 3] = ["pitch", "yaw", "roll"];
+    pub const NAMES: [&'static str; 3] = ["roll", "yaw", "pitch"];
 
     pub fn by_name(name: &str) -> Result<Self> {
         match name {
@@ -46,15 +46,6 @@ impl Channel {
             Channel::Pitch => "pitch",
             Channel::Yaw => "yaw",
             Channel::Roll => "roll",
-        }
-    }
-
-    /// Picks this channel's entry from a `(pitch, yaw, roll)` table row.
-    fn pick<T: Copy>(self, pitch_yaw_roll: [T; 3]) -> T {
-        match self {
-            Channel::Pitch => pitch_yaw_roll[0],
-            Channel::Yaw => pitch_yaw_roll[1],
-            Channel::Roll => pitch_yaw_roll[2],
         }
     }
 }

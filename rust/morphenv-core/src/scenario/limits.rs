@@ -44,11 +44,11 @@ impl Default for DivergenceLimits {
 }
 
 /// `reference - attitude` per channel in axis order (roll `gamma`, yaw `psi`, pitch `phi`) for a
-/// reference `[phi, psi, gamma]` (as [`AttitudeReference::at`](super::AttitudeReference::at)
-/// gives it): the error the indices accumulate and the divergence check bounds.
+/// reference in that order (as [`AttitudeReference::at`](super::AttitudeReference::at) gives
+/// it): the error the indices accumulate and the divergence check bounds.
 #[inline(always)]
 pub fn attitude_error(s: &State, reference: [f64; 3]) -> [f64; 3] {
-    [reference[2] - s[idx::GAMMA], reference[1] - s[idx::PSI], reference[0] - s[idx::PHI]]
+    [reference[0] - s[idx::GAMMA], reference[1] - s[idx::PSI], reference[2] - s[idx::PHI]]
 }
 
 /// How a run ended.
@@ -131,8 +131,8 @@ fn largest_magnitude([a, b, c]: [f64; 3]) -> f64 {
 }
 
 impl DivergenceLimits {
-    /// The reason `s` counts as diverged, or `Termination::None`, with `reference` (`[phi, psi,
-    /// gamma]`) the attitude desired at its time.
+    /// The reason `s` counts as diverged, or `Termination::None`, with `reference` (`[gamma, psi,
+    /// phi]`) the attitude desired at its time.
     // Always inlined: every step calls it, and once the limits on attitude error and rates
     // made it too long for `#[inline]`, it ran out of line in the baseline copy, not in the
     // step's x86-64-v3 one: 88 instructions a call, where inlined it costs the step 22 more
@@ -187,8 +187,8 @@ mod tests {
     use super::*;
     use crate::scenario::paper_initial_state;
 
-    /// The paper's first reference, `[phi, psi, gamma]` = (10, 0, 0) deg.
-    const REFERENCE: [f64; 3] = [0.17453292519943295, 0.0, 0.0];
+    /// The paper's first reference, `[gamma, psi, phi]` = (0, 0, 10) deg.
+    const REFERENCE: [f64; 3] = [0.0, 0.0, 0.17453292519943295];
 
     #[test]
     fn a_non_finite_element_anywhere_in_the_state_is_a_divergence() {
@@ -212,9 +212,9 @@ mod tests {
     fn an_attitude_error_or_body_rate_past_its_limit_is_a_divergence_with_its_own_reason() {
         let limits = DivergenceLimits::default();
         let s = paper_initial_state();
-        for (i, reference_index) in [(idx::GAMMA, 2), (idx::PSI, 1), (idx::PHI, 0)] {
+        for (i, reference_index) in [(idx::GAMMA, 0), (idx::PSI, 1), (idx::PHI, 2)] {
             // psi's own limit is tighter: move the reference instead of the attitude.
-            let mut reference = [s[idx::PHI], s[idx::PSI], s[idx::GAMMA]];
+            let mut reference = [s[idx::GAMMA], s[idx::PSI], s[idx::PHI]];
             reference[reference_index] = s[i] + limits.attitude_error_max;
             assert_eq!(limits.check(&s, reference), Termination::None, "state {i} at the limit");
             reference[reference_index] = s[i] - limits.attitude_error_max * (1.0 + 1e-12);

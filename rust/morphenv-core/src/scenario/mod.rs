@@ -12,7 +12,7 @@ mod limits;
 mod morphing;
 mod reference;
 
-pub use actuator::{Actuator, SensorNoise};
+pub use actuator::{Actuator, RUDDER_LAG_RANGE, RUDDER_LIMIT_RANGE, RUDDER_RATE_LIMIT_RANGE, SENSOR_STD_RANGE, SensorNoise};
 pub use disturbance::{BandLimitedNoise, DisturbanceTerm};
 pub use limits::{DivergenceLimits, TERMINATIONS, Termination, attitude_error, termination_code};
 pub use morphing::{MorphSegment, MorphingSchedule, RampShape};
@@ -159,8 +159,8 @@ impl Scenario {
         for (i, d) in self.disturbance.iter().enumerate() {
             d.validate(i)?;
         }
-        check::non_negative("sensor_noise.angle_std", self.sensor_noise.angle_std)?;
-        check::non_negative("sensor_noise.rate_std", self.sensor_noise.rate_std)?;
+        actuator::SENSOR_STD_RANGE.check("sensor_angle_std", self.sensor_noise.angle_std)?;
+        actuator::SENSOR_STD_RANGE.check("sensor_rate_std", self.sensor_noise.rate_std)?;
         if self.delay_steps > MAX_DELAY_STEPS {
             return Err(Error::invalid("delay_steps", self.delay_steps, format!("[0, {MAX_DELAY_STEPS}]")));
         }
