@@ -301,7 +301,7 @@ impl EnvConfig {
         let per_env_step = self.control_steps_per_env_step();
         let steps = match self.episode_steps {
             None => crate::scenario::PAPER_STEPS,
-            Some(n) => n.checked_mul(per_env_step).unwrap_or(usize::MAX),
+            Some(n) => n.saturating_mul(per_env_step),
         };
         if steps > MAX_STEPS {
             return Err(Error::invalid(
