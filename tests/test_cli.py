@@ -206,7 +206,8 @@ def test_score_is_a_subcommand_with_its_options(capsys):
     out = capsys.readouterr().out
     for option in ("--policy P", "--env ID", "--env-kwargs JSON", "--episodes N", "--seed S", "--device DEV", "--json"):
         assert option in out
-    assert "mmfac or pd-mfac" in out and "register_loader" in out
+    flat = " ".join(out.split())  # argparse wraps lines wherever the width falls
+    assert "mmfac or pd-mfac" in flat and "a gains file (.json)" in flat and "register_loader" in flat
 
 
 def test_score_text_report(capsys):
