@@ -210,3 +210,7 @@ class EnvBatch:
     episode_steps: int
     action_names: list[str]
     config: dict[str, Any]
+
+#: The default divergence limits (rad, rad/s, m): alpha_max, beta_max, psi_max, altitude_min,
+#: altitude_max, attitude_error_max, body_rate_max. A run past any of them has failed.
+DIVERGENCE_LIMITS: dict[str, float]

@@ -168,9 +168,12 @@ _SPEC = """
 
     ## Episode end
 
-    Terminated when the run diverges (non-finite state, ``|alpha|`` > 0.7 rad, ``|beta|`` > 0.5 rad,
-    ``|psi|`` > 1.48 rad, altitude outside 0-86 km); ``info["termination"]`` names the reason
-    (``"none"`` otherwise, on every step). Truncated at the end of the episode's own length
+    Terminated when the run fails, as the core defines it: a non-finite state, ``|alpha|`` >
+    {alpha_max:g} rad, ``|beta|`` > {beta_max:g} rad, ``|psi|`` > {psi_max:g} rad (the Euler
+    singularity), the altitude outside {altitude_min:g}-{altitude_max:g} m, an attitude error above
+    {attitude_error_max:.4g} rad or a body rate above {body_rate_max:.4g} rad/s in any channel (a
+    tumbling vehicle); ``info["termination"]`` names the reason (one of
+    ``morphenv._core.FAILURE_TERMINATIONS``; ``"none"`` otherwise, on every step). Truncated at the end of the episode's own length
     (``episode_steps``), or earlier at ``max_episode_steps`` (Gymnasium's time limit: the same
     as ``gym.make(..., max_episode_steps=N)``'s ``TimeLimit`` wrapper, in every way of making the
     env). At the end ``info`` also holds the episode's ``ase``, ``atae`` and ``tec``. The
@@ -210,7 +213,7 @@ _SPEC = """
 
 def _spec(kind_args: tuple[str, ...]) -> str:
     names = [n for n in COMMON_KWARGS if n in _D] + list(kind_args)
-    return _SPEC.format(reward=describe("reward_weights"), arguments=describe("env config", names))
+    return _SPEC.format(reward=describe("reward_weights"), arguments=describe("env config", names), **_core.DIVERGENCE_LIMITS)
 
 
 class MorphEnv(gym.Env[np.ndarray, np.ndarray]):

@@ -2,7 +2,10 @@
 anything is allocated: they once crashed the interpreter (a wrapped capacity, a failed allocation).
 The bounds live in the core; these tests read them from ``_core`` rather than restate them."""
 
+import os
+
 import gymnasium as gym
+import numpy as np
 import pytest
 
 import morphenv
@@ -58,3 +61,30 @@ def test_the_failure_reasons_come_from_the_core_and_are_every_reason_but_reachin
     assert _core.FAILURE_TERMINATIONS == _core.TERMINATION_NAMES[1:]
     assert {"attitude_error_limit", "body_rate_limit"} <= set(_core.FAILURE_TERMINATIONS)
     assert morphenv.simulate(scenario="paper", case=1).termination not in _core.FAILURE_TERMINATIONS
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")
+def test_a_batch_keeps_working_in_a_child_forked_after_its_thread_pool_started():
+    """A process forked from one with a running pool (multiprocessing's fork start method) has
+    none of the pool's threads: the batch must start its own and give the same results."""
+    batch = _core.EnvBatch({"episode_steps": 50}, num_envs=64, threads=2)
+    batch.reset(7)
+    for _ in range(3):
+        batch.step(np.zeros((64, 3)))  # the pool's workers are running now
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: step on, send the observations back
+        try:
+            obs = batch.step(np.full((64, 3), 0.1))[0]
+            os.write(write, obs.tobytes())
+        finally:
+            os._exit(0)
+    os.close(write)
+    chunks = []
+    while chunk := os.read(read, 1 << 16):
+        chunks.append(chunk)
+    os.close(read)
+    _, status = os.waitpid(pid, 0)
+    assert os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
+    child = np.frombuffer(b"".join(chunks), dtype=np.float32).reshape(64, -1)
+    np.testing.assert_array_equal(child, batch.step(np.full((64, 3), 0.1))[0])

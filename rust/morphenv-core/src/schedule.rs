@@ -19,9 +19,9 @@ pub(crate) struct ScheduledStep {
     pub t: f64,
     /// `scenario.substep_inputs(t, dt / substeps)`: the first RK4 substep's stage inputs.
     pub inputs: [StageInputs; 3],
-    /// `[phi, psi, gamma]` desired at `t`, rad.
+    /// `[gamma, psi, phi]` (body-axis order) desired at `t`, rad.
     pub reference: [f64; 3],
-    /// `[phi, psi, gamma]` desired at step `k + 1`, the controllers' target, rad.
+    /// `[gamma, psi, phi]` desired at step `k + 1`, the controllers' target, rad.
     pub next_reference: [f64; 3],
 }
 
