@@ -51,6 +51,7 @@ __all__ = [
     "OBS_CLIP",
     "MAX_NUM_ENVS",
     "TERMINATION_NAMES",
+    "FAILURE_TERMINATIONS",
     "SCHEMAS",
     "CHANNELS",
     "GAIN_LOOPS",
@@ -62,6 +63,7 @@ __all__ = [
     "STATE_NAMES",
     "DEFAULT_SUBSTEPS",
     "TORQUE_LIMIT",
+    "DIVERGENCE_LIMITS",
     "CONTROL_STEP",
     "MAX_STEPS",
     "MAX_SUBSTEPS",
@@ -200,8 +202,11 @@ OBS_DIM: int
 OBS_CLIP: float
 #: Most sub-envs of an EnvBatch.
 MAX_NUM_ENVS: int
-#: Termination reasons, indexed by EnvBatch.termination_codes().
+#: Termination reasons, indexed by EnvBatch.termination_codes(): "none" (the run reached its end)
+#: first, then the divergence limits.
 TERMINATION_NAMES: list[str]
+#: The reasons that make a run a failure (the core's one definition: a divergence limit ended it).
+FAILURE_TERMINATIONS: list[str]
 
 def env_info(config: dict[str, Any] | None = None) -> dict[str, Any]:
     """What an Env config (fields of SCHEMAS["env config"]) means, without building an env:
@@ -301,3 +306,7 @@ class EnvBatch:
     def action_names(self) -> list[str]: ...
     @property
     def config(self) -> dict[str, Any]: ...
+
+#: The default divergence limits (rad, rad/s, m): alpha_max, beta_max, psi_max, altitude_min,
+#: altitude_max, attitude_error_max, body_rate_max. A run past any of them has failed.
+DIVERGENCE_LIMITS: dict[str, float]

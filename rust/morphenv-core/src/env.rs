@@ -562,7 +562,7 @@ impl Env {
         };
         self.env_steps += 1;
         let termination = self.sim.termination();
-        let terminated = termination.is_divergence();
+        let terminated = termination.is_failure();
         let truncated = !terminated && self.steps_left() == 0;
         if terminated {
             reward -= self.config.reward_weights.divergence * self.steps_left() as f64;

@@ -319,15 +319,14 @@ impl PyEnvBatch {
     }
 }
 
-/// A new C-contiguous `(data.len() / cols, cols)` array holding a copy of `data`.
+/// A new C-contiguous `(data.len() / cols, cols)` array holding a copy of `data` (numpy copies a
+/// contiguous view with one `memcpy`).
 fn matrix<'py, T: numpy::Element + Copy>(py: Python<'py>, data: &[T], cols: usize) -> PyResult<Bound<'py, PyArray2<T>>> {
-    // SAFETY: the array is new, C-contiguous and of exactly `data.len()` elements, and every one
-    // of them is written before it is handed to Python.
-    let array = unsafe { PyArray2::<T>::new(py, [data.len() / cols, cols], false) };
-    unsafe { array.as_slice_mut() }
-        .expect("a new array is contiguous")
-        .copy_from_slice(data);
-    Ok(array)
+    let view = numpy::ndarray::ArrayView2::from_shape((data.len() / cols, cols), data).map_err(|e| {
+        let message = format!("a buffer of {} values is not rows of {cols}: {e}", data.len());
+        to_pyerr(py, Error::Internal { message })
+    })?;
+    Ok(PyArray2::from_array(py, &view))
 }
 
 #[pymethods]
@@ -522,5 +521,7 @@ pub fn add_constants(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OBS_CLIP", morphenv_core::env::OBS_CLIP)?;
     m.add("MAX_NUM_ENVS", morphenv_core::batch::MAX_NUM_ENVS)?;
     m.add("TERMINATION_NAMES", TERMINATIONS.iter().map(|t| t.as_str()).collect::<Vec<_>>())?;
+    let failures = TERMINATIONS.iter().filter(|t| t.is_failure()).map(|t| t.as_str());
+    m.add("FAILURE_TERMINATIONS", failures.collect::<Vec<_>>())?;
     Ok(())
 }

@@ -10,7 +10,7 @@ use crate::error::{Error, Result, check};
 use crate::gains::GainSet;
 use crate::indices::{IndexAccumulator, Indices};
 use crate::rng::StableRng;
-use crate::scenario::{Scenario, ScenarioStages, Termination};
+use crate::scenario::{Scenario, ScenarioStages, Termination, attitude_error};
 use crate::schedule::{Schedule, ScheduledStep};
 use crate::vehicle::SpanTerms;
 
@@ -249,7 +249,7 @@ impl Simulation {
 
     /// True once the run diverged or ran all its steps.
     pub fn is_done(&self) -> bool {
-        self.termination.is_divergence() || self.step >= self.scenario.steps
+        self.termination.is_failure() || self.step >= self.scenario.steps
     }
 
     /// MMFAC's current estimates `phi_hat`, axis order (None under PD-MFAC).
@@ -416,11 +416,7 @@ impl Simulation {
             stages,
         );
 
-        let error = [
-            reference[0] - self.state[idx::GAMMA],
-            reference[1] - self.state[idx::PSI],
-            reference[2] - self.state[idx::PHI],
-        ];
+        let error = attitude_error(&self.state, reference);
         let contributions = self.indices.push(error, deflection);
         let row = Row {
             t,
@@ -439,8 +435,8 @@ impl Simulation {
 
         self.deflection = deflection;
         self.step += 1;
-        self.termination = scenario.limits.check(&next);
-        if !self.termination.is_divergence() {
+        self.termination = scenario.limits.check(&next, next_reference);
+        if !self.termination.is_failure() {
             self.state = next;
             self.trig = AngleTrig::of(&self.state);
             let m = self.sense();
