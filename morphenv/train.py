@@ -26,6 +26,7 @@ stable-baselines3 and torch are imported only inside :func:`train`; without them
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import platform
@@ -39,7 +40,7 @@ from typing import Any
 
 from morphenv.errors import MorphenvError, ParameterError
 
-__all__ = ["ALGOS", "MissingDependency", "train"]
+__all__ = ["ALGOS", "MissingDependency", "planned_timesteps", "train"]
 
 #: ``--algo`` names and their SB3 classes.
 ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3"}
@@ -81,10 +82,32 @@ def versions() -> dict[str, str]:
     return out
 
 
-def _callbacks(*, out: Path, env_id: str, env_kwargs: Mapping[str, Any], eval_freq: int, eval_episodes: int, total: int, progress: str):
+def planned_timesteps(model: Any, timesteps: int) -> int | None:
+    """The env steps ``model.learn(timesteps)`` really runs from step 0.
+
+    SB3 checks the budget only between rounds of collection: PPO collects whole rollouts of
+    ``n_steps * n_envs`` steps (20,000 asked with 2048 x 8 runs 32,768) and SAC/TD3 whole rounds of
+    ``train_freq * n_envs`` steps, so the budget rounds up to the next whole round. ``None`` when
+    ``train_freq`` counts episodes, whose length the budget does not fix.
+    """
+    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+    from stable_baselines3.common.type_aliases import TrainFrequencyUnit
+
+    if isinstance(model, OnPolicyAlgorithm):
+        round_steps = model.n_steps * model.n_envs
+    elif model.train_freq.unit is TrainFrequencyUnit.STEP:
+        round_steps = model.train_freq.frequency * model.n_envs
+    else:
+        return None
+    return -(-int(timesteps) // round_steps) * round_steps
+
+
+def _callbacks(*, out: Path, env_id: str, env_kwargs: Mapping[str, Any], eval_freq: int, eval_episodes: int, total: int, exact: bool, progress: str):
     """The callbacks of a run: the evaluation (periodic when ``eval_freq`` > 0; it also runs the
-    final one) and, when ``progress == "print"``, a stderr progress line."""
+    final one) and, unless ``progress == "none"``, the progress display (``total`` steps, a
+    lower bound unless ``exact``)."""
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
     from morphenv.rollout import VALIDATION_SEED, eval_kwargs, evaluation_sets, rollout
     from morphenv.statistics import summarize
@@ -92,8 +115,9 @@ def _callbacks(*, out: Path, env_id: str, env_kwargs: Mapping[str, Any], eval_fr
     class IndicesEvalCallback(BaseCallback):
         """Every ``eval_freq`` env steps: the paper's indices on the paper cases and the validation set."""
 
-        def __init__(self) -> None:
+        def __init__(self, shown: Progress | None) -> None:
             super().__init__()
+            self.shown = shown
             self.kwargs = eval_kwargs(env_id, env_kwargs)
             self.sets = evaluation_sets(self.kwargs, episodes=eval_episodes, seed=VALIDATION_SEED)
             self.next_eval = eval_freq if eval_freq > 0 else float("inf")  # 0: only the final evaluation
@@ -105,7 +129,11 @@ def _callbacks(*, out: Path, env_id: str, env_kwargs: Mapping[str, Any], eval_fr
             if self.num_timesteps >= self.next_eval:
                 while self.next_eval <= self.num_timesteps:
                     self.next_eval += eval_freq
-                self.evaluate()
+                if self.shown is None:
+                    self.evaluate()
+                else:
+                    with self.shown.phase_during("evaluating"):
+                        self.evaluate()
             return True
 
         def evaluate(self) -> dict[str, Any]:
@@ -135,36 +163,65 @@ def _callbacks(*, out: Path, env_id: str, env_kwargs: Mapping[str, Any], eval_fr
             self.history.append(entry)
             return entry
 
-    class StderrProgress(BaseCallback):
-        """A plain progress line on stderr (when tqdm and rich, which SB3's bar needs, are missing)."""
+    class Progress(BaseCallback):
+        """Steps against the steps that will really run, and the phase the learner is in, so that
+        a PPO update or an evaluation (no env steps for a while) shows as such, not as a stall."""
 
-        def __init__(self) -> None:
+        def __init__(self, display: _Bar | _Line) -> None:
             super().__init__()
-            self.t0 = time.time()
-            self.last = 0.0
+            self.display = display
+            self.phase = "starting"
+            self.rollouts = 0
+
+        def _on_training_start(self) -> None:
+            self.on_policy = isinstance(self.model, OnPolicyAlgorithm)
+            if self.on_policy:
+                self.round_steps = self.model.n_steps * self.model.n_envs
+                self.rounds = -(-total // self.round_steps)
+            self.display.open(total, exact)
+
+        def set_phase(self, phase: str) -> None:
+            # the model's count: the evaluator, a callback before this one, sets phases mid-step
+            changed, self.phase = phase != self.phase, phase
+            self.display.show(self.model.num_timesteps, phase, self.model.ep_info_buffer, force=changed)
 
         def _on_step(self) -> bool:
-            now = time.time()
-            if now - self.last >= 2.0 or self.num_timesteps >= total:
-                self.last = now
-                rate = self.num_timesteps / max(now - self.t0, 1e-9)
-                buf = self.model.ep_info_buffer
-                rew = f", ep_rew_mean {sum(e['r'] for e in buf) / len(buf):.4g}" if buf else ""
-                print(
-                    f"\rmorphenv train: {self.num_timesteps}/{total} steps ({100 * self.num_timesteps / total:.0f} %), {rate:.0f} steps/s{rew}   ",
-                    end="",
-                    file=sys.stderr,
-                    flush=True,
-                )
+            if self.on_policy:
+                self.display.show(self.model.num_timesteps, self.phase, self.model.ep_info_buffer, force=False)
+            elif self.model.num_timesteps <= self.model.learning_starts:  # SB3 trains once past learning_starts
+                self.set_phase(f"warm-up: random actions, no updates until step {self.model.learning_starts}")
+            else:
+                self.set_phase("collecting and updating")
             return True
 
-        def _on_training_end(self) -> None:
-            print(file=sys.stderr)
+        def _on_rollout_start(self) -> None:
+            if self.on_policy:
+                self.rollouts += 1
+                self.set_phase(f"rollout {self.rollouts}/{self.rounds}: collecting")
 
-    evaluator = IndicesEvalCallback()
-    callbacks: list[BaseCallback] = [evaluator]
-    if progress == "print":
-        callbacks.append(StderrProgress())
+        def _on_rollout_end(self) -> None:
+            if self.on_policy:  # the update follows, with no env steps (and no callbacks) until it ends
+                epochs = getattr(self.model, "n_epochs", None)
+                self.set_phase(f"rollout {self.rollouts}/{self.rounds}: updating" + (f" ({epochs} epoch{'s' * (epochs != 1)})" if epochs else ""))
+
+        @contextlib.contextmanager
+        def phase_during(self, phase: str):
+            before = self.phase
+            self.set_phase(phase)
+            try:
+                yield
+            finally:
+                self.set_phase(before)
+
+        def _on_training_end(self) -> None:
+            self.set_phase("done")
+            self.display.close()
+
+    shown = None
+    if progress != "none":
+        shown = Progress(_Bar() if progress == "bar" else _Line())
+    evaluator = IndicesEvalCallback(shown)
+    callbacks: list[BaseCallback] = [evaluator] + ([shown] if shown is not None else [])
     return callbacks, evaluator
 
 
@@ -195,7 +252,8 @@ def train(
         algo: ``"ppo"``, ``"sac"`` or ``"td3"`` (SB3 defaults, ``MlpPolicy``; TD3 gets Gaussian
             action noise of std :data:`TD3_ACTION_NOISE` unless ``algo_kwargs`` sets ``action_noise``
             to a number, the std, or ``None``).
-        timesteps: total environment steps (over all envs).
+        timesteps: total environment steps (over all envs); SB3 rounds it up to whole rounds of
+            collection (:func:`planned_timesteps`, recorded as ``planned_timesteps``).
         n_envs: sub-environments, stepped together in Rust.
         seed: seeds SB3 (torch, numpy) and the envs (sub-env ``i`` gets ``seed + i``).
         env_kwargs: keyword arguments of the env (:class:`morphenv.envs.MorphEnv`).
@@ -206,8 +264,10 @@ def train(
         eval_episodes: validation episodes per evaluation (0: the paper cases only).
         device: torch device (``"cpu"`` default: SB3's MLPs run faster there; ``"auto"`` picks CUDA).
         torch_threads: ``torch.set_num_threads`` (default: torch's choice).
-        progress: ``True``: SB3's bar if tqdm and rich are installed, else a stderr line;
-            ``"print"`` forces the line; ``False`` none.
+        progress: ``True``: a rich bar (tqdm.rich, as SB3's) if tqdm and rich are installed, else
+            a stderr line; ``"print"`` forces the line; ``False`` none. Both count against the
+            steps that will really run (:func:`planned_timesteps`) and name the phase: collecting,
+            updating (PPO's epochs), evaluating.
         verbose: SB3 verbosity (1 prints its log tables to stdout).
         overwrite: replace an existing ``out/model.zip`` (refused by default).
         command: the command line to record (``morphenv train`` passes its argv).
@@ -298,18 +358,19 @@ def train(
     except (TypeError, ValueError, AssertionError) as exc:
         raise ParameterError(f"bad algo kwargs for {ALGOS[algo]}: {exc}") from None
     model.set_logger(configure(str(out), formats))
+    planned = planned_timesteps(model, int(timesteps))
     callbacks, evaluator = _callbacks(
         out=out, env_id=env_id, env_kwargs=env_kwargs, eval_freq=int(eval_freq), eval_episodes=int(eval_episodes),
-        total=int(timesteps), progress=progress_mode,
+        total=planned or int(timesteps), exact=planned is not None, progress=progress_mode,
     )
     t0 = time.time()
     try:
         with warnings.catch_warnings():
-            warnings.filterwarnings("ignore", message="rich is experimental")  # tqdm.rich, under SB3's bar
-            model.learn(total_timesteps=int(timesteps), callback=callbacks, progress_bar=bar)
+            warnings.filterwarnings("ignore", message="rich is experimental")  # tqdm.rich, under the bar
+            model.learn(total_timesteps=int(timesteps), callback=callbacks)  # Progress, not SB3's bar: its total is the budget asked
     except KeyboardInterrupt:
         model.save(out / "interrupted_model.zip")
-        config.update(status="interrupted", num_timesteps=int(model.num_timesteps), files={"model": "interrupted_model.zip"})
+        config.update(status="interrupted", planned_timesteps=planned, num_timesteps=int(model.num_timesteps), files={"model": "interrupted_model.zip"})
         config_path.write_text(json.dumps(_finite(config), indent=2) + "\n")
         raise
     wall = time.time() - t0
@@ -325,12 +386,67 @@ def train(
         wall_s=round(wall, 3),
         eval_s=round(eval_s, 3),
         steps_per_s=round(model.num_timesteps / train_s, 1),
+        planned_timesteps=planned,
         num_timesteps=int(model.num_timesteps),
         final_eval={k: v for k, v in final.items() if k not in ("time", "best")},
         files={"model": "model.zip", "best_model": "best_model.zip" if (out / "best_model.zip").exists() else None, "log": "progress.csv", "evaluations": "evaluations.jsonl"},
     )
     config_path.write_text(json.dumps(_finite(config), indent=2) + "\n")
     return config
+
+
+def _mean_return(episodes: Any) -> str:
+    return f", ep_rew_mean {sum(e['r'] for e in episodes) / len(episodes):.4g}" if episodes else ""
+
+
+class _Bar:
+    """The rich progress bar SB3 uses (tqdm.rich), the phase and mean return as its description."""
+
+    def open(self, total: int, exact: bool) -> None:
+        from tqdm.rich import tqdm
+
+        self.bar = tqdm(total=total, unit="steps")
+        self.labelled = -math.inf
+
+    def show(self, steps: int, phase: str, episodes: Any, *, force: bool) -> None:
+        now = time.time()
+        if force or now - self.labelled >= 1.0:
+            self.labelled = now
+            self.bar.set_description_str(phase + _mean_return(episodes), refresh=False)
+        self.bar.update(steps - self.bar.n)  # redraws at most every tqdm mininterval
+        if force:
+            self.bar.refresh()
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+class _Line:
+    """A plain progress line on stderr (when tqdm and rich, which the bar needs, are missing)."""
+
+    EVERY_S = 2.0
+
+    def open(self, total: int, exact: bool) -> None:
+        self.total, self.exact = total, exact
+        self.t0 = time.time()
+        self.last = -math.inf
+        self.width = 0
+
+    def show(self, steps: int, phase: str, episodes: Any, *, force: bool) -> None:
+        now = time.time()
+        if not force and now - self.last < self.EVERY_S:
+            return
+        self.last = now
+        total = self.total if self.exact else max(self.total, steps)
+        text = (
+            f"morphenv train: {steps}/{total}{'' if self.exact else '+'} steps ({100 * steps / total:.0f} %), "
+            f"{steps / max(now - self.t0, 1e-9):.0f} steps/s, {phase}{_mean_return(episodes)}"
+        )
+        print("\r" + text.ljust(self.width), end="", file=sys.stderr, flush=True)  # pads over a longer line
+        self.width = len(text)
+
+    def close(self) -> None:
+        print(file=sys.stderr)
 
 
 def _finite(value: Any) -> Any:

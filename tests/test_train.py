@@ -126,6 +126,137 @@ def test_plain_progress_line_and_library_api(tmp_path, capsys):
     assert config["command"] is None and set(config["final_eval"]) == {"timesteps", "paper_case1", "paper_case2"}
 
 
+def tiny(**algo_kwargs):
+    """TINY plus ``algo_kwargs``, copied: SB3 writes into ``policy_kwargs`` (SAC adds ``use_sde``,
+    which TD3's policy refuses)."""
+    return {**json.loads(json.dumps(TINY)), **algo_kwargs}
+
+
+class RecordingBar:
+    """Stands in for tqdm.rich's bar: records its total and what each forced redraw showed."""
+
+    bars: list["RecordingBar"] = []
+
+    def __init__(self, total, unit):
+        self.total, self.n, self.desc, self.drawn, self.closed = total, 0, "", [], False
+        RecordingBar.bars.append(self)
+
+    def set_description_str(self, desc, refresh=True):
+        self.desc = desc
+
+    def update(self, n):
+        self.n += n
+
+    def refresh(self):
+        phase, _, reward = self.desc.partition(", ep_rew_mean ")
+        self.drawn.append((self.n, phase))
+        self.rewards = getattr(self, "rewards", []) + ([float(reward)] if reward else [])
+
+    def close(self):
+        self.closed = True
+
+
+@pytest.fixture
+def recording_bar(monkeypatch):
+    import tqdm.rich
+
+    RecordingBar.bars = []
+    monkeypatch.setattr(tqdm.rich, "tqdm", RecordingBar)
+    return RecordingBar.bars
+
+
+@needs_sb3
+@pytest.mark.skipif(importlib.util.find_spec("tqdm") is None or importlib.util.find_spec("rich") is None, reason="the bar needs tqdm and rich")
+def test_ppo_bar_counts_whole_rollouts_and_shows_the_update_and_evaluation(tmp_path, recording_bar, monkeypatch):
+    import morphenv.rollout
+    from stable_baselines3 import PPO
+
+    from morphenv.train import train
+
+    # 300 steps asked, rollouts of n_steps 64 x 2 envs = 128 steps: SB3 stops after the third, at 384
+    during_update, during_eval = [], []
+    real_update, real_rollout = PPO.train, morphenv.rollout.rollout
+
+    def update(self):
+        during_update.append(recording_bar[0].drawn[-1])
+        return real_update(self)
+
+    def evaluation(*args, **kwargs):
+        during_eval.append(recording_bar[0].drawn[-1] if recording_bar and not recording_bar[0].closed else None)
+        return real_rollout(*args, **kwargs)
+
+    monkeypatch.setattr(PPO, "train", update)
+    monkeypatch.setattr(morphenv.rollout, "rollout", evaluation)
+    config = train("morphenv/Torque-v1", algo="ppo", timesteps=300, n_envs=2, seed=0, out=tmp_path / "ppo",
+                   env_kwargs={"max_episode_steps": 30}, eval_freq=200, eval_episodes=0, torch_threads=1,
+                   algo_kwargs=tiny(n_steps=64, batch_size=64, n_epochs=1))
+    (bar,) = recording_bar
+    assert bar.total == config["planned_timesteps"] == config["num_timesteps"] == bar.n == 384
+    assert config["timesteps"] == 300 and bar.closed
+    # each update happens under its own label, after the rollout it learns from
+    assert during_update == [(128, "rollout 1/3: updating (1 epoch)"), (256, "rollout 2/3: updating (1 epoch)"),
+                             (384, "rollout 3/3: updating (1 epoch)")]
+    # the periodic evaluation at step 200 (one rollout per set: the two paper cases) too; the final
+    # one, after the bar closed, is not periodic
+    assert during_eval == [(200, "evaluating")] * 2 + [None] * 2 and bar.drawn[-1] == (384, "done")
+    assert (128, "rollout 2/3: collecting") in bar.drawn and bar.rewards  # the mean return once episodes ended
+
+
+@needs_sb3
+def test_ppo_progress_line_counts_whole_rollouts_and_names_the_update(tmp_path, capsys, monkeypatch):
+    from stable_baselines3 import PPO
+
+    from morphenv.train import train
+
+    shown = []  # stderr up to each update
+    real_update = PPO.train
+
+    def update(self):
+        shown.append(capsys.readouterr().err)
+        return real_update(self)
+
+    monkeypatch.setattr(PPO, "train", update)
+    config = train("morphenv/Torque-v1", algo="ppo", timesteps=200, n_envs=3, seed=0, out=tmp_path / "ppo",
+                   env_kwargs={"max_episode_steps": 30}, eval_freq=0, eval_episodes=0, torch_threads=1,
+                   algo_kwargs=tiny(n_steps=32, batch_size=48, n_epochs=1), progress="print")
+    shown.append(capsys.readouterr().err)
+    assert config["num_timesteps"] == config["planned_timesteps"] == 288  # 3 rollouts of 32 x 3
+    for k, text in enumerate(shown[:3], start=1):  # the line the learner leaves on screen while it trains
+        last = text.rsplit("\r", 1)[-1]
+        assert last.startswith(f"morphenv train: {96 * k}/288 steps") and f"rollout {k}/3: updating (1 epoch)" in last
+    assert "rollout 2/3: collecting" in shown[1] and "288/288 steps (100 %)" in shown[-1] and ", done" in shown[-1]
+
+
+@needs_sb3
+@pytest.mark.parametrize("algo, train_freq, planned", [("sac", 5, 340), ("td3", 1, 334)])
+@pytest.mark.skipif(importlib.util.find_spec("tqdm") is None or importlib.util.find_spec("rich") is None, reason="the bar needs tqdm and rich")
+def test_off_policy_bar_counts_whole_train_freq_rounds(tmp_path, recording_bar, algo, train_freq, planned):
+    from morphenv.train import train
+
+    # 333 steps asked, rounds of train_freq x 2 envs: SB3 stops at the next whole round
+    config = train("morphenv/Torque-v1", algo=algo, timesteps=333, n_envs=2, seed=0, out=tmp_path / algo,
+                   env_kwargs={"max_episode_steps": 30}, eval_freq=0, eval_episodes=0, torch_threads=1,
+                   algo_kwargs=tiny(learning_starts=100, buffer_size=500, batch_size=16, train_freq=train_freq))
+    (bar,) = recording_bar
+    assert bar.total == config["planned_timesteps"] == config["num_timesteps"] == bar.n == planned
+    phases = [desc for _, desc in bar.drawn]
+    assert phases == ["warm-up: random actions, no updates until step 100", "collecting and updating", "done"]
+    assert [n for n, _ in bar.drawn][1] > 100  # SB3 updates only past learning_starts
+
+
+@needs_sb3
+def test_planned_timesteps_is_unknown_when_train_freq_counts_episodes():
+    from stable_baselines3 import SAC
+
+    from morphenv.sb3 import MorphVecEnv
+    from morphenv.train import planned_timesteps
+
+    venv = MorphVecEnv("morphenv/Torque-v1", n_envs=2, seed=0)
+    assert planned_timesteps(SAC("MlpPolicy", venv, **tiny(train_freq=(3, "step"))), 1) == 6
+    assert planned_timesteps(SAC("MlpPolicy", venv, **tiny(train_freq=(1, "episode"))), 100) is None
+    venv.close()
+
+
 def test_train_without_sb3_says_how_to_install(tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "stable_baselines3", None)  # makes `import stable_baselines3` fail
     assert main(["train", "--out", str(tmp_path / "x"), "--timesteps", "10"]) == 1
