@@ -1,6 +1,6 @@
 # The two commands of the README, plus the pieces they are made of.
 #   make eval   set up (virtualenv, release build) and reproduce the paper's Table 6 and figures
-#   make test   set up and run every test (Rust crates, then pytest)
+#   make test   set up (the training stack too: see setup-sb3) and run every test (Rust crates, then pytest)
 
 PYTHON ?= python3
 VENV ?= .venv
@@ -18,20 +18,41 @@ $(PY):
 setup: $(PY)
 	$(PY) -m pip install --quiet -e '.[test]'
 
-# The training stack (stable-baselines3, torch: ~5 GB) is only needed for RL training and its tests.
-setup-sb3: setup
-	$(PY) -m pip install --quiet -e '.[test,sb3]'
+# The training stack (stable-baselines3, PyTorch) is only needed for RL training and its tests.
+# PyPI's torch for Linux is the CUDA build: with its nvidia-* wheels about 5 GB to download and
+# install, once per virtualenv. Said before it starts, and pip shows its progress; once the stack
+# is there, a quiet reinstall of the package (the extension rebuilt) is all it does.
+SB3_NOTE := make: installing the training stack into $(VENV): stable-baselines3 and PyTorch from PyPI, \
+whose Linux wheel is the CUDA build (about 5 GB with its nvidia-* libraries). Only RL training and its \
+tests need it; 'make eval' does not.
+
+setup-sb3: $(PY)
+	@if $(PY) -c 'import stable_baselines3, torch' 2>/dev/null; then \
+		echo "$(PY) -m pip install --quiet -e '.[test,sb3]'"; \
+		$(PY) -m pip install --quiet -e '.[test,sb3]'; \
+	else \
+		echo "$(SB3_NOTE)"; \
+		echo "$(PY) -m pip install -e '.[test,sb3]'"; \
+		$(PY) -m pip install -e '.[test,sb3]'; \
+	fi
 
 eval: setup
 	$(VENV)/bin/morphenv eval --plot $(OUT)/figures --export $(OUT)/trajectories
 
+# The tests build without fat LTO and with 16 codegen units (cargo's own release defaults):
+# linking each test binary and example with fat LTO, one codegen unit, was most of a first run,
+# and LTO changes no result (Rust does not reassociate or fuse floating-point operations).
+# The extension, the examples run by hand and `cargo bench` keep the workspace's release profile.
+TEST_PROFILE := CARGO_PROFILE_RELEASE_LTO=false CARGO_PROFILE_RELEASE_CODEGEN_UNITS=16
+
 test-rust:
-	cargo test -p morphenv-core --release
+	$(TEST_PROFILE) cargo test -p morphenv-core --release
 
 test-python: setup-sb3
 	$(PY) -m pytest
 
-test: test-rust test-python
+# The training stack first, so its download is announced before the long steps, not after.
+test: setup-sb3 test-rust test-python
 
 bench: setup
 	$(PY) -m pip install --quiet -r benchmarks/requirements.txt
