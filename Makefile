@@ -19,12 +19,12 @@ setup: $(PY)
 	$(PY) -m pip install --quiet -e '.[test]'
 
 # The training stack (stable-baselines3, PyTorch) is only needed for RL training and its tests.
-# PyPI's torch for Linux is the CUDA build: with its nvidia-* wheels about 5 GB to download and
-# install, once per virtualenv. Said before it starts, and pip shows its progress; once the stack
-# is there, a quiet reinstall of the package (the extension rebuilt) is all it does.
+# PyPI's torch for Linux is the CUDA build: with its nvidia-* wheels 3.0 GB to download and 5.5 GB
+# installed (torch 2.15), once per virtualenv. Said before it starts, and pip shows its progress;
+# once the stack is there, a quiet reinstall of the package (the extension rebuilt) is all it does.
 SB3_NOTE := make: installing the training stack into $(VENV): stable-baselines3 and PyTorch from PyPI, \
-whose Linux wheel is the CUDA build (about 5 GB with its nvidia-* libraries). Only RL training and its \
-tests need it; 'make eval' does not.
+whose Linux wheel is the CUDA build (about 3 GB to download with its nvidia-* libraries, 5.5 GB installed). \
+Only RL training and its tests need it; 'make eval' does not.
 
 setup-sb3: $(PY)
 	@if $(PY) -c 'import stable_baselines3, torch' 2>/dev/null; then \
