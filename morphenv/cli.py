@@ -42,7 +42,10 @@ from morphenv.plots import DPI, DPI_RANGE, FORMATS, check_dpi, plot_paper
 from morphenv.policies import policy_kinds
 from morphenv.report import fmt, format_report, to_json
 from morphenv.rollout import HELD_OUT_EPISODES, HELD_OUT_SEED, evaluate
+from morphenv.schema import fields
 from morphenv.simulation import CASES
+
+SUBSTEPS = fields("run option")["substeps"]
 
 PROG = "morphenv"
 
@@ -286,7 +289,7 @@ def add_eval_parser(subparsers) -> argparse.ArgumentParser:
         "--substeps",
         type=int,
         metavar="N",
-        help=f"RK4 substeps per 0.01 s control step, 1-1000 (default {_core.DEFAULT_SUBSTEPS})",
+        help=f"RK4 substeps per 0.01 s control step, {SUBSTEPS['valid']} (default {SUBSTEPS['default']})",
     )
     g = p.add_argument_group(
         "scoring a policy (deprecated)",

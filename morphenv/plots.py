@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from morphenv import _core, control
+from morphenv._checks import check_int
 from morphenv.errors import ParameterError
 from morphenv.paper import CONTROLLER_LABELS, PHASES, VEHICLE
 from morphenv.trajectory import Trajectory
@@ -97,12 +98,7 @@ def check_format(fmt: str) -> str:
 
 def check_dpi(dpi: int) -> int:
     """``dpi`` if it is an int in :data:`DPI_RANGE`, else :class:`ParameterError` naming ``dpi``."""
-    lo, hi = DPI_RANGE
-    if isinstance(dpi, bool) or not isinstance(dpi, (int, np.integer)):
-        raise ParameterError(f"dpi must be an int in [{lo}, {hi}], got {dpi!r}")
-    if not lo <= dpi <= hi:
-        raise ParameterError(f"dpi = {dpi} is out of range: valid range is [{lo}, {hi}]")
-    return int(dpi)
+    return check_int("dpi", dpi, *DPI_RANGE)
 
 
 # --------------------------------------------------------------------------------------------

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from morphenv import _core
+from morphenv._checks import check_int
 from morphenv.baselines import BASELINES, LABELS, _ControllerPolicy, make_baseline
 from morphenv.envs import ENV_IDS, core_config, env_info
 from morphenv.errors import ParameterError
@@ -214,10 +215,8 @@ def evaluate(
         "records"}``, see :func:`morphenv.statistics.summarize`), and ``version``.
     """
     loaded = load_policy(policy, env_id=env_id, device=device)
-    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 0:
-        raise ParameterError(f"episodes must be an int >= 0, got {episodes!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ParameterError(f"seed must be an int >= 0, got {seed!r}")
+    check_int("episodes", episodes, 0)
+    check_int("seed", seed, 0, 2**64 - 1)
     for b in baselines:
         if b not in BASELINES:
             raise ParameterError(f"unknown baseline {b!r}: valid baselines are {', '.join(BASELINES)}")

@@ -39,6 +39,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from morphenv._checks import check_float, check_int
 from morphenv.errors import MorphenvError, ParameterError
 
 __all__ = ["ALGOS", "MissingDependency", "planned_timesteps", "train"]
@@ -300,8 +301,7 @@ def train(
         ("eval_freq", eval_freq, 0),
         ("eval_episodes", eval_episodes, 0),
     ):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
-            raise ParameterError(f"{name} must be an int >= {lo}, got {value!r}")
+        check_int(name, value, lo)
     env_kwargs = dict(env_kwargs or {})
     # A deep copy: SB3 writes into nested dicts such as policy_kwargs (use_sde), which would
     # leak into the caller's kwargs and config.json (and TD3's policy refuses use_sde).
@@ -326,8 +326,7 @@ def train(
         if sigma is not None:
             from stable_baselines3.common.noise import NormalActionNoise
 
-            if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or sigma < 0:
-                raise ParameterError(f"action_noise must be the noise std (a number >= 0) or null, got {sigma!r}")
+            check_float("action_noise", sigma, 0.0)
             act_dim = venv.action_space.shape[0]
             algo_kwargs["action_noise"] = NormalActionNoise(np.zeros(act_dim), float(sigma) * np.ones(act_dim))
         recorded_kwargs["action_noise"] = sigma

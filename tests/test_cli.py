@@ -230,7 +230,7 @@ def test_eval_policy_is_a_deprecated_alias_of_score(capsys):
     [
         (["score"], "the following arguments are required: --policy"),
         (["score", "--policy", "mmfac", "--case", "1"], "unrecognized arguments: --case"),
-        (["score", "--policy", "mmfac", "--episodes", "-1"], "episodes must be an int >= 0"),
+        (["score", "--policy", "mmfac", "--episodes", "-1"], "episodes = -1 is out of range: valid range is an integer in [0, inf]"),
         (["score", "--policy", "mmfac", "--seed", "x"], "invalid int value"),
         (["score", "--policy", "mmfac", "--env-kwargs", "[1]"], "--env-kwargs must be a JSON object"),
         (["eval", "--seed", "3"], "morphenv score --policy"),

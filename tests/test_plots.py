@@ -131,10 +131,10 @@ def test_cli_format_and_dpi_need_plot(capsys):
     [
         ({"fmt": "jpg"}, r"unknown format 'jpg': valid formats are png, pdf, svg"),
         ({"fmt": "PNG"}, r"unknown format 'PNG'"),
-        ({"dpi": 19}, r"dpi = 19 is out of range: valid range is \[20, 1200\]"),
+        ({"dpi": 19}, r"dpi = 19 is out of range: valid range is an integer in \[20, 1200\]"),
         ({"dpi": 1201}, r"dpi = 1201 is out of range"),
-        ({"dpi": 150.0}, r"dpi must be an int in \[20, 1200\], got 150.0"),
-        ({"dpi": True}, r"dpi must be an int"),
+        ({"dpi": 150.0}, r"dpi: expected an integer, got float 150.0"),
+        ({"dpi": True}, r"dpi: expected an integer, got bool"),
     ],
 )
 def test_plot_paper_refuses_bad_format_or_dpi_before_writing(case1, tmp_path, kwargs, match):
