@@ -134,3 +134,10 @@ def test_references_and_errors_are_in_the_same_order_as_the_attitude():
     for c, (angle, ref) in enumerate([("gamma", "gamma_ref"), ("psi", "psi_ref"), ("phi", "phi_ref")]):
         # the first observation's error is the next reference minus the angle, channel by channel
         assert obs[c] == pytest.approx((traj[ref][1] - traj[angle][0]) / 0.1, rel=1e-6), angle
+
+
+def test_the_vehicles_nominal_data_is_a_schema_too():
+    vehicle = schema.fields("vehicle")
+    assert vehicle["mass"]["default"] == 1000.0 and vehicle["mass"]["unit"] == "kg"
+    assert vehicle["span_max"]["valid"] == "(1, inf)"
+    assert all(f["doc"] and f["unit"] for f in vehicle.values())

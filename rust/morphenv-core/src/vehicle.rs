@@ -5,6 +5,8 @@
 //! gains imply (`docs/vehicle.md#why-these-numbers`): `phi_hat(1) ~ T/J` fixes the inertias, Table 4's
 //! `phi_c(1)` fixes the control power, and the paper's TEC fixes the trim moments.
 
+use crate::schema::Valid;
+
 /// Aerodynamic force and moment coefficients at one flight condition.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct AeroCoefficients {
@@ -48,119 +50,90 @@ pub struct SpanTerms {
     pub inertia: [f64; 3],
 }
 
-/// Mass, geometry and the coefficient model of a span-morphing vehicle.
-///
-/// Coefficients are polynomials in `alpha`, `beta` (rad), the morphing fraction
-/// `e = (xi - 1) / 0.5` and the non-dimensional body rates `w L / (2 V)`; control derivatives
-/// are per radian of rudder deflection and negative (positive deflection gives negative moment).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Vehicle {
-    /// Mass, kg (constant). Default 1000.
-    pub mass: f64,
-    /// Reference area `S`, m^2. Default 6.0.
-    pub reference_area: f64,
-    /// Reference length `L` of all three moments, m. Default 3.0.
-    pub reference_length: f64,
-    /// `J_x = jx0 + jx_span2 xi^2`, kg m^2. Defaults 30 and 20 (50 to 75 kg m^2 over the span range).
-    pub jx0: f64,
-    /// The `xi^2` term of `J_x`, kg m^2.
-    pub jx_span2: f64,
-    /// `J_y = jy0 + jy_span2 xi^2`, kg m^2. Defaults 1030 and 20.
-    pub jy0: f64,
-    /// The `xi^2` term of `J_y`, kg m^2.
-    pub jy_span2: f64,
-    /// `J_z = jz0 + jz_span2 xi^2`, kg m^2. Defaults 1000 and 0 (the outer wing moves along z1).
-    pub jz0: f64,
-    /// The `xi^2` term of `J_z`, kg m^2.
-    pub jz_span2: f64,
-    /// Span ratio of the fully extended state: `e = (xi - 1) / (span_max - 1)`. Default 1.5.
-    pub span_max: f64,
-    /// `C_A = ca0 + ca_alpha2 alpha^2 + ca_e e`. Defaults 0.035, 0.15, 0.01.
-    pub ca0: f64,
-    /// `C_A` per rad^2 of `alpha`.
-    pub ca_alpha2: f64,
-    /// `C_A` per unit of `e`.
-    pub ca_e: f64,
-    /// `C_N = cn_alpha (1 + cn_alpha_e e) alpha`. Defaults 1.2, 0.2.
-    pub cn_alpha: f64,
-    /// Relative change of `cn_alpha` per unit of `e`.
-    pub cn_alpha_e: f64,
-    /// `C_Z = cz_beta beta`. Default -0.6.
-    pub cz_beta: f64,
-    /// `C_m = cm_e e + (cm_alpha + cm_alpha_e e) alpha + cm_q (1 + cm_q_e e) w_z L/(2V) + cm_delta delta_z`.
-    /// Defaults -0.0006, -0.013, 0.002, -0.3, 0.3, -0.0159.
-    pub cm_e: f64,
-    /// `C_m` per rad of `alpha`.
-    pub cm_alpha: f64,
-    /// `C_m` per rad of `alpha` and unit of `e`.
-    pub cm_alpha_e: f64,
-    /// `C_m` per unit of the non-dimensional pitch rate (pitch damping).
-    pub cm_q: f64,
-    /// Relative change of `cm_q` per unit of `e`.
-    pub cm_q_e: f64,
-    /// `C_m` per rad of `delta_z` (negative: a positive deflection gives a negative moment).
-    pub cm_delta: f64,
-    /// `C_n = (cn_beta + cn_beta_e e) beta + cn_r w_y L/(2V) + cn_delta delta_y`.
-    /// Defaults -0.0020, -0.0006, -0.3, -0.00487.
-    pub cn_beta: f64,
-    /// `C_n` per rad of `beta` and unit of `e`.
-    pub cn_beta_e: f64,
-    /// `C_n` per unit of the non-dimensional yaw rate (yaw damping).
-    pub cn_r: f64,
-    /// `C_n` per rad of `delta_y` (negative).
-    pub cn_delta: f64,
-    /// `C_l = (cl_beta + cl_beta_e e) beta + cl_p xi^2 w_x L/(2V) + cl_delta delta_x`.
-    /// Defaults -0.0010, -0.0005, -0.05, -0.0041.
-    pub cl_beta: f64,
-    /// `C_l` per rad of `beta` and unit of `e`.
-    pub cl_beta_e: f64,
-    /// `C_l` per unit of `xi^2` times the non-dimensional roll rate (roll damping).
-    pub cl_p: f64,
-    /// `C_l` per rad of `delta_x` (negative).
-    pub cl_delta: f64,
-}
+/// Finite values of either sign (a coefficient).
+const FINITE: Valid = Valid::open(f64::NEG_INFINITY, f64::INFINITY);
 
-impl Default for Vehicle {
-    fn default() -> Self {
-        Self::paper_surrogate()
+crate::config_struct! {
+    /// Mass, geometry and the coefficient model of a span-morphing vehicle. `Default` is the
+    /// `paper-surrogate` of `docs/vehicle.md#numbers`: our calibration, not the paper's data.
+    ///
+    /// Coefficients are polynomials in `alpha`, `beta` (rad), the morphing fraction
+    /// `e = (xi - 1) / (span_max - 1)` and the non-dimensional body rates `w L / (2 V)`; control
+    /// derivatives are per radian of rudder deflection and negative (positive deflection gives
+    /// negative moment).
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct Vehicle: "vehicle" {
+        /// Mass (constant).
+        mass: f64 = 1000.0; "kg"; Valid::positive(),
+        /// Reference area `S`.
+        reference_area: f64 = 6.0; "m^2"; Valid::positive(),
+        /// Reference length `L` of all three moments.
+        reference_length: f64 = 3.0; "m"; Valid::positive(),
+        /// `J_x = jx0 + jx_span2 xi^2` (50 to 75 kg m^2 over the span range).
+        jx0: f64 = 30.0; "kg m^2"; Valid::positive(),
+        /// The `xi^2` term of `J_x`.
+        jx_span2: f64 = 20.0; "kg m^2"; Valid::at_least(0.0),
+        /// `J_y = jy0 + jy_span2 xi^2`.
+        jy0: f64 = 1030.0; "kg m^2"; Valid::positive(),
+        /// The `xi^2` term of `J_y`.
+        jy_span2: f64 = 20.0; "kg m^2"; Valid::at_least(0.0),
+        /// `J_z = jz0 + jz_span2 xi^2` (the outer wing moves along z1, so no `xi^2` term).
+        jz0: f64 = 1000.0; "kg m^2"; Valid::positive(),
+        /// The `xi^2` term of `J_z`.
+        jz_span2: f64 = 0.0; "kg m^2"; Valid::at_least(0.0),
+        /// Span ratio of the fully extended state (State II).
+        span_max: f64 = 1.5; "1"; Valid::open(1.0, f64::INFINITY),
+        /// `C_A = ca0 + ca_alpha2 alpha^2 + ca_e e`: the axial force coefficient at zero `alpha`.
+        ca0: f64 = 0.035; "1"; FINITE,
+        /// `C_A` per rad^2 of `alpha`.
+        ca_alpha2: f64 = 0.15; "1/rad^2"; FINITE,
+        /// `C_A` per unit of `e`.
+        ca_e: f64 = 0.01; "1"; FINITE,
+        /// `C_N = cn_alpha (1 + cn_alpha_e e) alpha`: the normal force slope.
+        cn_alpha: f64 = 1.2; "1/rad"; FINITE,
+        /// Relative change of `cn_alpha` per unit of `e`.
+        cn_alpha_e: f64 = 0.2; "1"; FINITE,
+        /// `C_Z = cz_beta beta`: the lateral force slope.
+        cz_beta: f64 = -0.6; "1/rad"; FINITE,
+        /// `C_m = cm_e e + (cm_alpha + cm_alpha_e e) alpha + cm_q (1 + cm_q_e e) w_z L/(2V) +
+        /// cm_delta delta_z`: the pitching moment of morphing itself, per unit of `e`.
+        cm_e: f64 = -0.0006; "1"; FINITE,
+        /// `C_m` per rad of `alpha`.
+        cm_alpha: f64 = -0.013; "1/rad"; FINITE,
+        /// `C_m` per rad of `alpha` and unit of `e`.
+        cm_alpha_e: f64 = 0.002; "1/rad"; FINITE,
+        /// `C_m` per unit of the non-dimensional pitch rate (pitch damping).
+        cm_q: f64 = -0.3; "1"; FINITE,
+        /// Relative change of `cm_q` per unit of `e`.
+        cm_q_e: f64 = 0.3; "1"; FINITE,
+        /// `C_m` per rad of `delta_z` (negative: a positive deflection gives a negative moment).
+        cm_delta: f64 = -0.0159; "1/rad"; FINITE,
+        /// `C_n = (cn_beta + cn_beta_e e) beta + cn_r w_y L/(2V) + cn_delta delta_y`: `C_n` per
+        /// rad of `beta`.
+        cn_beta: f64 = -0.0020; "1/rad"; FINITE,
+        /// `C_n` per rad of `beta` and unit of `e`.
+        cn_beta_e: f64 = -0.0006; "1/rad"; FINITE,
+        /// `C_n` per unit of the non-dimensional yaw rate (yaw damping).
+        cn_r: f64 = -0.3; "1"; FINITE,
+        /// `C_n` per rad of `delta_y` (negative).
+        cn_delta: f64 = -0.00487; "1/rad"; FINITE,
+        /// `C_l = (cl_beta + cl_beta_e e) beta + cl_p xi^2 w_x L/(2V) + cl_delta delta_x`: `C_l`
+        /// per rad of `beta`.
+        cl_beta: f64 = -0.0010; "1/rad"; FINITE,
+        /// `C_l` per rad of `beta` and unit of `e`.
+        cl_beta_e: f64 = -0.0005; "1/rad"; FINITE,
+        /// `C_l` per unit of `xi^2` times the non-dimensional roll rate (roll damping).
+        cl_p: f64 = -0.05; "1"; FINITE,
+        /// `C_l` per rad of `delta_x` (negative).
+        cl_delta: f64 = -0.0041; "1/rad"; FINITE,
     }
 }
 
 impl Vehicle {
-    /// The `paper-surrogate` vehicle of `docs/vehicle.md#numbers` (calibrated, not the paper's data).
+    /// The `paper-surrogate` vehicle of `docs/vehicle.md#numbers` (calibrated, not the paper's
+    /// data): the defaults declared above.
     pub fn paper_surrogate() -> Self {
-        Vehicle {
-            mass: 1000.0,
-            reference_area: 6.0,
-            reference_length: 3.0,
-            jx0: 30.0,
-            jx_span2: 20.0,
-            jy0: 1030.0,
-            jy_span2: 20.0,
-            jz0: 1000.0,
-            jz_span2: 0.0,
-            span_max: 1.5,
-            ca0: 0.035,
-            ca_alpha2: 0.15,
-            ca_e: 0.01,
-            cn_alpha: 1.2,
-            cn_alpha_e: 0.2,
-            cz_beta: -0.6,
-            cm_e: -0.0006,
-            cm_alpha: -0.013,
-            cm_alpha_e: 0.002,
-            cm_q: -0.3,
-            cm_q_e: 0.3,
-            cm_delta: -0.0159,
-            cn_beta: -0.0020,
-            cn_beta_e: -0.0006,
-            cn_r: -0.3,
-            cn_delta: -0.00487,
-            cl_beta: -0.0010,
-            cl_beta_e: -0.0005,
-            cl_p: -0.05,
-            cl_delta: -0.0041,
-        }
+        Self::default()
     }
 
     /// Names accepted by [`Vehicle::by_name`].
