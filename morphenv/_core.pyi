@@ -49,6 +49,7 @@ __all__ = [
     "OBS_NAMES",
     "OBS_DIM",
     "OBS_CLIP",
+    "OBS_SCALES",
     "MAX_NUM_ENVS",
     "TERMINATION_NAMES",
     "FAILURE_TERMINATIONS",
@@ -200,6 +201,8 @@ OBS_NAMES: list[str]
 OBS_DIM: int
 #: Every observation value is clipped to [-OBS_CLIP, OBS_CLIP].
 OBS_CLIP: float
+#: What the observation divides by: error (rad), rate (rad/s), ref_rate (rad/s), morph_rate (1/s).
+OBS_SCALES: dict[str, float]
 #: Most sub-envs of an EnvBatch.
 MAX_NUM_ENVS: int
 #: Termination reasons, indexed by EnvBatch.termination_codes(): "none" (the run reached its end)

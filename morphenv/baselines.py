@@ -62,10 +62,10 @@ __all__ = ["BASELINES", "MmfacPolicy", "PdMfacPolicy", "make_baseline"]
 CHANNELS = gains_module.CHANNELS
 #: Control step, s.
 DT = _core.CONTROL_STEP
-# The observation's scales (morphenv.envs.MorphEnv's table).
-ERROR_SCALE = 0.1
-RATE_SCALE = 0.5
-REFERENCE_RATE_SCALE = 0.1
+# The observation's scales (morphenv.envs.MorphEnv's table), from the core that applies them.
+ERROR_SCALE: float = _core.OBS_SCALES["error"]
+RATE_SCALE: float = _core.OBS_SCALES["rate"]
+REFERENCE_RATE_SCALE: float = _core.OBS_SCALES["ref_rate"]
 
 
 class _ControllerPolicy:

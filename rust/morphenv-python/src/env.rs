@@ -519,6 +519,15 @@ pub fn add_constants(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OBS_NAMES", morphenv_core::env::OBS_NAMES.to_vec())?;
     m.add("OBS_DIM", OBS_DIM)?;
     m.add("OBS_CLIP", morphenv_core::env::OBS_CLIP)?;
+    m.add("OBS_SCALES", {
+        use morphenv_core::env::{ERROR_SCALE, MORPH_RATE_SCALE, RATE_SCALE, REFERENCE_RATE_SCALE};
+        let d = PyDict::new(m.py());
+        d.set_item("error", ERROR_SCALE)?;
+        d.set_item("rate", RATE_SCALE)?;
+        d.set_item("ref_rate", REFERENCE_RATE_SCALE)?;
+        d.set_item("morph_rate", MORPH_RATE_SCALE)?;
+        d
+    })?;
     m.add("MAX_NUM_ENVS", morphenv_core::batch::MAX_NUM_ENVS)?;
     m.add("TERMINATION_NAMES", TERMINATIONS.iter().map(|t| t.as_str()).collect::<Vec<_>>())?;
     let failures = TERMINATIONS.iter().filter(|t| t.is_failure()).map(|t| t.as_str());
