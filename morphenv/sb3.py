@@ -132,8 +132,11 @@ class MorphVecEnv(VecEnv):
         self._lengths += 1
         dones = terminated | truncated
         # The single env's step info: the termination reason on every step, as DummyVecEnv over it gives.
-        names = TERMINATION_NAMES[self._batch.termination_codes()]
-        infos: list[dict[str, Any]] = [{"termination": str(t)} for t in names]
+        if dones.any():
+            names = TERMINATION_NAMES[self._batch.termination_codes()].tolist()
+            infos: list[dict[str, Any]] = [{"termination": t} for t in names]
+        else:
+            infos = [{"termination": "none"} for _ in range(self.num_envs)]
         if dones.any():
             self._end_infos(infos, dones, terminated, truncated)
             # The autoreset's info, where DummyVecEnv puts it.

@@ -36,10 +36,7 @@ def _masked(info: dict[str, Any], keep: np.ndarray) -> dict[str, Any]:
         mask = info[f"_{key}"] & keep
         if not mask.any():
             continue
-        empty = None if value.dtype == object else 0
-        out[key] = (
-            np.where(mask, value, empty) if value.dtype != object else np.array([v if m else None for v, m in zip(value, mask, strict=True)], dtype=object)
-        )
+        out[key] = np.where(mask, value, None if value.dtype == object else value.dtype.type(0)).astype(value.dtype)
         out[f"_{key}"] = mask
     return out
 
@@ -96,6 +93,7 @@ class MorphVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._seeded = False
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._no_termination = np.full(self.num_envs, _TERMINATION_NAMES[0], dtype=object)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed if isinstance(seed, int) or seed is None else None)
@@ -116,8 +114,14 @@ class MorphVectorEnv(VectorEnv):
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         obs, rewards, terminated, truncated = self._batch.step(actions)
         done = terminated | truncated
+        next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
+        if not done.any() and not (next_step and self._autoreset.any()):
+            # Nearly every step: every sub-env stepped and none ended, so every reason is "none".
+            if next_step:
+                self._autoreset = done
+            return obs, rewards, terminated, truncated, {"termination": self._no_termination.copy(), "_termination": np.ones(self.num_envs, dtype=bool)}
         step_info = self._step_info(done)
-        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+        if next_step:
             # A sub-env reset during this step (its episode ended on the last one) reports the
             # reset's info instead of a step's, as SyncVectorEnv over single envs does.
             reset = self._autoreset
