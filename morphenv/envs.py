@@ -29,7 +29,6 @@ from gymnasium import spaces
 
 from morphenv import _core
 from morphenv import gains as gains_module
-from morphenv._checks import check_choice
 from morphenv.errors import ParameterError, UnknownArgumentError
 from morphenv.schema import defaults, describe, fields
 
@@ -424,11 +423,6 @@ ResidualEnv.__doc__ = """``morphenv/Residual-v1``: the agent adds a bounded torq
     """ + _spec(KIND_KWARGS["residual"])
 
 _CLASSES: dict[str, type[MorphEnv]] = {"torque": TorqueEnv, "gain_tuning": GainTuningEnv, "residual": ResidualEnv}
-
-
-def env_class(kind: str) -> type[MorphEnv]:
-    """The env class of a kind (``torque``, ``gain_tuning``, ``residual``)."""
-    return _CLASSES[check_choice("kind", kind, _CLASSES)]
 
 
 def register_envs() -> None:

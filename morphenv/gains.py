@@ -105,18 +105,6 @@ class GainSet(Mapping[str, Any]):
                         out.setdefault(loop, {}).setdefault(channel, {})[name] = v
         return out
 
-    def with_gains(self, overrides: Mapping[str, Any]) -> GainSet:
-        """A copy with ``overrides`` applied on top of these gains."""
-        merged = self.table()
-        for loop, channels in _plain(overrides).items():
-            if not isinstance(channels, Mapping):
-                raise ParameterError(f"gains.{loop}: expected a table {{channel: {{gain: value}}}}", name=f"gains.{loop}")
-            for channel, values in channels.items():
-                if not isinstance(values, Mapping):
-                    raise ParameterError(f"gains.{loop}.{channel}: expected a table {{gain: value}}", name=f"gains.{loop}.{channel}")
-                merged.setdefault(loop, {}).setdefault(channel, {}).update(values)
-        return GainSet(merged, self.controller)
-
     def to_dict(self) -> dict[str, Any]:
         """The gains file's content: ``{"controller": ..., "gains": {...}}`` (every gain)."""
         return {"controller": self.controller, "gains": self.table()}

@@ -273,9 +273,11 @@ crate::config_struct! {
 impl EnvConfig {
     /// Checks the rules between fields (each field's own range is checked when it is set).
     pub fn validate(&self) -> Result<()> {
+        // A config built in Rust, not through `set`, may hold anything: every field through its
+        // schema check, on one probe.
+        let mut probe = Self::default();
         for f in Self::FIELDS {
-            // A config built in Rust, not through `set`, may hold anything.
-            Self::default().set(f.name, &self.get(f.name)?)?;
+            probe.set(f.name, &self.get(f.name)?)?;
         }
         match self.scenario {
             ScenarioKind::Random => {

@@ -15,7 +15,7 @@ use std::ops::{Index, IndexMut};
 
 use crate::control::{Channel, DEFAULT_EPS, PD_MFAC_DEFAULT_EPS};
 use crate::error::{Error, Result};
-use crate::schema::{Configurable, Field, FieldType, Kind, Valid, Value, unknown_field, within_table};
+use crate::schema::{Configurable, Field, FieldType, Kind, Valid, Value, unknown_field};
 
 /// One value per attitude channel, by name: the typed triple of every per-channel quantity.
 /// Arrays of it are in body-axis order x, y, z = roll, yaw, pitch ([`PerChannel::to_array`]).
@@ -39,23 +39,9 @@ impl<T> PerChannel<T> {
         }
     }
 
-    /// From an array in body-axis order `[roll, yaw, pitch]`.
-    pub fn from_array([roll, yaw, pitch]: [T; 3]) -> Self {
-        PerChannel { roll, yaw, pitch }
-    }
-
     /// As an array in body-axis order `[roll, yaw, pitch]`.
     pub fn to_array(self) -> [T; 3] {
         [self.roll, self.yaw, self.pitch]
-    }
-
-    /// `f` applied to each channel's value.
-    pub fn map<U>(self, mut f: impl FnMut(T) -> U) -> PerChannel<U> {
-        PerChannel {
-            roll: f(self.roll),
-            yaw: f(self.yaw),
-            pitch: f(self.pitch),
-        }
     }
 }
 
@@ -225,7 +211,7 @@ macro_rules! per_channel_table {
                 let c = Channel::by_name(channel).map_err(|e| e.within(field.name))?;
                 self[c]
                     .set(name, v)
-                    .map_err(|e| within_table(e, &format!("{}.{channel}", field.name)))
+                    .map_err(|e| e.within(&format!("{}.{channel}", field.name)))
             }
 
             fn get_nested(&self, rest: &str, field: &Field) -> Result<Value> {
@@ -236,9 +222,7 @@ macro_rules! per_channel_table {
                 let c = Channel::by_name(channel).map_err(|e| e.within(field.name))?;
                 match name {
                     None => Ok(Value::Table(self[c].values())),
-                    Some(n) => self[c]
-                        .get(n)
-                        .map_err(|e| within_table(e, &format!("{}.{channel}", field.name))),
+                    Some(n) => self[c].get(n).map_err(|e| e.within(&format!("{}.{channel}", field.name))),
                 }
             }
         }

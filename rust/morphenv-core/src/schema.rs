@@ -265,19 +265,6 @@ pub trait Configurable: Sized {
             .map(|f| (f.name.to_string(), self.get(f.name).expect("a declared field")))
             .collect()
     }
-
-    /// Sets several fields; refused as a whole (nothing changed) if any one is.
-    fn set_all<'a>(&mut self, values: impl IntoIterator<Item = (&'a str, &'a Value)>) -> Result<()>
-    where
-        Self: Clone,
-    {
-        let mut next = self.clone();
-        for (name, value) in values {
-            next.set(name, value)?;
-        }
-        *self = next;
-        Ok(())
-    }
 }
 
 /// The names of a config's fields, for "unknown field" errors.
@@ -547,17 +534,17 @@ macro_rules! table_field_type {
                 };
                 let mut out = <$name>::default();
                 for (k, x) in entries {
-                    $crate::schema::Configurable::set(&mut out, k, x).map_err(|e| $crate::schema::within_table(e, field.name))?;
+                    $crate::schema::Configurable::set(&mut out, k, x).map_err(|e| e.within(field.name))?;
                 }
                 Ok(out)
             }
 
             fn set_nested(&mut self, rest: &str, v: &$crate::schema::Value, field: &$crate::schema::Field) -> $crate::Result<()> {
-                $crate::schema::Configurable::set(self, rest, v).map_err(|e| $crate::schema::within_table(e, field.name))
+                $crate::schema::Configurable::set(self, rest, v).map_err(|e| e.within(field.name))
             }
 
             fn get_nested(&self, rest: &str, field: &$crate::schema::Field) -> $crate::Result<$crate::schema::Value> {
-                $crate::schema::Configurable::get(self, rest).map_err(|e| $crate::schema::within_table(e, field.name))
+                $crate::schema::Configurable::get(self, rest).map_err(|e| e.within(field.name))
             }
         }
     };
@@ -569,11 +556,6 @@ pub fn split_path(name: &str) -> (&str, Option<&str>) {
         Some((head, rest)) => (head, Some(rest)),
         None => (name, None),
     }
-}
-
-/// `e` from inside the table field `field`: its parameter name prefixed (`inner.gain`).
-pub fn within_table(e: Error, field: &str) -> Error {
-    e.within(field)
 }
 
 /// A field's doc as one line of prose: each line trimmed, joined with spaces.
@@ -708,13 +690,5 @@ mod tests {
         }
         assert_eq!(c, d);
         assert_eq!(d.get("inner.gain").unwrap(), Value::Float(0.25));
-    }
-
-    #[test]
-    fn set_all_is_all_or_nothing() {
-        let mut c = Outer::default();
-        let (ok, bad) = (Value::Int(5), Value::Int(500));
-        assert!(c.set_all([("steps", &ok), ("steps", &bad)]).is_err());
-        assert_eq!(c, Outer::default());
     }
 }
