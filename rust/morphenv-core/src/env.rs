@@ -293,11 +293,9 @@ impl EnvConfig {
             }
         }
         self.gains.validate().map_err(|e| e.within("gains"))?;
-        let control_steps = self.episode_control_steps()?;
-        // Noise and delay are checked by the scenario they go into.
-        let mut probe = self.apply(Scenario::default());
-        probe.steps = control_steps.min(1);
-        probe.validate()
+        self.episode_control_steps()?;
+        // Noise, delay and the length are checked again by the scenario they go into.
+        self.apply(Scenario::default()).validate()
     }
 
     /// Control steps per episode, from [`EnvConfig::episode_steps`]; refused when above
