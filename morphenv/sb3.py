@@ -136,7 +136,8 @@ class MorphVecEnv(VecEnv):
             names = TERMINATION_NAMES[self._batch.termination_codes()].tolist()
             infos: list[dict[str, Any]] = [{"termination": t} for t in names]
         else:
-            infos = [{"termination": "none"} for _ in range(self.num_envs)]
+            none = TERMINATION_NAMES[0]
+            infos = [{"termination": none} for _ in range(self.num_envs)]
         if dones.any():
             self._end_infos(infos, dones, terminated, truncated)
             # The autoreset's info, where DummyVecEnv puts it.

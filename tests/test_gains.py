@@ -2,7 +2,6 @@
 policies, morphenv score), validated by the core, with base and in-force gains kept apart."""
 
 import json
-import os
 
 import gymnasium as gym
 import numpy as np
@@ -149,8 +148,9 @@ def test_score_takes_a_gains_file(tmp_path):
     assert loaded.policy.gains == gains.load(path)
 
 
-def test_gains_files_are_read_only_where_named(tmp_path, monkeypatch):
-    """A str that is neither a preset nor an existing path, nor ends in .json, is not read as a file."""
+def test_a_preset_name_wins_over_a_file_of_the_same_name(tmp_path, monkeypatch):
+    """A preset is never shadowed by whatever file happens to sit in the working directory."""
     monkeypatch.chdir(tmp_path)
-    assert not os.path.exists("paper")
+    (tmp_path / "paper").write_text(json.dumps({"controller": "mmfac", "gains": TUNED}))
     assert gains.resolve("paper") == GainSet.paper()
+    assert gains.resolve(str(tmp_path / "paper")).overrides() == TUNED, "a path still loads the file"
