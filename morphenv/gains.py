@@ -41,7 +41,8 @@ CHANNELS: tuple[str, ...] = tuple(_core.CHANNELS)
 #: The attitude controllers a gains file can name, and the attitude loop each flies.
 CONTROLLERS: dict[str, str] = {"mmfac": "mmfac", "pd-mfac": "pd-mfac"}
 
-_FILE_KEYS = ("controller", "gains")
+#: ``provenance`` (how a tuner made the gains: ``morphenv tune`` writes it) is carried, not read.
+_FILE_KEYS = ("controller", "gains", "provenance")
 
 
 class GainSet(Mapping[str, Any]):
