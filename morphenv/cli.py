@@ -557,7 +557,9 @@ def add_tune_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--population", type=int, metavar="P", help="CMA-ES's first population and the Optuna batch (default 4 + floor(3 ln d))")
     p.add_argument("--allow-test-suite", action="store_true", help="allow tuning (and validating) on a test suite")
     p.add_argument("--val-suite", default=d["val_suite"], metavar="NAME", help=f"suite choosing among the best candidates (default {d['val_suite']})")
-    p.add_argument("--test-suite", default=d["test_suite"], metavar="NAME", help=f"suite scoring the winner at the end; none skips it (default {d['test_suite']})")
+    p.add_argument(
+        "--test-suite", default=d["test_suite"], metavar="NAME", help=f"suite scoring the winner at the end; none skips it (default {d['test_suite']})"
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar or progress line")
     p.add_argument("--json", action="store_true", help="print the run's summary (config.json) as JSON on stdout, nothing else")
     p.set_defaults(func=cmd_tune)

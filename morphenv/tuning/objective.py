@@ -166,7 +166,14 @@ class Score:
         return self.failed == 0 and self.violation <= 0
 
     def as_dict(self) -> dict[str, Any]:
-        return {**self.means, "objective": self.value, "violation": self.violation, "failed": self.failed, "penalised": self.penalised, "feasible": self.feasible}
+        return {
+            **self.means,
+            "objective": self.value,
+            "violation": self.violation,
+            "failed": self.failed,
+            "penalised": self.penalised,
+            "feasible": self.feasible,
+        }
 
 
 def rank_key(score: Score) -> tuple[bool, bool, float]:

@@ -12,10 +12,12 @@ time so that a generation is one ``evaluate_gains`` call.
   (multivariate TPE with the constant liar, so trials of one batch spread out), ``gp``
   (``GPSampler``, for small budgets: its cost per trial grows with the history), ``optuna-cmaes``
   (``CmaEsSampler`` with ``popsize = batch``, started at the centre of the space, where the
-  paper's gains are for the gains with relative bounds; Optuna's core has no restarts since 4.4), ``nsga2`` (NSGA-II, two objectives: the objective's value and mean TEC;
-  the Pareto set is the result) and ``random``. ``tpe``, ``gp`` and ``nsga2`` take the objective's
-  constraints through ``trial.set_constraint``; ``optuna-cmaes`` and ``random`` minimise the
-  penalised value (:mod:`morphenv.tuning.objective`).
+  paper's gains are for the gains with relative bounds; Optuna's core has no restarts since 4.4),
+  ``nsga2`` (NSGA-II, two objectives: the objective's value and mean TEC;
+  the Pareto set is the result) and ``random``. ``tpe`` and ``gp`` take the objective's
+  constraints through ``trial.set_constraint`` (``constraints_func`` is deprecated since Optuna
+  5.0), ``nsga2`` only "no episode diverged" (its front spans TEC); ``optuna-cmaes`` and
+  ``random`` minimise the penalised value (:mod:`morphenv.tuning.objective`).
 """
 
 from __future__ import annotations
@@ -77,6 +79,16 @@ class Cmaes:
 
     def tell(self, points: list[np.ndarray], values: list[float]) -> None:
         self._cma.tell(list(zip(points, values, strict=True)))
+
+    # cmaes.CMA drops its RandomState when pickled (and draws a fresh one when unpickled): a
+    # resumed run must go on with the very stream, so the checkpoint carries it beside the CMA.
+    def __getstate__(self) -> dict[str, Any]:
+        return {**self.__dict__, "_cma_rng": self._cma._rng.get_state()}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        rng = state.pop("_cma_rng")
+        self.__dict__.update(state)
+        self._cma._rng.set_state(rng)
 
     def state(self) -> dict[str, Any]:
         return {"restarts": self.restarts, "population": self.population, "generation": self._cma.generation}

@@ -77,7 +77,7 @@ from morphenv import gains as gains_module
 from morphenv._checks import check_choice, check_int
 from morphenv.errors import ParameterError
 from morphenv.tuning.objective import INDICES, Evaluator, Objective, Score, parse_objective, rank_key
-from morphenv.tuning.optimizers import CMAES, CONSTRAINED_SAMPLERS, MULTI_OBJECTIVE, OPTIMIZERS, Cmaes, default_population, optuna_distributions, optuna_sampler
+from morphenv.tuning.optimizers import CMAES, CONSTRAINED_SAMPLERS, MULTI_OBJECTIVE, OPTIMIZERS, Cmaes, default_population, optuna_sampler
 from morphenv.tuning.space import Space, space_for
 
 __all__ = ["DEFAULTS", "score_on_test", "tune"]
@@ -104,7 +104,7 @@ DEFAULTS: dict[str, Any] = {
 }
 
 #: A RUNNING trial with no worker recorded this long after it started is taken as abandoned.
-STALE_S = 300.0
+STALE_S = 60.0
 #: How often a worker with no open slot looks at the other workers' trials (s).
 POLL_S = 0.5
 
@@ -267,7 +267,13 @@ class Progress:
 
 
 def score_on_test(
-    controller: str, gains: Any, suite: Any = "test-v0", *, threads: int = 0, overrides: Mapping[str, Any] | None = None, evaluate: Callable[..., Any] | None = None
+    controller: str,
+    gains: Any,
+    suite: Any = "test-v0",
+    *,
+    threads: int = 0,
+    overrides: Mapping[str, Any] | None = None,
+    evaluate: Callable[..., Any] | None = None,
 ) -> dict[str, Any]:
     """``gains`` beside the paper's on ``suite``: per index the mean of each, the relative change
     (ratio of the means minus one) and the failures."""
@@ -385,9 +391,21 @@ def _run_cmaes(run: _Run) -> dict[str, Any]:
             if n == len(points):
                 optimizer.tell(points, Evaluator.cma_values(scores))
             generation += 1
-            state = {"fingerprint": run.fingerprint(), "optimizer": optimizer, "generation": generation, "episodes": run.episodes, "elapsed": run.elapsed(), "history": run.history.rows}
+            state = {
+                "fingerprint": run.fingerprint(),
+                "optimizer": optimizer,
+                "generation": generation,
+                "episodes": run.episodes,
+                "elapsed": run.elapsed(),
+                "history": run.history.rows,
+            }
+            data = pickle.dumps(state)
             write_atomic(run.out / "history.csv", run.history.csv())
-            write_atomic(path, pickle.dumps(state))
+            write_atomic(path, data)
+            # cmaes.CMA does not pickle bit for bit (it stores the covariance's triangle and drops
+            # its eigendecomposition): going on with the unpickled state makes an uninterrupted
+            # run fly exactly what a resumed one flies.
+            optimizer = pickle.loads(data)["optimizer"]
             progress.update(run.episodes, run.best_value())
     finally:
         progress.close()
@@ -410,7 +428,9 @@ def open_storage(storage: str | None, out: Path) -> Any:
         path.parent.mkdir(parents=True, exist_ok=True)
         return optuna.storages.JournalStorage(JournalFileBackend(str(path)))
     if "://" not in storage:
-        raise ParameterError(f"storage {storage!r}: expected journal:PATH, sqlite:///PATH or an RDB URL", name="storage", valid="journal:PATH, sqlite:///PATH, an RDB URL")
+        raise ParameterError(
+            f"storage {storage!r}: expected journal:PATH, sqlite:///PATH or an RDB URL", name="storage", valid="journal:PATH, sqlite:///PATH, an RDB URL"
+        )
     return storage
 
 
@@ -466,7 +486,6 @@ def _run_optuna(run: _Run) -> dict[str, Any]:
     run.sampler_seed = sampler_seed
     sampler = optuna_sampler(run.optimizer, run.space, sampler_seed, batch, run.resample)
     study = optuna.load_study(study_name=run.study, storage=storage, sampler=sampler)
-    distributions = optuna_distributions(run.space)
     me = f"{socket.gethostname()}:{os.getpid()}"
     target = run.trials_budget
     complete_now = len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
@@ -487,8 +506,12 @@ def _run_optuna(run: _Run) -> dict[str, Any]:
                 continue
             asked = []
             for _ in range(min(batch, slots)):
-                trial = study.ask(distributions)
+                # the worker is recorded before sampling (which can take a while), so a worker
+                # killed while a trial has no owner yet is rare; such a trial waits STALE_S
+                trial = study.ask()
                 trial.set_user_attr("worker", me)
+                for d in run.space.dimensions:
+                    trial.suggest_float(d.name, d.low, d.high, log=d.log)
                 asked.append(trial)
             alive = sorted(t.number for t in study.get_trials(deepcopy=False) if t.state in (TrialState.COMPLETE, TrialState.RUNNING, TrialState.WAITING))
             keep = []
@@ -706,7 +729,9 @@ def tune(
     if out is None:
         raise ParameterError("out: give the output directory", name="out")
     if optimizer == CMAES and (storage is not None or study is not None):
-        raise ParameterError("storage and study are for the Optuna optimisers; cmaes checkpoints to out/checkpoint.pkl", name="storage" if storage is not None else "study")
+        raise ParameterError(
+            "storage and study are for the Optuna optimisers; cmaes checkpoints to out/checkpoint.pkl", name="storage" if storage is not None else "study"
+        )
     if storage is not None and not isinstance(storage, str):
         raise ParameterError(f"storage: expected a URL string, got {type(storage).__name__}", name="storage")
     space = space_for(controller, include_rudder=include_rudder, params=params, bounds=bounds)
