@@ -1,0 +1,261 @@
+"""Confidence statistics of a suite's scores (``morphenv score --suite``): bootstrap intervals of
+means, paired differences and relative changes, Clopper-Pearson failure bounds, Holm's step-down
+over a family of comparisons, and the verdict line built from them.
+
+Every interval comes from :mod:`scipy.stats` (``bootstrap``, ``binomtest``, ``wilcoxon``), not
+from formulas restated here; scipy is imported inside the functions, so ``import morphenv`` works
+without it (it is in the ``tune`` extra). The bootstrap is seeded (``seed``: every call draws from
+a fresh ``numpy.random.default_rng(seed)``, so a result does not depend on what ran before it)
+and uses ``n_resamples`` resamples. Its method is BCa where BCa is defined and ``percentile``
+where it is not (degenerate data, e.g. a constant shift, make BCa's acceleration 0/0); each
+result says which in ``"method"``.
+
+Lower is better for every index (ASE, ATAE, TEC), so a policy *beats* a baseline on an index when
+the paired difference ``policy - baseline`` is below zero with confidence. The rule of
+:func:`verdict`, for a policy A against a baseline B on one suite:
+
+- **beats B** on ASE and on ATAE: for each, the paired bootstrap CI of ``mean(A - B)`` lies
+  wholly below zero AND Holm's step-down (:func:`holm`) rejects "no difference" (the two-sided
+  Wilcoxon signed-rank p-value) at ``alpha`` over the whole family of comparisons the score makes
+  on that suite (ASE and ATAE against every baseline: 2 x baselines comparisons);
+- **TEC within +5 %**: the *upper* CI bound of the relative change ``mean(A) / mean(B) - 1`` is at
+  most +5 % (the bound, not the point estimate: the stricter reading);
+- **no more failures** than B: A's count of diverged episodes is at most B's.
+
+A, B "beats" only when all three hold. Episodes where either side diverged drop out of that
+paired comparison (their indices describe a vehicle tumbling out of its envelope, not a score);
+the number dropped is reported and the failures are counted separately.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from morphenv._checks import check_float, check_int
+from morphenv.errors import ParameterError
+
+__all__ = [
+    "N_RESAMPLES",
+    "TEC_MARGIN",
+    "failure_rate",
+    "holm",
+    "mean_ci",
+    "paired_difference",
+    "relative_change",
+    "verdict",
+]
+
+#: Bootstrap resamples by default.
+N_RESAMPLES = 10_000
+#: How far above the baseline's TEC a policy's may be and still count as "within" (a fraction).
+TEC_MARGIN = 0.05
+
+
+def _array(name: str, x: Any) -> np.ndarray:
+    a = np.asarray(x, dtype=np.float64)
+    if a.ndim != 1:
+        raise ParameterError(f"{name} must be a 1-D array of episode values, got shape {a.shape}", name=name)
+    if not np.isfinite(a).all():
+        raise ParameterError(f"{name} holds a value that is not finite (leave diverged episodes out)", name=name, valid="finite numbers")
+    return a
+
+
+def _pair(a: Any, b: Any) -> tuple[np.ndarray, np.ndarray]:
+    a, b = _array("a", a), _array("b", b)
+    if a.shape != b.shape:
+        raise ParameterError(f"a paired comparison needs as many values on each side: a has {a.size}, b has {b.size}", name="b")
+    return a, b
+
+
+def _check_common(confidence: float, n_resamples: int) -> None:
+    check_float("confidence", confidence, 0.5, 0.999999)
+    check_int("n_resamples", n_resamples, 100)
+
+
+def _bootstrap(
+    data: tuple[np.ndarray, ...], statistic, *, paired: bool, confidence: float, n_resamples: int, seed: int
+) -> tuple[float | None, float | None, str | None]:
+    """``(low, high, method)`` of scipy's bootstrap CI: BCa, else percentile where BCa is undefined.
+    Fewer than 2 observations give no interval: ``(None, None, None)``."""
+    if data[0].size < 2:
+        return None, None, None
+    from scipy import stats
+
+    for method in ("BCa", "percentile"):
+        with warnings.catch_warnings():
+            # Degenerate data: BCa's NaN is the signal to fall back, its warning says nothing more.
+            warnings.simplefilter("ignore")
+            res = stats.bootstrap(
+                data,
+                statistic,
+                paired=paired,
+                vectorized=True,
+                n_resamples=n_resamples,
+                confidence_level=confidence,
+                method=method,
+                rng=np.random.default_rng(seed),
+            )
+        low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
+        if math.isfinite(low) and math.isfinite(high):
+            return low, high, method
+    return None, None, None
+
+
+def _mean(x, axis=-1):
+    return np.mean(x, axis=axis)
+
+
+def mean_ci(x: Any, confidence: float = 0.95, seed: int = 0, n_resamples: int = N_RESAMPLES) -> dict[str, Any]:
+    """The mean of ``x`` with its bootstrap CI: ``{"mean", "low", "high", "n", "method"}``
+    (``mean`` None for no values; ``low``/``high``/``method`` None below 2 values)."""
+    _check_common(confidence, n_resamples)
+    x = _array("x", x)
+    if x.size == 0:
+        return {"mean": None, "low": None, "high": None, "n": 0, "method": None}
+    low, high, method = _bootstrap((x,), _mean, paired=False, confidence=confidence, n_resamples=n_resamples, seed=seed)
+    return {"mean": float(x.mean()), "low": low, "high": high, "n": int(x.size), "method": method}
+
+
+def _wilcoxon_p(d: np.ndarray) -> float | None:
+    """Two-sided p-value of the Wilcoxon signed-rank test of ``d`` around 0 (1.0 when every
+    difference is 0: nothing tells the sides apart)."""
+    if d.size == 0:
+        return None
+    if not np.any(d):
+        return 1.0
+    from scipy import stats
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # few non-zero differences: scipy warns, the p-value stands
+        return float(stats.wilcoxon(d, alternative="two-sided").pvalue)
+
+
+def paired_difference(a: Any, b: Any, confidence: float = 0.95, seed: int = 0, n_resamples: int = N_RESAMPLES) -> dict[str, Any]:
+    """``mean(a - b)`` of paired episode values with its bootstrap CI and the two-sided Wilcoxon
+    signed-rank p-value (the input of :func:`holm`): ``{"mean", "low", "high", "n", "method", "p"}``."""
+    _check_common(confidence, n_resamples)
+    a, b = _pair(a, b)
+    d = a - b
+    out = mean_ci(d, confidence=confidence, seed=seed, n_resamples=n_resamples)
+    out["p"] = _wilcoxon_p(d)
+    return out
+
+
+def _ratio_minus_one(a, b, axis=-1):
+    return np.mean(a, axis=axis) / np.mean(b, axis=axis) - 1.0
+
+
+def relative_change(a: Any, b: Any, confidence: float = 0.95, seed: int = 0, n_resamples: int = N_RESAMPLES) -> dict[str, Any]:
+    """``mean(a) / mean(b) - 1`` (the ratio of the suite means minus one, a fraction) with a paired
+    bootstrap CI of that ratio (episodes resampled as pairs): ``{"change", "low", "high", "n",
+    "method"}``; ``change`` None when ``b``'s mean is 0 or there are no pairs."""
+    _check_common(confidence, n_resamples)
+    a, b = _pair(a, b)
+    if a.size == 0 or b.mean() == 0.0:
+        return {"change": None, "low": None, "high": None, "n": int(a.size), "method": None}
+    # (A resample whose b-mean is 0 gives an infinite ratio: then no interval, rather than a wrong one.)
+    low, high, method = _bootstrap((a, b), _ratio_minus_one, paired=True, confidence=confidence, n_resamples=n_resamples, seed=seed)
+    return {"change": float(_ratio_minus_one(a, b)), "low": low, "high": high, "n": int(a.size), "method": method}
+
+
+def failure_rate(failures: int, n: int, confidence: float = 0.95) -> dict[str, Any]:
+    """The failure rate ``failures / n`` with its exact (Clopper-Pearson) two-sided CI, from
+    ``scipy.stats.binomtest(...).proportion_ci(method="exact")``: ``{"failures", "n", "rate",
+    "low", "high"}``."""
+    n = check_int("n", n, 1)
+    failures = check_int("failures", failures, 0, n)
+    check_float("confidence", confidence, 0.5, 0.999999)
+    from scipy import stats
+
+    ci = stats.binomtest(failures, n).proportion_ci(confidence_level=confidence, method="exact")
+    return {"failures": failures, "n": n, "rate": failures / n, "low": float(ci.low), "high": float(ci.high)}
+
+
+def holm(pvalues: Sequence[float | None], alpha: float = 0.05) -> list[bool]:
+    """Holm-Bonferroni step-down: which of the family's null hypotheses are rejected at family-wise
+    error ``alpha``. The ``k``-th smallest p-value (from 0) is compared with ``alpha / (m - k)``;
+    the first that fails stops the rejections. A None p-value (no test) is never rejected and
+    still counts in ``m``."""
+    check_float("alpha", alpha, 0.0, 1.0)
+    p = [math.inf if v is None else float(v) for v in pvalues]
+    m = len(p)
+    rejected = [False] * m
+    for k, i in enumerate(sorted(range(m), key=lambda i: p[i])):
+        if p[i] > alpha / (m - k):
+            break
+        rejected[i] = True
+    return rejected
+
+
+# --------------------------------------------------------------------------------------------
+# the verdict
+
+
+def _pct(value: float | None) -> str:
+    return "n/a" if value is None else f"{value * 100:+.1f}"
+
+
+def _level(confidence: float) -> str:
+    return f"{confidence * 100:g} %"
+
+
+def verdict(
+    baseline: str,
+    comparison: Mapping[str, Any],
+    failures: int,
+    baseline_failures: int,
+    *,
+    comparisons: int,
+    alpha: float = 0.05,
+    confidence: float = 0.95,
+    tec_margin: float = TEC_MARGIN,
+) -> dict[str, Any]:
+    """The plain verdict of a policy against ``baseline`` (its label) on one suite, by the rule of
+    the module docs.
+
+    Args:
+        comparison: per index (``"ase"``, ``"atae"``, ``"tec"``) ``{"difference":
+            paired_difference(...) + {"holm_rejects": bool}, "relative": relative_change(...)}``.
+        failures, baseline_failures: diverged episodes of the policy and of the baseline.
+        comparisons: the size of the Holm family the ``holm_rejects`` flags came from.
+
+    Returns:
+        ``{"beats": bool, "better_on": [...], "tec_within": bool, "failures_ok": bool, "line": str}``.
+    """
+    better, reasons = [], []
+    for index in ("ase", "atae"):
+        d = comparison[index]["difference"]
+        name = index.upper()
+        if d["high"] is None:
+            reasons.append(f"{name} difference has no CI")
+        elif d["high"] >= 0.0:
+            reasons.append(f"{name} difference CI {'includes 0' if d['low'] <= 0.0 else 'lies above 0 (worse)'}")
+        elif not d.get("holm_rejects"):
+            reasons.append(f"{name} not significant after Holm (p = {d['p']:.3g})")
+        else:
+            better.append(name)
+    rel = comparison["tec"]["relative"]
+    tec_within = rel["high"] is not None and rel["high"] <= tec_margin
+    tec_text = (
+        f"TEC {_pct(rel['change'])} %, {_level(confidence)} CI [{_pct(rel['low'])}, {_pct(rel['high'])}] %, "
+        f"upper bound {'within' if tec_within else 'above'} +{tec_margin * 100:g} %"
+    )
+    if not tec_within:
+        reasons.append(tec_text if rel["high"] is not None else "TEC change has no CI")
+    failures_ok = failures <= baseline_failures
+    if not failures_ok:
+        reasons.append(f"more failures ({failures} vs {baseline_failures})")
+    beats = len(better) == 2 and tec_within and failures_ok
+    family = f"Holm, {comparisons} comparison{'s' if comparisons != 1 else ''} at {alpha * 100:g} %"
+    if beats:
+        line = f"beats {baseline} on ASE and ATAE ({family}), {tec_text}, failures {failures} vs {baseline_failures}"
+    else:
+        line = f"does not beat {baseline}: " + "; ".join(reasons)
+        if better:
+            line += f" (better on {' and '.join(better)}, {family})"
+    return {"beats": beats, "better_on": better, "tec_within": tec_within, "failures_ok": failures_ok, "line": line}
