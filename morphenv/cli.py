@@ -2,10 +2,11 @@
 
 ``morphenv eval`` reproduces the paper's Table 6 (Cases 1 and 2, MMFAC and PD-MFAC) on the
 calibrated ``paper-surrogate`` vehicle and prints ours | paper | ratio for ASE, ATAE and TEC.
-``morphenv score --policy P`` scores a policy (an SB3 model, ``mmfac`` or ``pd-mfac``, or a kind
-a registered loader adds: :mod:`morphenv.policies`) on the paper's cases and a held-out randomised
-set beside MMFAC and PD-MFAC (:mod:`morphenv.rollout`); ``morphenv eval --policy P`` is its
-deprecated alias, kept for one release. ``morphenv train`` trains a policy with stable-baselines3
+``morphenv score --policy P`` scores a policy (an SB3 model, a gains file, ``mmfac`` or ``pd-mfac``,
+or a kind a registered loader adds: :mod:`morphenv.policies`) on scenario suites with confidence
+intervals and a verdict beside MMFAC and PD-MFAC (:mod:`morphenv.scoring`), or with
+``--episodes`` on the paper's cases and a held-out randomised set (:mod:`morphenv.rollout`);
+``morphenv eval --policy P`` is its deprecated alias, kept for one release. ``morphenv train`` trains a policy with stable-baselines3
 (:mod:`morphenv.train`; needs ``pip install 'morphenv[sb3]'``, imported only by that subcommand
 and by ``score`` of a model).
 
@@ -26,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from morphenv import _core
+from morphenv.baselines import BASELINES
 from morphenv.errors import ParameterError
 from morphenv.paper import (
     CHANNELS,
@@ -43,6 +45,7 @@ from morphenv.policies import policy_kinds
 from morphenv.report import fmt, format_report, to_json
 from morphenv.rollout import HELD_OUT_EPISODES, HELD_OUT_SEED, evaluate
 from morphenv.schema import fields
+from morphenv.scoring import ACTION_KWARGS, DEFAULT_SUITES, format_suite_report, score_suites
 from morphenv.simulation import CASES
 
 SUBSTEPS = fields("run option")["substeps"]
@@ -304,39 +307,94 @@ def add_eval_parser(subparsers) -> argparse.ArgumentParser:
 # score
 
 #: Options of ``morphenv score`` besides ``--policy`` and ``--json`` (argparse dests).
-_SCORE_OPTIONS = ("env", "env_kwargs", "episodes", "seed", "device")
+_SCORE_OPTIONS = ("suite", "baselines", "env", "env_kwargs", "episodes", "seed", "device")
 
 
 def _add_score_options(group, *, policy_required: bool) -> None:
     """``--policy`` and the options of :data:`_SCORE_OPTIONS`, all defaulting to None (so
     ``morphenv eval`` can tell whether one was given)."""
     group.add_argument("--policy", metavar="P", required=policy_required, help="the policy: " + policy_kinds().replace("%", "%%"))
+    group.add_argument(
+        "--suite",
+        action="append",
+        metavar="S",
+        help=(
+            f"a scenario suite (morphenv.suites) to score on with confidence; repeatable (default: {' and '.join(DEFAULT_SUITES)}, "
+            "unless --episodes or --seed asks for the held-out set)"
+        ),
+    )
+    group.add_argument(
+        "--baselines", metavar="LIST", help=f"comma-separated baselines to score beside the policy and compare it with (default {','.join(BASELINES)})"
+    )
     group.add_argument("--env", metavar="ID", help="the env the policy flies (default: from DIR/config.json or the model's action space)")
-    group.add_argument("--env-kwargs", metavar="JSON", help="env keyword overrides for every set, e.g. '{\"sensor_noise\": 0.001}'")
-    group.add_argument("--episodes", type=int, metavar="N", help=f"held-out randomised episodes (default {HELD_OUT_EPISODES}; 0 skips the set)")
-    group.add_argument("--seed", type=int, metavar="S", help=f"first held-out seed (default {HELD_OUT_SEED})")
+    group.add_argument(
+        "--env-kwargs",
+        metavar="JSON",
+        help="env keyword overrides for every set, e.g. '{\"sensor_noise\": 0.001}' (with suites: only "
+        + ", ".join(ACTION_KWARGS)
+        + "; the suite defines the scenarios)",
+    )
+    group.add_argument(
+        "--episodes",
+        type=int,
+        metavar="N",
+        help=f"score on the paper cases and a held-out randomised set of N episodes instead of suites (default {HELD_OUT_EPISODES}; 0 skips the set)",
+    )
+    group.add_argument("--seed", type=int, metavar="S", help=f"first seed of that held-out set (default {HELD_OUT_SEED})")
     group.add_argument("--device", metavar="DEV", help="torch device to load an SB3 model on (default cpu)")
 
 
+def _baselines_arg(command: str, text: str | None) -> list[str] | None:
+    """``--baselines``: comma-separated names (None when not given); prints the error and returns
+    None on an unknown one."""
+    if text is None:
+        return None
+    names = [name.strip().lower() for name in text.split(",") if name.strip()]
+    unknown = [name for name in names if name not in BASELINES]
+    if unknown:
+        _error(command, f"--baselines: unknown baseline {unknown[0]!r}: valid baselines are {', '.join(BASELINES)}")
+        return None
+    return names
+
+
 def cmd_score(args: argparse.Namespace) -> int:
-    """``morphenv score --policy P``: scores a policy beside MMFAC and PD-MFAC."""
+    """``morphenv score --policy P``: scores a policy beside MMFAC and PD-MFAC, on suites with
+    confidence (:mod:`morphenv.scoring`) or, with ``--episodes``/``--seed``, on the paper cases
+    and a held-out randomised set (:func:`morphenv.rollout.evaluate`)."""
     command = args.command  # "score", or "eval" for the deprecated alias
     env_kwargs = _json_arg(command, "--env-kwargs", args.env_kwargs)
-    if env_kwargs is None:
+    baselines = _baselines_arg(command, args.baselines)
+    if env_kwargs is None or (baselines is None and args.baselines is not None):
+        return 2
+    held_out = args.episodes is not None or args.seed is not None
+    if held_out and args.suite:
+        _error(command, "--suite and --episodes/--seed choose the episodes two ways: give one (a suite fixes its own scenarios)")
         return 2
     try:
-        result = evaluate(
+        if held_out:
+            result = evaluate(
+                args.policy,
+                env_id=args.env,
+                env_kwargs=env_kwargs,
+                episodes=HELD_OUT_EPISODES if args.episodes is None else args.episodes,
+                seed=HELD_OUT_SEED if args.seed is None else args.seed,
+                **({} if baselines is None else {"baselines": baselines}),
+                device=args.device or "cpu",
+            )
+            print(to_json(result) if args.json else format_report(result))
+            return 0
+        result = score_suites(
             args.policy,
+            args.suite or list(DEFAULT_SUITES),
+            baselines=list(BASELINES) if baselines is None else baselines,
             env_id=args.env,
             env_kwargs=env_kwargs,
-            episodes=HELD_OUT_EPISODES if args.episodes is None else args.episodes,
-            seed=HELD_OUT_SEED if args.seed is None else args.seed,
             device=args.device or "cpu",
         )
     except ParameterError as exc:
         _error(command, str(exc))
         return 2
-    print(to_json(result) if args.json else format_report(result))
+    print(to_json(result) if args.json else format_suite_report(result))
     return 0
 
 
@@ -345,10 +403,13 @@ def add_score_parser(subparsers) -> argparse.ArgumentParser:
         "score",
         help="score a policy (an SB3 model, mmfac, pd-mfac, ...) beside MMFAC and PD-MFAC",
         description=(
-            f"Flies a policy on the paper's two cases and a held-out set of randomised scenarios ({HELD_OUT_EPISODES} "
-            f"episodes, episode i reset with seed {HELD_OUT_SEED} + i), MMFAC and PD-MFAC on the same scenarios, "
-            "and prints per set and controller the mean ASE, ATAE and TEC over the episodes that did not diverge, "
-            "the diverged episodes and the worst-decile ASE (morphenv.rollout, morphenv.statistics). Kinds of policy "
+            f"Flies a policy on scenario suites (--suite; default {' and '.join(DEFAULT_SUITES)}), the baselines on the same "
+            "scenarios, and prints per suite and controller the mean ASE, ATAE and TEC over the episodes that did not "
+            "diverge with 95 %% bootstrap CIs, the failures with a Clopper-Pearson bound, per baseline the paired "
+            "difference and relative change with CIs, and a verdict line whose rule (Holm over the comparisons) it "
+            "states (morphenv.scoring, morphenv.confidence). With --episodes or --seed instead: the paper's two cases and a "
+            f"held-out set of randomised scenarios ({HELD_OUT_EPISODES} episodes, episode i reset with seed {HELD_OUT_SEED} + i), "
+            "with the mean indices, the diverged episodes and the worst-decile ASE (morphenv.rollout). Kinds of policy "
             "come from a registry of loaders (morphenv.policies.register_loader)."
         ),
     )
