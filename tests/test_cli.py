@@ -312,3 +312,125 @@ def test_sb3_adapter_does_not_import_the_scoring_code():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]"
+
+
+# --------------------------------------------------------------------------------------------
+# morphenv score --suite (morphenv.scoring, morphenv.confidence)
+
+FAST_STATS = {"n_resamples": 2000}
+
+
+@pytest.fixture(scope="module")
+def test_head():
+    from morphenv import suites
+
+    return suites.get("test-v0").head(20)
+
+
+def test_mmfac_beats_pd_mfac_on_test_v0_with_confidence(test_head):
+    pytest.importorskip("scipy")
+    from morphenv.scoring import score_suites
+
+    result = score_suites("mmfac", test_head, baselines=("mmfac", "pd-mfac"), **FAST_STATS)
+    assert result["flown"] == "evaluate_gains" and result["compared"] == ["pd-mfac"]  # not compared with itself
+    (s,) = result["suites"]
+    assert s["episodes"] == 20 and s["ci"] and s["holm_comparisons"] == 2
+    assert s["scores"]["policy"]["records"] == s["scores"]["mmfac"]["records"]
+    c = s["comparisons"]["pd-mfac"]
+    atae = c["atae"]["difference"]
+    assert atae["high"] < 0.0 and atae["holm_rejects"] and c["atae"]["relative"]["high"] < 0.0
+    assert "ATAE" in c["verdict"]["better_on"]
+    assert c["verdict"]["line"].startswith(("beats PD-MFAC on ASE and ATAE (Holm, 2 comparisons at 5 %)", "does not beat PD-MFAC"))
+    for k in ("ase", "atae", "tec"):
+        m = s["scores"]["mmfac"][k]
+        assert m["low"] <= m["mean"] <= m["high"] and m["n"] == 20 - s["scores"]["mmfac"]["failures"]["failures"]
+
+
+def test_score_suite_cli_text_and_json(capsys):
+    pytest.importorskip("scipy")
+    assert main(["score", "--policy", "mmfac", "--suite", "test-v0"]) == 0
+    out = capsys.readouterr().out
+    assert "suite test-v0 (300 scenarios): means [95 % CI, bootstrap]" in out
+    assert "verdict: beats PD-MFAC on ASE and ATAE (Holm, 2 comparisons at 5 %)" in out
+    assert "CP upper = Clopper-Pearson" in out and "'beats B'" in out
+    data, err = score_json(capsys, "--policy", "pd-mfac", "--suite", "paper", "--baselines", "mmfac")
+    assert err == "" and data["controllers"] == ["mmfac", "policy"] and data["compared"] == ["mmfac"]
+    (s,) = data["suites"]
+    assert s["name"] == "paper" and s["episodes"] == 2 and not s["ci"]
+    assert s["scores"]["policy"]["ase"]["low"] is None  # no interval from 2 episodes: null, not NaN
+    line = s["comparisons"]["mmfac"]["verdict"]["line"]
+    assert line.startswith("n=2, no CI, no verdict against MMFAC: ASE lower in 0/2, ATAE lower in 0/2")
+    assert main(["score", "--policy", "mmfac", "--suite", "paper"]) == 0
+    assert "suite paper (2 scenarios): n=2, no CI" in capsys.readouterr().out
+
+
+def test_score_a_gains_file_on_a_suite(tmp_path, test_head):
+    pytest.importorskip("scipy")
+    from morphenv.scoring import score_suites
+
+    path = tmp_path / "tuned.json"
+    path.write_text(json.dumps({"controller": "mmfac", "gains": {"mmfac": {"roll": {"rho2": 0.3}}}}))
+    result = score_suites(str(path), [test_head.head(12)], **FAST_STATS)
+    assert result["flown"] == "evaluate_gains" and result["compared"] == ["mmfac", "pd-mfac"]
+    (s,) = result["suites"]
+    assert s["holm_comparisons"] == 4 and set(s["comparisons"]) == {"mmfac", "pd-mfac"}
+    assert s["scores"]["policy"]["records"] != s["scores"]["mmfac"]["records"]
+
+
+class _Wrapped:
+    """MMFAC behind an object no loader claims: it flies its env (the SB3 path), not evaluate_gains."""
+
+    env_id = "morphenv/Torque-v1"
+    label = "wrapped MMFAC"
+
+    def __init__(self):
+        self.inner = MmfacPolicy()
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return self.inner.predict(obs, state, episode_start, deterministic)
+
+
+def test_a_policy_flying_its_env_meets_the_suite_scenarios(test_head):
+    pytest.importorskip("scipy")
+    from morphenv.scoring import score_suites
+
+    result = score_suites(_Wrapped(), ["paper", test_head.head(10)], baselines=("mmfac",), **FAST_STATS)
+    assert result["flown"] == "env"
+    for s in result["suites"]:
+        for mine, exact in zip(s["scores"]["policy"]["records"], s["scores"]["mmfac"]["records"], strict=True):
+            assert (mine["label"], mine["seed"], mine["diverged"]) == (exact["label"], exact["seed"], exact["diverged"])
+            for k in ("ase", "atae", "tec"):  # the observation's float32 rounding (morphenv.baselines)
+                assert mine[k] == pytest.approx(exact[k], rel=1e-4)
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["score", "--policy", "mmfac", "--suite", "no-such-suite"], "suite"),
+        (["score", "--policy", "mmfac", "--suite", "paper", "--episodes", "3"], "--suite and --episodes/--seed"),
+        (["score", "--policy", "mmfac", "--baselines", "mmfac,lqr"], "unknown baseline 'lqr'"),
+        (["score", "--policy", "mmfac", "--suite", "paper", "--env-kwargs", '{"sensor_noise": 0.01}'], "env_kwargs"),
+    ],
+)
+def test_score_suite_bad_input(argv, message, capsys):
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and message in captured.err
+
+
+def test_unknown_suite_is_a_parameter_error_naming_suite():
+    from morphenv.scoring import score_suites
+
+    with pytest.raises(morphenv.ParameterError, match="no-such-suite") as info:
+        score_suites("mmfac", ["paper", "no-such-suite"])
+    assert info.value.name == "suite"
+    with pytest.raises(morphenv.ParameterError, match="baseline") as info:
+        score_suites("mmfac", "paper", baselines=("pid",))
+    assert info.value.name == "baselines"
+
+
+def test_importing_the_scoring_code_does_not_import_scipy():
+    code = "import sys, morphenv, morphenv.cli, morphenv.scoring, morphenv.confidence; print('scipy' in sys.modules)"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "False"
