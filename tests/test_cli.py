@@ -434,3 +434,36 @@ def test_importing_the_scoring_code_does_not_import_scipy():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "False"
+
+
+def test_diverged_episodes_leave_the_means_and_pairs_and_count_as_failures():
+    pytest.importorskip("scipy")
+    from types import SimpleNamespace
+
+    from morphenv.scoring import _score_suite
+
+    class Suite(SimpleNamespace):
+        def __len__(self):
+            return len(self.refs)
+
+    n = 15
+    refs = [SimpleNamespace(kind="random", seed=i, case=None, label=f"random {i}") for i in range(n)]
+    suite = Suite(name="synthetic", split="test", description="", options={}, refs=refs)
+    rng = np.random.default_rng(0)
+    base = {k: rng.uniform(1.0, 2.0, n) for k in ("ase", "atae", "tec")}
+    pol = {k: v * 0.8 for k, v in base.items()}
+    pol["failed"], base["failed"] = np.zeros(n, bool), np.zeros(n, bool)
+    pol["failed"][0] = True
+    base["failed"][[1, 2]] = True
+    pol["atae"][0] = base["atae"][1] = 1e9  # a diverged episode's indices must not reach any mean
+    for run in (pol, base):
+        run["termination"] = np.where(run["failed"], "attitude", "none").astype(object)
+    settings = {"confidence": 0.95, "alpha": 0.05, "tec_margin": 0.05, "n_resamples": 1000, "seed": 0}
+    s = _score_suite(suite, {"mmfac": base, "policy": pol}, ["mmfac"], {"mmfac": "MMFAC", "policy": "P"}, settings)
+    assert s["scores"]["policy"]["failures"]["failures"] == 1 and s["scores"]["mmfac"]["failures"]["failures"] == 2
+    assert s["scores"]["policy"]["atae"]["n"] == 14 and s["scores"]["policy"]["atae"]["mean"] == pytest.approx(pol["atae"][1:].mean())
+    assert s["scores"]["mmfac"]["atae"]["high"] < 1e3
+    c = s["comparisons"]["mmfac"]
+    assert (c["pairs"], c["dropped"]) == (12, 3)
+    assert c["atae"]["relative"]["change"] == pytest.approx(-0.2)
+    assert c["verdict"]["beats"] and c["verdict"]["failures_ok"] and "failures 1 vs 2" in c["verdict"]["line"]
