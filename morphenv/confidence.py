@@ -242,8 +242,8 @@ def verdict(
     rel = comparison["tec"]["relative"]
     tec_within = rel["high"] is not None and rel["high"] <= tec_margin
     tec_text = (
-        f"TEC {_pct(rel['change'])} %, {_level(confidence)} CI [{_pct(rel['low'])}, {_pct(rel['high'])}] %, "
-        f"upper bound {'within' if tec_within else 'above'} +{tec_margin * 100:g} %"
+        f"TEC {'within' if tec_within else 'not within'} +{tec_margin * 100:g} % by its upper bound "
+        f"({_pct(rel['change'])} %, {_level(confidence)} CI [{_pct(rel['low'])}, {_pct(rel['high'])}] %)"
     )
     if not tec_within:
         reasons.append(tec_text if rel["high"] is not None else "TEC change has no CI")

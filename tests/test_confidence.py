@@ -110,14 +110,15 @@ def _comparison(ase, atae, tec_rel, rejects=(True, True)):
 
 def test_verdict_rule():
     good = verdict("MMFAC", _comparison((-2e-4, -1e-4), (-9.0, -6.0), (0.008, 0.016)), 0, 0, comparisons=4)
-    assert good["beats"] and good["line"].startswith("beats MMFAC on ASE and ATAE (Holm, 4 comparisons at 5 %), TEC +1.2 %")
-    assert "95 % CI [+0.8, +1.6] %" in good["line"]
+    assert good["beats"] and good["line"].startswith(
+        "beats MMFAC on ASE and ATAE (Holm, 4 comparisons at 5 %), TEC within +5 % by its upper bound (+1.2 %, 95 % CI [+0.8, +1.6] %)"
+    )
     zero = verdict("MMFAC", _comparison((-2e-4, -1e-4), (-3.0, 1.0), (0.0, 0.01)), 0, 0, comparisons=4)
     assert not zero["beats"] and zero["line"].startswith("does not beat MMFAC: ATAE difference CI includes 0")
     assert zero["better_on"] == ["ASE"]
     # the TEC rule reads the upper bound, not the point estimate
     tec = verdict("PD-MFAC", _comparison((-2e-4, -1e-4), (-9.0, -6.0), (0.03, 0.07)), 0, 0, comparisons=2)
-    assert not tec["beats"] and not tec["tec_within"] and "above +5 %" in tec["line"]
+    assert not tec["beats"] and not tec["tec_within"] and "TEC not within +5 % by its upper bound (+5.0 %" in tec["line"]
     holm_keeps = verdict("MMFAC", _comparison((-2e-4, -1e-4), (-9.0, -6.0), (0.0, 0.01), rejects=(False, True)), 0, 0, comparisons=4)
     assert not holm_keeps["beats"] and "ASE not significant after Holm" in holm_keeps["line"]
     failures = verdict("MMFAC", _comparison((-2e-4, -1e-4), (-9.0, -6.0), (0.0, 0.01)), 3, 1, comparisons=4)
