@@ -60,6 +60,8 @@ __all__ = [
     "env_info",
     "simulate",
     "integrate_open_loop",
+    "evaluate_gains",
+    "scenario_fingerprint",
     "COLUMNS",
     "STATE_NAMES",
     "DEFAULT_SUBSTEPS",
@@ -188,9 +190,29 @@ class RudderMfac:
     def params(self) -> dict[str, float]: ...
     def reset(self) -> None: ...
 
-def simulate(case: int, controller: str, seed: int, options: dict[str, Any] | None) -> tuple[npt.NDArray[np.float64], tuple[float, float, float], str]:
-    """One closed-loop paper-scenario run, GIL released. ``options``: fields of SCHEMAS["run option"]
-    (morphenv.simulation.run_options builds them). Returns ``(data (len(COLUMNS), rows), (ase, atae, tec), termination)``."""
+def simulate(
+    case: int, controller: str, seed: int, options: dict[str, Any] | None, scenario: str = "paper"
+) -> tuple[npt.NDArray[np.float64], tuple[float, float, float], str]:
+    """One closed-loop run, GIL released: the paper's Case ``case`` (noise seeded ``seed``) or, with
+    ``scenario="random"``, the random scenario an env's reset with ``seed`` draws. ``options``:
+    fields of SCHEMAS["run option"] (morphenv.simulation.run_options builds them). Returns
+    ``(data (len(COLUMNS), rows), (ase, atae, tec), termination)``."""
+
+def evaluate_gains(
+    controller: str,
+    gain_sets: list[Any],
+    scenarios: list[tuple[str, int, int]],
+    options: dict[str, Any] | None = None,
+    threads: int = 0,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.uint8], npt.NDArray[np.uint64]]:
+    """Every gain table (overriding the paper's) flown on every scenario ``(kind, case, seed)``
+    across ``threads`` threads (0: one per core), GIL released, indices only. Returns
+    ``(indices (G, S, 3), termination codes (G, S), control steps flown (G, S))``; Ctrl-C raises
+    KeyboardInterrupt between episodes. morphenv.evaluate_gains wraps it."""
+
+def scenario_fingerprint(scenario: tuple[str, int, int], options: dict[str, Any] | None = None) -> int:
+    """A 64-bit digest of the scenario ``(kind, case, seed)`` with the run ``options``: its initial
+    state, sensors, actuator and, every control step, span, disturbance and reference."""
 
 def integrate_open_loop(case: int, deflections: npt.NDArray[np.float64], substeps: int | None = None) -> npt.NDArray[np.float64]:
     """The paper plant with ``deflections`` ``(N, 3)`` (rad, x/y/z) held per step, no controllers:

@@ -14,7 +14,7 @@ from morphenv.errors import ParameterError
 from morphenv.schema import field_line, fields
 from morphenv.trajectory import Trajectory
 
-SCENARIOS = ("paper",)
+SCENARIOS = ("paper", "random")
 CASES = (1, 2)
 CONTROLLERS = tuple(gains_module.CONTROLLERS)
 
@@ -82,17 +82,24 @@ def run_options(overrides: Mapping[str, Any], controller: str | None = None) -> 
     return options
 
 
-def simulate(scenario: str = "paper", case: int = 1, controller: str = "mmfac", seed: int | None = None, **overrides: Any) -> Trajectory:
+def simulate(scenario: str = "paper", case: int | None = None, controller: str = "mmfac", seed: int | None = None, **overrides: Any) -> Trajectory:
     """Runs one closed-loop episode in Rust and returns its :class:`~morphenv.trajectory.Trajectory`.
 
     Args:
         scenario: ``"paper"``: the paper's five phases A-E (36 s, morphing State I to II and back,
             attitude steps), its initial state (Table 2) and the ``paper-surrogate`` vehicle.
-        case: ``1`` (no disturbance) or ``2`` (the paper's eq. 43 disturbance torques).
+            ``"random"``: exactly the random scenario the envs draw when reset with ``seed``
+            (``gym.make("morphenv/Torque-v1", scenario="random").reset(seed=seed)``: initial
+            state, morphing, reference, disturbance and sensor-noise stream, default
+            randomization ranges), ``steps`` long.
+        case: ``1`` (no disturbance, the default) or ``2`` (the paper's eq. 43 disturbance
+            torques); paper scenario only.
         controller: ``"mmfac"`` (the paper's method) or ``"pd-mfac"`` (its baseline), with the
             paper's gains (Tables 3-5) and the rudder MFAC loop.
-        seed: seeds the sensor-noise stream (the paper scenario has no noise, so it only matters
-            with ``sensor_noise``); ``None`` draws one and records it in ``traj.meta["seed"]``.
+        seed: paper scenario: seeds the sensor-noise stream (the paper scenario has no noise, so
+            it only matters with ``sensor_noise``); random scenario: the reset seed the scenario
+            and its noise stream are drawn from. ``None`` draws one and records it in
+            ``traj.meta["seed"]``.
         **overrides: any of :data:`OVERRIDES`.
 
     Raises:
@@ -100,12 +107,14 @@ def simulate(scenario: str = "paper", case: int = 1, controller: str = "mmfac", 
             key, or any value outside its range; the message names it and what is valid.
     """
     check_choice("scenario", scenario, SCENARIOS)
-    check_choice("case", case, CASES)
+    if scenario == "random" and case is not None:
+        raise ParameterError('case applies only to scenario="paper"', name="case", valid='None with scenario="random"')
+    case = 1 if case is None else check_choice("case", case, CASES)
     check_choice("controller", controller, CONTROLLERS)
     seed = resolve_seed(seed)
     options = run_options(overrides, controller)
     with shorthand_names(overrides):
-        data, (ase, atae, tec), termination = _core.simulate(case, controller, seed, options)
+        data, (ase, atae, tec), termination = _core.simulate(case, controller, seed, options, scenario)
     columns = dict(zip(_core.COLUMNS, data, strict=True))
-    meta = {"scenario": scenario, "case": case, "controller": controller, "seed": seed, "overrides": dict(overrides)}
+    meta = {"scenario": scenario, "case": case if scenario == "paper" else None, "controller": controller, "seed": seed, "overrides": dict(overrides)}
     return Trajectory(columns=columns, indices={"ase": ase, "atae": atae, "tec": tec}, termination=termination, meta=meta)

@@ -67,7 +67,7 @@ use crate::control::Channel;
 use crate::error::{Error, Result};
 use crate::gains::{GainSet, MmfacGains, PerChannel};
 use crate::indices::Indices;
-use crate::randomize::{Randomization, random_scenario};
+use crate::randomize::{Randomization, draw_episode, random_scenario};
 use crate::rng::StableRng;
 use crate::scenario::{MAX_STEPS, Scenario, SensorNoise, Termination};
 use crate::schema::{Configurable, Named, Valid};
@@ -467,17 +467,12 @@ impl Env {
 
     /// Takes the next episode seed from `stream`: `(episode seed, noise seed, scenario)`.
     fn draw_episode(config: &EnvConfig, stream: &mut StableRng) -> (u64, u64, Scenario) {
-        let episode_seed = stream.next_u64();
-        let mut g = StableRng::seed_from_u64(episode_seed);
-        let noise_seed = g.next_u64();
-        let base = match config.scenario {
-            ScenarioKind::Random => {
-                let steps = config.episode_control_steps().expect("validated in Env::new");
-                random_scenario(&config.randomization, steps, &mut g).expect("validated in Env::new")
-            }
-            ScenarioKind::Paper => Scenario::paper(config.case.unwrap_or(1)).expect("validated in Env::new"),
-        };
-        (episode_seed, noise_seed, config.apply(base))
+        let episode = draw_episode(stream, |g| match config.scenario {
+            ScenarioKind::Random => random_scenario(&config.randomization, config.episode_control_steps()?, g),
+            ScenarioKind::Paper => Scenario::paper(config.case.unwrap_or(1)),
+        })
+        .expect("validated in Env::new");
+        (episode.episode_seed, episode.noise_seed, config.apply(episode.scenario))
     }
 
     /// Starts an episode and returns its first observation. `Some(seed)` reseeds the episode

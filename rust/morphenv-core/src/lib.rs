@@ -19,6 +19,7 @@ pub mod control;
 pub mod dynamics;
 pub mod env;
 pub mod error;
+pub mod evaluate;
 pub mod gains;
 pub mod indices;
 mod pool;

@@ -273,6 +273,38 @@ fn draw_deg(rng: &mut StableRng, lo: f64, hi: f64) -> f64 {
     draw(rng, lo, hi).to_radians()
 }
 
+/// The episode an env's reset with seed `reset_seed` draws: what `Env::reset(Some(reset_seed))`
+/// flies and `simulate(scenario="random", seed=reset_seed)` runs. See [`draw_episode`].
+pub fn random_episode(r: &Randomization, steps: usize, reset_seed: u64) -> Result<RandomEpisode> {
+    draw_episode(&mut StableRng::seed_from_u64(reset_seed), |g| random_scenario(r, steps, g))
+}
+
+/// One episode drawn from an episode stream: its seed, the seed of its sensor noise and its
+/// scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RandomEpisode {
+    /// The `u64` the episode took from the stream; everything below is a function of it.
+    pub episode_seed: u64,
+    /// Seed of the sensor-noise stream of the run.
+    pub noise_seed: u64,
+    /// The scenario (the random one, or whatever `scenario` built).
+    pub scenario: Scenario,
+}
+
+/// Takes the next episode from `stream`: the episode seed is the stream's next `u64`; from a
+/// stream seeded with it come first the noise seed and then whatever `scenario` draws. The one
+/// rule by which envs and `simulate` turn a seed into an episode.
+pub fn draw_episode(stream: &mut StableRng, scenario: impl FnOnce(&mut StableRng) -> Result<Scenario>) -> Result<RandomEpisode> {
+    let episode_seed = stream.next_u64();
+    let mut g = StableRng::seed_from_u64(episode_seed);
+    let noise_seed = g.next_u64();
+    Ok(RandomEpisode {
+        episode_seed,
+        noise_seed,
+        scenario: scenario(&mut g)?,
+    })
+}
+
 /// A random scenario of `steps` control steps of `T = 0.01 s`, otherwise the defaults of
 /// [`Scenario`] (vehicle, actuator, limits, no sensor noise, no delay). Takes one `u64` from `rng`.
 ///

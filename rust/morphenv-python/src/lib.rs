@@ -4,6 +4,7 @@
 mod control;
 mod env;
 mod errors;
+mod evaluate;
 mod schema;
 mod sim;
 mod utils;
@@ -24,6 +25,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(env::env_info, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::integrate_open_loop, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate::evaluate_gains, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate::scenario_fingerprint, m)?)?;
     m.add("COLUMNS", morphenv_core::sim::COLUMNS.to_vec())?;
     m.add("STATE_NAMES", morphenv_core::dynamics::STATE_NAMES.to_vec())?;
     m.add("DEFAULT_SUBSTEPS", morphenv_core::scenario::DEFAULT_SUBSTEPS)?;

@@ -1,6 +1,7 @@
 //! `morphenv._core.simulate` and `integrate_open_loop`: whole runs in one call, GIL released.
 
 use morphenv_core::Error;
+use morphenv_core::evaluate::ScenarioRef;
 use morphenv_core::gains::GainSet;
 use morphenv_core::scenario::Scenario;
 use morphenv_core::schema::{Configurable, Named, Value};
@@ -17,58 +18,71 @@ use crate::utils::{enter_core, guard};
 #[pyfunction]
 #[pyo3(signature = (overrides=None))]
 pub fn gain_set<'py>(py: Python<'py>, overrides: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyAny>> {
-    let gains = guard(py, || {
-        let mut g = GainSet::paper();
-        if let Some(o) = overrides {
-            match value_from_py("gains", o)? {
-                Value::None => {}
-                Value::Table(entries) => {
-                    let mut next = g;
-                    for (k, v) in &entries {
-                        next.set(k, v)?;
-                    }
-                    g = next;
-                }
-                other => {
-                    return Err(Error::invalid_value(
-                        "gains",
-                        format!("expected a table {{loop: {{channel: {{gain: value}}}}}}, got {}", other.type_name()),
-                    ));
+    let gains = guard(py, || gains_from_py("gains", overrides))?;
+    value_to_py(py, &morphenv_core::schema::FieldType::to_value(&gains))
+}
+
+/// The paper's gains with the table `overrides` (None: none) applied, validated. A value that is
+/// not a table is refused under `name`; a bad gain under its own dotted name.
+pub fn gains_from_py(name: &str, overrides: Option<&Bound<'_, PyAny>>) -> morphenv_core::Result<GainSet> {
+    let mut g = GainSet::paper();
+    if let Some(o) = overrides {
+        match value_from_py(name, o)? {
+            Value::None => {}
+            Value::Table(entries) => {
+                for (k, v) in &entries {
+                    g.set(k, v)?;
                 }
             }
+            other => {
+                return Err(Error::invalid_value(
+                    name,
+                    format!("expected a table {{loop: {{channel: {{gain: value}}}}}}, got {}", other.type_name()),
+                ));
+            }
         }
-        g.validate()?;
-        Ok(g)
-    })?;
-    value_to_py(py, &morphenv_core::schema::FieldType::to_value(&gains))
+    }
+    g.validate()?;
+    Ok(g)
 }
 
 /// What [`simulate`] returns: `(data, (ase, atae, tec), termination)`.
 type SimulateOutput<'py> = (Bound<'py, PyArray2<f64>>, (f64, f64, f64), &'static str);
 
-/// Runs the paper scenario closed loop. Returns `(data, indices, termination)` where `data` is
-/// `(len(COLUMNS), rows)` and `indices` is `(ase, atae, tec)`.
+/// Runs one scenario closed loop: the paper's Case `case` (sensor noise seeded `seed`), or with
+/// `scenario="random"` the random scenario an env's reset with `seed` draws. Returns `(data,
+/// indices, termination)` where `data` is `(len(COLUMNS), rows)` and `indices` is `(ase, atae, tec)`.
 #[pyfunction]
-#[pyo3(signature = (case, controller, seed, options))]
+#[pyo3(signature = (case, controller, seed, options, scenario="paper"))]
 pub fn simulate<'py>(
     py: Python<'py>,
     case: u32,
     controller: &str,
     seed: u64,
     options: Option<&Bound<'py, PyDict>>,
+    scenario: &str,
 ) -> PyResult<SimulateOutput<'py>> {
-    let (options, law) = guard(py, || {
+    let (options, law, reference) = guard(py, || {
         let options: RunOptions = config_from_py(options, |_| Ok(()))?;
-        Ok((options, AttitudeLaw::by_name(controller)?))
+        Ok((options, AttitudeLaw::by_name(controller)?, scenario_ref(scenario, case, seed)?))
     })?;
     let (data, rows, indices, termination) = enter_core(py, || {
-        let (scenario, config) = options.build(case, law)?;
-        let traj = Simulation::new(scenario, config, seed)?.run();
+        let (scenario, config, noise_seed) = reference.build(&options, law)?;
+        let traj = Simulation::new(scenario, config, noise_seed)?.run();
         let (i, rows, termination) = (traj.indices, traj.rows(), traj.termination.as_str());
         Ok((traj.into_column_major(), rows, (i.ase, i.atae, i.tec), termination))
     })?;
     let array = numpy::PyArray1::from_vec(py, data).reshape([sim::COLUMNS.len(), rows])?;
     Ok((array, indices, termination))
+}
+
+/// `("paper", case, seed)` or `("random", _, seed)` as the core's [`ScenarioRef`].
+pub fn scenario_ref(kind: &str, case: u32, seed: u64) -> morphenv_core::Result<ScenarioRef> {
+    match kind {
+        "paper" => Ok(ScenarioRef::Paper { case, seed }),
+        "random" => Ok(ScenarioRef::Random { seed }),
+        other => Err(Error::unknown("scenario", other, &["paper", "random"])),
+    }
 }
 
 /// States after each step of the paper scenario's plant with `deflections` `(N, 3)` held, no

@@ -44,7 +44,13 @@ impl RunOptions {
     /// The paper's Case `case` flown by `law` with these options. Refused when the case is
     /// unknown or an option is out of range.
     pub fn build(&self, case: u32, law: AttitudeLaw) -> Result<(Scenario, ControllerConfig)> {
-        let mut scenario = Scenario::paper(case)?;
+        self.build_on(Scenario::paper(case)?, law)
+    }
+
+    /// `scenario` (the paper's case or a random one) with these options, flown by `law`. Every
+    /// option replaces the scenario's own value (its length too), so a random scenario must have
+    /// been drawn for [`RunOptions::steps`]. Refused when an option is out of range.
+    pub fn build_on(&self, mut scenario: Scenario, law: AttitudeLaw) -> Result<(Scenario, ControllerConfig)> {
         scenario.substeps = self.substeps;
         scenario.steps = self.steps;
         scenario.sensor_noise.angle_std = self.sensor_angle_std;

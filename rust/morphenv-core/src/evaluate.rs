@@ -1,0 +1,345 @@
+//! Many closed-loop episodes at once, indices only: every gain set of a list flown on every
+//! scenario of a list, across threads. What tuners and scorers call ([`evaluate_gains`]).
+//!
+//! An episode here is exactly the run `simulate` makes of the same scenario, controller, gains
+//! and options (the same [`Simulation`], stepped to its end), minus the trajectory: the indices
+//! and the termination are bit for bit those of `simulate`. Each episode is independent of the
+//! others and is written to its own slot, so the result does not depend on the thread count or
+//! on the order in which threads pick episodes.
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use crate::error::{Error, Result};
+use crate::gains::GainSet;
+use crate::indices::Indices;
+use crate::randomize::{Randomization, random_episode};
+use crate::scenario::{Scenario, Termination};
+use crate::sim::{AttitudeLaw, ControllerConfig, RunOptions, Simulation, TorqueInput};
+
+/// Most episodes (gain sets x scenarios) one call runs: bounds the result's allocation.
+pub const MAX_EPISODES: usize = 100_000_000;
+/// Most threads one call may ask for.
+pub const MAX_THREADS: usize = 1024;
+
+/// Which scenario an episode flies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ScenarioRef {
+    /// The paper's Case `case` (1 or 2), sensor noise seeded `seed` (as `simulate(case, seed)`).
+    Paper {
+        /// 1 (no disturbance) or 2 (eq. 43's disturbance).
+        case: u32,
+        /// The sensor-noise seed.
+        seed: u64,
+    },
+    /// The random scenario an env's `reset(seed)` draws (default [`Randomization`]).
+    Random {
+        /// The reset seed.
+        seed: u64,
+    },
+}
+
+impl ScenarioRef {
+    /// The scenario with `options` applied, its controller config for `law` and the noise seed.
+    pub fn build(&self, options: &RunOptions, law: AttitudeLaw) -> Result<(Scenario, ControllerConfig, u64)> {
+        match *self {
+            ScenarioRef::Paper { case, seed } => {
+                let (scenario, config) = options.build(case, law)?;
+                Ok((scenario, config, seed))
+            }
+            ScenarioRef::Random { seed } => {
+                let episode = random_episode(&Randomization::default(), options.steps, seed)?;
+                let (scenario, config) = options.build_on(episode.scenario, law)?;
+                Ok((scenario, config, episode.noise_seed))
+            }
+        }
+    }
+}
+
+/// How one episode went.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpisodeOutcome {
+    /// ASE, ATAE, TEC over the steps flown (up to the divergence, if any).
+    pub indices: Indices,
+    /// Why it ended ([`Termination::None`]: it flew to the end).
+    pub termination: Termination,
+    /// Control steps flown.
+    pub steps: usize,
+}
+
+/// Runs one episode to its end (or divergence) without recording it.
+pub fn run_episode(scenario: Scenario, config: ControllerConfig, noise_seed: u64) -> Result<EpisodeOutcome> {
+    let mut sim = Simulation::new(scenario, config, noise_seed)?;
+    while !sim.is_done() {
+        sim.step(TorqueInput::Controller)?;
+    }
+    Ok(EpisodeOutcome {
+        indices: sim.indices(),
+        termination: sim.termination(),
+        steps: sim.step_index(),
+    })
+}
+
+/// Flies every gain set of `gain_sets` on every scenario of `scenarios` with `law` and
+/// `options` (whose own `gains` are replaced by each gain set), on `threads` threads (0: one per
+/// core), and returns the outcomes gain set by gain set: episode `(g, s)` at `g * scenarios.len()
+/// + s`.
+///
+/// Everything is checked before the first episode runs: each gain set, each scenario with the
+/// options, the sizes. `cancel` is read before every episode: once it is set, no new episode
+/// starts, and the call returns a [`Error::State`] named `evaluate_gains` after the running ones
+/// finish.
+pub fn evaluate_gains(
+    law: AttitudeLaw,
+    options: &RunOptions,
+    gain_sets: &[GainSet],
+    scenarios: &[ScenarioRef],
+    threads: usize,
+    cancel: &AtomicBool,
+) -> Result<Vec<EpisodeOutcome>> {
+    let episodes = gain_sets.len().saturating_mul(scenarios.len());
+    if episodes > MAX_EPISODES {
+        return Err(Error::invalid(
+            "episodes",
+            episodes,
+            format!("[0, {MAX_EPISODES}] (gain sets x scenarios)"),
+        ));
+    }
+    if threads > MAX_THREADS {
+        return Err(Error::invalid("threads", threads, format!("[0, {MAX_THREADS}] (0: one per core)")));
+    }
+    for (g, gains) in gain_sets.iter().enumerate() {
+        gains.validate().map_err(|e| e.within(&format!("gain_sets[{g}]")))?;
+    }
+    let built = scenarios
+        .iter()
+        .enumerate()
+        .map(|(s, r)| r.build(options, law).map_err(|e| e.within(&format!("scenarios[{s}]"))))
+        .collect::<Result<Vec<_>>>()?;
+    if episodes == 0 {
+        return Ok(Vec::new());
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = if threads == 0 { cores } else { threads }.clamp(1, episodes);
+
+    let slots: Vec<Mutex<Option<Result<EpisodeOutcome>>>> = (0..episodes).map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    let work = || {
+        loop {
+            if cancel.load(Ordering::Relaxed) {
+                return;
+            }
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            if i >= episodes {
+                return;
+            }
+            let (g, s) = (i / scenarios.len(), i % scenarios.len());
+            let (scenario, config, noise_seed) = &built[s];
+            let config = ControllerConfig {
+                gains: gain_sets[g],
+                ..*config
+            };
+            let outcome = run_episode(scenario.clone(), config, *noise_seed);
+            *crate::pool::lock(&slots[i]) = Some(outcome);
+        }
+    };
+    let joined = std::thread::scope(|scope| {
+        // A thread that cannot be spawned leaves its share to the others: the result is the same.
+        let helpers: Vec<_> = (1..threads)
+            .filter_map(|t| {
+                std::thread::Builder::new()
+                    .name(format!("morphenv-evaluate-{t}"))
+                    .spawn_scoped(scope, work)
+                    .ok()
+            })
+            .collect();
+        let mine = std::panic::catch_unwind(std::panic::AssertUnwindSafe(work));
+        let mut panicked = mine.err();
+        for h in helpers {
+            if let Err(payload) = h.join() {
+                panicked.get_or_insert(payload);
+            }
+        }
+        match panicked {
+            Some(payload) => Err(Error::from_panic(&*payload)),
+            None => Ok(()),
+        }
+    });
+    joined?;
+    if cancel.load(Ordering::Relaxed) {
+        return Err(Error::state("evaluate_gains", "interrupted before every episode had run"));
+    }
+    slots
+        .into_iter()
+        .map(|slot| {
+            slot.into_inner().unwrap_or_else(|e| e.into_inner()).unwrap_or_else(|| {
+                Err(Error::Internal {
+                    message: "an episode was never run".into(),
+                })
+            })
+        })
+        .collect()
+}
+
+/// A digest of what `scenario` makes the vehicle meet: its length and steps, initial state,
+/// sensors, actuator, and at every control step the span, its rate, the disturbance and the
+/// reference. Two scenarios with the same fingerprint fly the same episode for the same
+/// controller; a change in the randomiser that changes any drawn scenario changes it. 64-bit
+/// FNV-1a over the values' IEEE bits, so it does not change with the crate's version.
+pub fn scenario_fingerprint(scenario: &Scenario) -> u64 {
+    let mut hash = Fnv1a::default();
+    hash.u64(scenario.steps as u64);
+    hash.u64(scenario.substeps as u64);
+    hash.u64(scenario.delay_steps as u64);
+    hash.f64(scenario.dt);
+    scenario.initial_state.iter().for_each(|&v| hash.f64(v));
+    hash.f64(scenario.sensor_noise.angle_std);
+    hash.f64(scenario.sensor_noise.rate_std);
+    hash.f64(scenario.actuator.limit);
+    hash.f64(scenario.actuator.time_constant);
+    hash.f64(scenario.actuator.rate_limit);
+    for k in 0..scenario.steps {
+        let t = scenario.time(k);
+        let inputs = scenario.stage_inputs(t);
+        hash.f64(inputs.span);
+        hash.f64(inputs.span_rate);
+        inputs.disturbance.iter().for_each(|&v| hash.f64(v));
+        scenario.reference.at(t).iter().for_each(|&v| hash.f64(v));
+    }
+    hash.0
+}
+
+struct Fnv1a(u64);
+
+impl Default for Fnv1a {
+    fn default() -> Self {
+        Fnv1a(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv1a {
+    fn u64(&mut self, v: u64) {
+        for b in v.to_le_bytes() {
+            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+
+    fn f64(&mut self, v: f64) {
+        self.u64(v.to_bits());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn short() -> RunOptions {
+        RunOptions {
+            steps: 200,
+            ..RunOptions::default()
+        }
+    }
+
+    #[test]
+    fn an_episode_is_simulate_bit_for_bit_whatever_the_threads() {
+        let options = short();
+        let mut tuned = GainSet::paper();
+        tuned.mmfac.roll.rho1 *= 2.0;
+        let gains = [GainSet::paper(), tuned];
+        let scenarios = [
+            ScenarioRef::Paper { case: 2, seed: 0 },
+            ScenarioRef::Random { seed: 7 },
+            ScenarioRef::Random { seed: 2_000_000_000 },
+        ];
+        let never = AtomicBool::new(false);
+        let one = evaluate_gains(AttitudeLaw::Mmfac, &options, &gains, &scenarios, 1, &never).unwrap();
+        let three = evaluate_gains(AttitudeLaw::Mmfac, &options, &gains, &scenarios, 3, &never).unwrap();
+        assert_eq!(one, three);
+        for (g, gains) in gains.iter().enumerate() {
+            for (s, r) in scenarios.iter().enumerate() {
+                let o = RunOptions {
+                    gains: *gains,
+                    ..options.clone()
+                };
+                let (scenario, config, seed) = r.build(&o, AttitudeLaw::Mmfac).unwrap();
+                let traj = Simulation::new(scenario, config, seed).unwrap().run();
+                let got = one[g * scenarios.len() + s];
+                assert_eq!(got.indices, traj.indices);
+                assert_eq!(got.termination, traj.termination);
+                assert_eq!(got.steps, traj.rows());
+            }
+        }
+        assert_ne!(one[0].indices, one[3].indices, "the gain sets differ");
+    }
+
+    #[test]
+    fn a_random_reference_is_the_episode_an_env_reset_draws() {
+        use crate::env::{Env, EnvConfig, ScenarioKind};
+        let config = EnvConfig {
+            scenario: ScenarioKind::Random,
+            ..EnvConfig::default()
+        };
+        let mut env = Env::new(config).unwrap();
+        env.reset(Some(123));
+        let (scenario, _, _) = ScenarioRef::Random { seed: 123 }
+            .build(&RunOptions::default(), AttitudeLaw::Mmfac)
+            .unwrap();
+        assert_eq!(scenario_fingerprint(&scenario), scenario_fingerprint(env.simulation().scenario()));
+        assert_eq!(&scenario, env.simulation().scenario());
+    }
+
+    #[test]
+    fn refusals_name_the_culprit_and_run_nothing() {
+        let never = AtomicBool::new(false);
+        let mut bad = GainSet::paper();
+        bad.mmfac.yaw.rho1 = -1.0;
+        let err = evaluate_gains(
+            AttitudeLaw::Mmfac,
+            &short(),
+            &[GainSet::paper(), bad],
+            &[ScenarioRef::Random { seed: 1 }],
+            1,
+            &never,
+        )
+        .unwrap_err();
+        assert!(err.name().starts_with("gain_sets[1]"), "{err}");
+        let err = evaluate_gains(
+            AttitudeLaw::Mmfac,
+            &short(),
+            &[GainSet::paper()],
+            &[ScenarioRef::Paper { case: 3, seed: 0 }],
+            1,
+            &never,
+        )
+        .unwrap_err();
+        assert!(err.name().starts_with("scenarios[0]"), "{err}");
+        let err = evaluate_gains(AttitudeLaw::Mmfac, &short(), &[], &[], MAX_THREADS + 1, &never).unwrap_err();
+        assert_eq!(err.name(), "threads");
+    }
+
+    #[test]
+    fn a_cancelled_call_starts_no_episode() {
+        let cancelled = AtomicBool::new(true);
+        let err = evaluate_gains(
+            AttitudeLaw::Mmfac,
+            &short(),
+            &[GainSet::paper()],
+            &[ScenarioRef::Random { seed: 1 }],
+            2,
+            &cancelled,
+        )
+        .unwrap_err();
+        assert!(matches!(err, Error::State { .. }), "{err}");
+    }
+
+    #[test]
+    fn fingerprints_tell_scenarios_apart() {
+        let build = |r: ScenarioRef| r.build(&RunOptions::default(), AttitudeLaw::Mmfac).unwrap().0;
+        let a = scenario_fingerprint(&build(ScenarioRef::Random { seed: 1 }));
+        let b = scenario_fingerprint(&build(ScenarioRef::Random { seed: 2 }));
+        let c = scenario_fingerprint(&build(ScenarioRef::Paper { case: 1, seed: 0 }));
+        let d = scenario_fingerprint(&build(ScenarioRef::Paper { case: 2, seed: 0 }));
+        assert_eq!(a, scenario_fingerprint(&build(ScenarioRef::Random { seed: 1 })));
+        assert!(a != b && b != c && c != d && a != c);
+    }
+}

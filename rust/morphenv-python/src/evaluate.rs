@@ -1,0 +1,120 @@
+//! `morphenv._core.evaluate_gains` and `scenario_fingerprint`: batches of episodes, indices only.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::Duration;
+
+use morphenv_core::evaluate::{self, EpisodeOutcome};
+use morphenv_core::scenario::termination_code;
+use morphenv_core::schema::Named;
+use morphenv_core::sim::{AttitudeLaw, RunOptions};
+use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::errors::{panic_to_pyerr, to_pyerr};
+use crate::schema::config_from_py;
+use crate::sim::{gains_from_py, scenario_ref};
+use crate::utils::guard;
+
+/// How often the waiting thread looks for Ctrl-C while the episodes run.
+const SIGNAL_POLL: Duration = Duration::from_millis(50);
+
+/// What [`evaluate_gains`] returns: indices `(G, S, 3)`, termination codes `(G, S)`, steps `(G, S)`.
+type EvaluateOutput<'py> = (Bound<'py, PyArray3<f64>>, Bound<'py, PyArray2<u8>>, Bound<'py, PyArray2<u64>>);
+
+/// Flies every gain table of `gain_sets` (each overriding the paper's gains) on every scenario
+/// `(kind, case, seed)` of `scenarios` with `controller` and the run `options`, on `threads`
+/// threads (0: one per core), GIL released. Returns `(indices, terminations, steps)`: `(ase,
+/// atae, tec)` per `(gain set, scenario)`, the termination code (`TERMINATION_NAMES[code]`) and
+/// the control steps flown. Ctrl-C stops it between episodes (KeyboardInterrupt).
+#[pyfunction]
+#[pyo3(signature = (controller, gain_sets, scenarios, options=None, threads=0))]
+pub fn evaluate_gains<'py>(
+    py: Python<'py>,
+    controller: &str,
+    gain_sets: Vec<Bound<'py, PyAny>>,
+    scenarios: Vec<(String, u32, u64)>,
+    options: Option<&Bound<'py, PyDict>>,
+    threads: usize,
+) -> PyResult<EvaluateOutput<'py>> {
+    let (law, options, gains, refs) = guard(py, || {
+        let options: RunOptions = config_from_py(options, |_| Ok(()))?;
+        let gains = gain_sets
+            .iter()
+            .enumerate()
+            .map(|(g, table)| gains_from_py("gains", Some(table)).map_err(|e| e.within(&format!("gain_sets[{g}]"))))
+            .collect::<morphenv_core::Result<Vec<_>>>()?;
+        let refs = scenarios
+            .iter()
+            .enumerate()
+            .map(|(s, (kind, case, seed))| scenario_ref(kind, *case, *seed).map_err(|e| e.within(&format!("scenarios[{s}]"))))
+            .collect::<morphenv_core::Result<Vec<_>>>()?;
+        Ok((AttitudeLaw::by_name(controller)?, options, gains, refs))
+    })?;
+    let outcomes = run_interruptibly(py, |cancel| evaluate::evaluate_gains(law, &options, &gains, &refs, threads, cancel))?;
+    let (g, s) = (gains.len(), refs.len());
+    let indices: Vec<f64> = outcomes
+        .iter()
+        .flat_map(|o| [o.indices.ase, o.indices.atae, o.indices.tec])
+        .collect();
+    let codes: Vec<u8> = outcomes.iter().map(|o| termination_code(o.termination)).collect();
+    let steps: Vec<u64> = outcomes.iter().map(|o| o.steps as u64).collect();
+    Ok((
+        PyArray1::from_vec(py, indices).reshape([g, s, 3])?,
+        PyArray1::from_vec(py, codes).reshape([g, s])?,
+        PyArray1::from_vec(py, steps).reshape([g, s])?,
+    ))
+}
+
+/// Runs `f` on its own thread with the GIL released while this thread waits, looking for
+/// Ctrl-C every [`SIGNAL_POLL`]: a pending signal sets the cancel flag `f` reads between
+/// episodes, and its exception (KeyboardInterrupt) is what the call raises once `f` returns.
+fn run_interruptibly(
+    py: Python<'_>,
+    f: impl FnOnce(&AtomicBool) -> morphenv_core::Result<Vec<EpisodeOutcome>> + Send,
+) -> PyResult<Vec<EpisodeOutcome>> {
+    let cancel = AtomicBool::new(false);
+    let (result, interrupted) = py.detach(|| {
+        std::thread::scope(|scope| {
+            let (done, finished) = mpsc::channel();
+            let cancel = &cancel;
+            let worker = scope.spawn(move || {
+                let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(cancel)));
+                // The receiver lives until this thread is joined.
+                let _ = done.send(());
+                r
+            });
+            let mut interrupted = None;
+            while let Err(mpsc::RecvTimeoutError::Timeout) = finished.recv_timeout(SIGNAL_POLL) {
+                if interrupted.is_none()
+                    && let Err(e) = Python::attach(|py| py.check_signals())
+                {
+                    cancel.store(true, Ordering::Relaxed);
+                    interrupted = Some(e);
+                }
+            }
+            (worker.join(), interrupted)
+        })
+    });
+    if let Some(e) = interrupted {
+        return Err(e);
+    }
+    match result {
+        Ok(Ok(Ok(v))) => Ok(v),
+        Ok(Ok(Err(e))) => Err(to_pyerr(py, e)),
+        Ok(Err(payload)) | Err(payload) => Err(panic_to_pyerr(py, payload)),
+    }
+}
+
+/// A 64-bit digest of the scenario `(kind, case, seed)` with the run `options` (see the core's
+/// `scenario_fingerprint`): what a suite's fingerprint test pins.
+#[pyfunction]
+#[pyo3(signature = (scenario, options=None))]
+pub fn scenario_fingerprint(py: Python<'_>, scenario: (String, u32, u64), options: Option<&Bound<'_, PyDict>>) -> PyResult<u64> {
+    guard(py, || {
+        let options: RunOptions = config_from_py(options, |_| Ok(()))?;
+        let (built, _, _) = scenario_ref(&scenario.0, scenario.1, scenario.2)?.build(&options, AttitudeLaw::Mmfac)?;
+        Ok(evaluate::scenario_fingerprint(&built))
+    })
+}
