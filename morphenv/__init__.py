@@ -11,10 +11,11 @@ Importing the package registers the Gymnasium ids ``morphenv/Torque-v1``,
 ``morphenv/GainTuning-v1`` and ``morphenv/Residual-v1`` (see :mod:`morphenv.envs`).
 """
 
-from morphenv import control, envs, errors
+from morphenv import control, envs, errors, suites
 from morphenv._core import COLUMNS, DEFAULT_SUBSTEPS, STATE_NAMES
 from morphenv._core import __version__ as __version__
 from morphenv.errors import InternalError, MorphenvError, ParameterError
+from morphenv.evaluation import evaluate_gains
 from morphenv.simulation import simulate
 from morphenv.trajectory import Trajectory
 
@@ -31,5 +32,7 @@ __all__ = [
     "control",
     "envs",
     "errors",
+    "evaluate_gains",
     "simulate",
+    "suites",
 ]

@@ -1,0 +1,174 @@
+"""``morphenv.evaluate_gains``: many gain sets, each flown on every scenario of a suite, in Rust
+across threads, indices only. What tuners and scorers call.
+
+>>> import morphenv
+>>> res = morphenv.evaluate_gains("mmfac", ["paper", {"mmfac": {"roll": {"rho1": 0.016}}}], "val-v0")
+>>> res.atae.shape                        # (2, 100): gain set x scenario
+>>> res.atae.mean(axis=1)                 # the suite mean of each gain set
+>>> res.records(1)[:2]                    # per-episode records of the second gain set
+
+Episode ``(g, s)`` is exactly ``morphenv.simulate(**suite[s].simulate_kwargs(), controller=...,
+gains=gain_sets[g], **suite.options, **overrides)``: the same indices and termination, bit for
+bit, for any thread count. Ctrl-C stops a call between episodes (``KeyboardInterrupt``); nothing of
+it is returned.
+
+Where the episodes run is a backend: an object with ``run(controller, gain_tables, scenarios,
+options)`` returning ``(indices (G, S, 3), termination codes (G, S), steps (G, S))`` as
+:class:`LocalBackend` does (this machine's threads, GIL released). Another backend (a cluster)
+plugs in behind the same method and must return the same numbers.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from morphenv import _core
+from morphenv import gains as gains_module
+from morphenv import suites as suites_module
+from morphenv._checks import check_choice, check_int
+from morphenv.errors import ParameterError
+from morphenv.simulation import CONTROLLERS, run_options, shorthand_names
+
+__all__ = ["Backend", "EvaluationResult", "LocalBackend", "evaluate_gains"]
+
+TERMINATION_NAMES = np.array(_core.TERMINATION_NAMES)
+
+
+class Backend(Protocol):
+    """Runs a batch of episodes: gain tables x core scenario tuples ``(kind, case, seed)``."""
+
+    def run(
+        self, controller: str, gain_tables: Sequence[Mapping[str, Any]], scenarios: Sequence[tuple[str, int, int]], options: Mapping[str, Any]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+
+class LocalBackend:
+    """This machine: ``threads`` threads (0: one per core) of the Rust core, GIL released."""
+
+    def __init__(self, threads: int = 0) -> None:
+        self.threads = check_int("threads", threads, 0, 1024)
+
+    def run(self, controller, gain_tables, scenarios, options):
+        return _core.evaluate_gains(controller, list(gain_tables), list(scenarios), dict(options), self.threads)
+
+    def __repr__(self) -> str:
+        return f"LocalBackend(threads={self.threads})"
+
+
+@dataclass(frozen=True)
+class EvaluationResult:
+    """The outcome of every ``(gain set, scenario)`` episode: arrays of shape ``(G, S)``.
+
+    ``ase``, ``atae``, ``tec`` (a diverged episode's run up to its divergence), ``termination``
+    (names, ``"none"``: flew to the end), ``failed`` (a divergence limit ended it), ``steps``
+    (control steps flown); ``refs`` the suite's scenarios, ``seconds`` the wall time.
+    """
+
+    controller: str
+    suite: str
+    refs: tuple[suites_module.ScenarioRef, ...]
+    ase: np.ndarray
+    atae: np.ndarray
+    tec: np.ndarray
+    termination: np.ndarray
+    steps: np.ndarray
+    seconds: float
+
+    @property
+    def failed(self) -> np.ndarray:
+        return self.termination != "none"
+
+    @property
+    def episodes(self) -> int:
+        return int(self.ase.size)
+
+    def index(self, name: str) -> np.ndarray:
+        """``ase``, ``atae`` or ``tec`` by name."""
+        return getattr(self, check_choice("index", name, ("ase", "atae", "tec")))
+
+    def records(self, g: int = 0) -> list[dict[str, Any]]:
+        """Gain set ``g``'s episodes as records (``seed``, ``label``, ``case``, the indices,
+        ``termination``, ``diverged``, ``length`` in control steps)."""
+        return [
+            {
+                "seed": r.seed,
+                "label": r.label,
+                "case": r.case,
+                "ase": float(self.ase[g, s]),
+                "atae": float(self.atae[g, s]),
+                "tec": float(self.tec[g, s]),
+                "termination": str(self.termination[g, s]),
+                "diverged": bool(self.failed[g, s]),
+                "length": int(self.steps[g, s]),
+            }
+            for s, r in enumerate(self.refs)
+        ]
+
+
+def evaluate_gains(
+    controller: str,
+    gain_sets: Sequence[Any],
+    suite: str | suites_module.Suite,
+    threads: int = 0,
+    backend: Backend | None = None,
+    **overrides: Any,
+) -> EvaluationResult:
+    """Flies each of ``gain_sets`` on every scenario of ``suite`` with ``controller``.
+
+    Args:
+        controller: ``"mmfac"`` or ``"pd-mfac"``.
+        gain_sets: each anything ``gains=`` takes (a GainSet, a gains table overriding the
+            paper's, a gains file's content, a preset name, a path); ``None`` is the paper's.
+        suite: a :class:`~morphenv.suites.Suite` or a registered suite's name.
+        threads: threads of the default backend (0: one per core); ignored with ``backend``.
+        backend: where the episodes run (default :class:`LocalBackend`).
+        **overrides: any of ``morphenv.simulation.OVERRIDES`` but ``gains``, on top of the
+            suite's own options.
+
+    Returns:
+        An :class:`EvaluationResult`.
+
+    Raises:
+        ParameterError: an unknown controller, suite or override, a gain set out of range (named
+            ``gain_sets[g]...``), an override out of range.
+    """
+    check_choice("controller", controller, CONTROLLERS)
+    suite = suites_module.get(suite)
+    if "gains" in overrides:
+        raise ParameterError("gains: give the gains as gain_sets, not as an override", name="gains")
+    if isinstance(gain_sets, (str, Mapping, gains_module.GainSet)):
+        raise ParameterError("gain_sets: expected a sequence of gain sets, e.g. [gains]", name="gain_sets")
+    tables = []
+    for g, spec in enumerate(gain_sets):
+        try:
+            gain_set = gains_module.resolve(spec)
+            gain_set.attitude_loop_for(controller)
+        except ParameterError as exc:
+            inner = (exc.name or "gains").removeprefix("gains").lstrip(".")
+            name = f"gain_sets[{g}]" + (f".{inner}" if inner else "")
+            raise ParameterError(f"gain_sets[{g}]: {exc}", name=name, valid=exc.valid) from exc
+        tables.append(gain_set.table())
+    given = {**suite.options, **overrides}
+    options = run_options(given, controller)
+    backend = backend if backend is not None else LocalBackend(threads)
+    start = time.perf_counter()
+    with shorthand_names(given):
+        indices, codes, steps = backend.run(controller, tables, [r.core() for r in suite], options)
+    seconds = time.perf_counter() - start
+    indices = np.asarray(indices, dtype=np.float64).reshape(len(tables), len(suite), 3)
+    return EvaluationResult(
+        controller=controller,
+        suite=suite.name,
+        refs=suite.refs,
+        ase=indices[:, :, 0],
+        atae=indices[:, :, 1],
+        tec=indices[:, :, 2],
+        termination=TERMINATION_NAMES[np.asarray(codes, dtype=np.intp)].reshape(len(tables), len(suite)),
+        steps=np.asarray(steps, dtype=np.int64).reshape(len(tables), len(suite)),
+        seconds=seconds,
+    )
