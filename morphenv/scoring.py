@@ -15,6 +15,9 @@ How each kind of policy flies a suite's scenarios (:mod:`morphenv.suites`):
   suite's options, reset with the scenario's seed; a paper scenario as ``scenario="paper",
   case=ref.case``. Of the policy's training env kwargs only those that give its actions their
   meaning carry over (:data:`ACTION_KWARGS`): the suite defines the episodes, noise included.
+  On a suite with sensor noise or delay the env draws its own noise stream and delays its own
+  measurements, so such a policy's pairs with the baselines share the scenario but not the noise
+  realisation (the result's suite carries a ``note`` saying so).
 
 The baselines always fly through ``evaluate_gains`` on the same scenarios. Per suite and
 controller the result holds each index's mean over the episodes that did not diverge with its
@@ -301,7 +304,7 @@ def score_suites(
     clash = sorted(set(extra) - set(ACTION_KWARGS))
     if clash:
         raise ParameterError(
-            f"env_kwargs: {clash[0]!r} would change the scenarios, which the suite defines; valid keys are {', '.join(ACTION_KWARGS)}",
+            f"env_kwargs: {clash[0]!r} is set by the evaluation sets (the suite defines the scenarios): valid keys with a suite are {', '.join(ACTION_KWARGS)}",
             name=f"env_kwargs.{clash[0]}",
             valid=", ".join(ACTION_KWARGS),
         )
@@ -327,7 +330,13 @@ def score_suites(
             runs["policy"] = _fly_gains(controller[0], controller[1], suite, threads)
         else:
             runs["policy"] = _fly_env(loaded, suite, base, deterministic, threads)
-        results.append(_score_suite(suite, runs, compared, labels, settings))
+        scored = _score_suite(suite, runs, compared, labels, settings)
+        if controller is None and suite.options:
+            scored["note"] = (
+                "the policy flies its env, whose sensor-noise stream and measurement delay are the env's, not "
+                "morphenv.simulate's: the pairs share each scenario, not its noise realisation"
+            )
+        results.append(scored)
 
     return {
         "command": "score",
@@ -408,6 +417,11 @@ def format_suite_report(result: Mapping[str, Any]) -> str:
                     status = "" if r["termination"] == "none" else f"  DIVERGED: {r['termination']}"
                     values = "  ".join(f"{k.upper()} {fmt(r[k], _FORMATS[k])}" for k in INDICES)
                     lines.append(f"    {result['labels'][c]:<{label_w}} {r['label']:<16} {values}{status}")
+        for b in result["controllers"][:-1]:
+            if b not in result["compared"]:
+                lines.append(f"  (the policy is the {result['labels'][b]} baseline: scored beside it, not compared with itself)")
+        if s.get("note"):
+            lines += textwrap.wrap(f"note: {s['note']}", width=100, initial_indent="  ", subsequent_indent="    ")
         for b, c in s["comparisons"].items():
             lines.append(
                 f"  policy - {result['labels'][b]} ({c['pairs']} pairs" + (f", {c['dropped']} dropped: a side diverged" if c["dropped"] else "") + "):"

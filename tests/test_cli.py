@@ -392,6 +392,7 @@ class _Wrapped:
 
 def test_a_policy_flying_its_env_meets_the_suite_scenarios(test_head):
     pytest.importorskip("scipy")
+    from morphenv import suites
     from morphenv.scoring import score_suites
 
     result = score_suites(_Wrapped(), ["paper", test_head.head(10)], baselines=("mmfac",), **FAST_STATS)
@@ -401,6 +402,10 @@ def test_a_policy_flying_its_env_meets_the_suite_scenarios(test_head):
             assert (mine["label"], mine["seed"], mine["diverged"]) == (exact["label"], exact["seed"], exact["diverged"])
             for k in ("ase", "atae", "tec"):  # the observation's float32 rounding (morphenv.baselines)
                 assert mine[k] == pytest.approx(exact[k], rel=1e-4)
+        assert "note" not in s
+    # with sensor noise and delay the env draws its own noise: the result says the pairs do not share it
+    noisy = score_suites(_Wrapped(), [suites.get("test-noise-v0").head(10)], baselines=("mmfac",), **FAST_STATS)
+    assert "noise realisation" in noisy["suites"][0]["note"]
 
 
 @pytest.mark.parametrize(
