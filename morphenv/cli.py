@@ -28,6 +28,7 @@ from typing import Any
 
 from morphenv import _core
 from morphenv.baselines import BASELINES
+from morphenv.confidence import MissingScipy
 from morphenv.errors import ParameterError
 from morphenv.paper import (
     CHANNELS,
@@ -394,6 +395,9 @@ def cmd_score(args: argparse.Namespace) -> int:
     except ParameterError as exc:
         _error(command, str(exc))
         return 2
+    except MissingScipy as exc:
+        _error(command, f"{exc} (or score the held-out set without confidence statistics: --episodes N)")
+        return 1
     print(to_json(result) if args.json else format_suite_report(result))
     return 0
 

@@ -40,6 +40,7 @@ from morphenv._checks import check_float, check_int
 from morphenv.errors import ParameterError
 
 __all__ = [
+    "MissingScipy",
     "N_RESAMPLES",
     "TEC_MARGIN",
     "failure_rate",
@@ -54,6 +55,18 @@ __all__ = [
 N_RESAMPLES = 10_000
 #: How far above the baseline's TEC a policy's may be and still count as "within" (a fraction).
 TEC_MARGIN = 0.05
+
+
+class MissingScipy(ImportError):
+    """scipy, which the statistics need, is not installed (it comes with ``pip install 'morphenv[tune]'``)."""
+
+
+def _scipy_stats():
+    try:
+        from scipy import stats
+    except ImportError as exc:
+        raise MissingScipy("confidence statistics need scipy: pip install 'morphenv[tune]' (or pip install scipy)") from exc
+    return stats
 
 
 def _array(name: str, x: Any) -> np.ndarray:
@@ -84,7 +97,7 @@ def _bootstrap(
     Fewer than 2 observations give no interval: ``(None, None, None)``."""
     if data[0].size < 2:
         return None, None, None
-    from scipy import stats
+    stats = _scipy_stats()
 
     for method in ("BCa", "percentile"):
         with warnings.catch_warnings():
@@ -128,7 +141,7 @@ def _wilcoxon_p(d: np.ndarray) -> float | None:
         return None
     if not np.any(d):
         return 1.0
-    from scipy import stats
+    stats = _scipy_stats()
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # few non-zero differences: scipy warns, the p-value stands
@@ -170,7 +183,7 @@ def failure_rate(failures: int, n: int, confidence: float = 0.95) -> dict[str, A
     n = check_int("n", n, 1)
     failures = check_int("failures", failures, 0, n)
     check_float("confidence", confidence, 0.5, 0.999999)
-    from scipy import stats
+    stats = _scipy_stats()
 
     ci = stats.binomtest(failures, n).proportion_ci(confidence_level=confidence, method="exact")
     return {"failures": failures, "n": n, "rate": failures / n, "low": float(ci.low), "high": float(ci.high)}

@@ -472,3 +472,10 @@ def test_diverged_episodes_leave_the_means_and_pairs_and_count_as_failures():
     assert (c["pairs"], c["dropped"]) == (12, 3)
     assert c["atae"]["relative"]["change"] == pytest.approx(-0.2)
     assert c["verdict"]["beats"] and c["verdict"]["failures_ok"] and "failures 1 vs 2" in c["verdict"]["line"]
+
+
+def test_score_without_scipy_says_what_to_install(monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "scipy", None)  # `import scipy` raises ImportError
+    assert main(["score", "--policy", "mmfac", "--suite", "paper"]) == 1
+    err = capsys.readouterr().err
+    assert "need scipy: pip install 'morphenv[tune]'" in err and "--episodes N" in err
