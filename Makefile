@@ -29,12 +29,12 @@ Only RL training and its tests need it; 'make eval' does not.
 
 setup-sb3: $(PY)
 	@if $(PY) -c 'import stable_baselines3, torch' 2>/dev/null; then \
-		echo "$(PY) -m pip install --quiet -e '.[test,sb3]'"; \
-		$(PY) -m pip install --quiet -e '.[test,sb3]'; \
+		echo "$(PY) -m pip install --quiet -e '.[test,sb3,tune]'"; \
+		$(PY) -m pip install --quiet -e '.[test,sb3,tune]'; \
 	else \
 		echo "$(SB3_NOTE)"; \
-		echo "$(PY) -m pip install -e '.[test,sb3]'"; \
-		$(PY) -m pip install -e '.[test,sb3]'; \
+		echo "$(PY) -m pip install -e '.[test,sb3,tune]'"; \
+		$(PY) -m pip install -e '.[test,sb3,tune]'; \
 	fi
 
 setup-lint: setup
@@ -69,6 +69,7 @@ bench: setup
 	$(PY) -m pip install --quiet -r benchmarks/requirements.txt
 	cargo bench -p morphenv-core --bench plant
 	$(PY) benchmarks/bench_simulate.py
+	$(PY) benchmarks/bench_evaluate.py
 	$(PY) benchmarks/bench_envs.py
 
 fmt: setup-lint

@@ -41,7 +41,7 @@ CHANNELS: tuple[str, ...] = tuple(_core.CHANNELS)
 #: The attitude controllers a gains file can name, and the attitude loop each flies.
 CONTROLLERS: dict[str, str] = {"mmfac": "mmfac", "pd-mfac": "pd-mfac"}
 
-_FILE_KEYS = ("controller", "gains")
+_FILE_KEYS = ("controller", "gains", "provenance")
 
 
 class GainSet(Mapping[str, Any]):
@@ -51,13 +51,15 @@ class GainSet(Mapping[str, Any]):
     Build one with :meth:`paper`, :meth:`from_overrides`, :func:`load` or :func:`resolve`.
     """
 
-    __slots__ = ("_table", "controller")
+    __slots__ = ("_table", "controller", "provenance")
 
-    def __init__(self, table: Mapping[str, Any] | None = None, controller: str | None = None) -> None:
+    def __init__(self, table: Mapping[str, Any] | None = None, controller: str | None = None, provenance: Mapping[str, Any] | None = None) -> None:
         if controller is not None:
             check_choice("controller", controller, CONTROLLERS)
         self._table: dict[str, Any] = _core.gain_set(_plain(table) if table is not None else None)
         self.controller = controller
+        #: Where the gains come from (a tuner's command, commit, versions, seeds, scores), or None.
+        self.provenance: dict[str, Any] | None = json.loads(json.dumps(provenance)) if provenance is not None else None
 
     @classmethod
     def paper(cls, controller: str | None = None) -> GainSet:
@@ -84,7 +86,8 @@ class GainSet(Mapping[str, Any]):
         return NotImplemented
 
     def __hash__(self) -> int:
-        return hash(json.dumps(self.to_dict(), sort_keys=True))
+        # Provenance is not part of the gains: two files with the same gains are equal.
+        return hash(json.dumps([self.controller, self._table], sort_keys=True))
 
     def __repr__(self) -> str:
         changed = self.overrides()
@@ -106,8 +109,12 @@ class GainSet(Mapping[str, Any]):
         return out
 
     def to_dict(self) -> dict[str, Any]:
-        """The gains file's content: ``{"controller": ..., "gains": {...}}`` (every gain)."""
-        return {"controller": self.controller, "gains": self.table()}
+        """The gains file's content: ``{"controller": ..., "gains": {...}}`` (every gain), and
+        ``"provenance"`` where the gain set has one."""
+        out: dict[str, Any] = {"controller": self.controller, "gains": self.table()}
+        if self.provenance is not None:
+            out["provenance"] = json.loads(json.dumps(self.provenance))
+        return out
 
     def to_json(self, indent: int | None = 2) -> str:
         return json.dumps(self.to_dict(), indent=indent)
@@ -155,7 +162,17 @@ def _plain(value: Any) -> Any:
     return value
 
 
-#: Named gain sets usable wherever a gains file is: ``{name: GainSet}``.
+#: Where the shipped presets' gains files live: ``<name>.json`` each, with its provenance.
+PRESET_DIR = Path(__file__).with_name("presets")
+
+
+def _shipped_presets() -> dict[str, GainSet]:
+    return {path.stem: load(path) for path in sorted(PRESET_DIR.glob("*.json"))}
+
+
+#: Named gain sets usable wherever a gains file is: ``{name: GainSet}``: ``paper`` (Tables 3-5)
+#: and the gains files shipped in :data:`PRESET_DIR` (``tuned-mmfac-v0``, ``tuned-pd-mfac-v0``:
+#: what the default ``morphenv tune`` found, its provenance in ``PRESETS[name].provenance``).
 PRESETS: dict[str, GainSet] = {"paper": GainSet.paper()}
 
 
@@ -184,7 +201,10 @@ def from_content(content: Any) -> GainSet:
     unknown = sorted(set(content) - set(_FILE_KEYS))
     if unknown:
         raise ParameterError(f"unknown gains file key {unknown[0]!r}: valid keys are {', '.join(_FILE_KEYS)}", name=unknown[0], valid=", ".join(_FILE_KEYS))
-    return GainSet(content["gains"], content.get("controller"))
+    provenance = content.get("provenance")
+    if provenance is not None and not isinstance(provenance, Mapping):
+        raise ParameterError("a gains file's provenance is a table {key: value}", name="provenance")
+    return GainSet(content["gains"], content.get("controller"), provenance)
 
 
 def resolve(gains: Any) -> GainSet:
@@ -207,3 +227,6 @@ def resolve(gains: Any) -> GainSet:
             )
         return load(gains)
     raise ParameterError(f"gains: expected a GainSet, a gains table, a preset name or a file path, got {type(gains).__name__}", name="gains")
+
+
+PRESETS.update(_shipped_presets())

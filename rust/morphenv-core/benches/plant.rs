@@ -1,5 +1,7 @@
-//! Criterion benches: one plant step, and one closed-loop paper episode (3600 steps, MMFAC plus
-//! the rudder loop), with and without recording the trajectory.
+//! Criterion benches: one plant step; one closed-loop paper episode (3600 steps, MMFAC plus the
+//! rudder loop), with and without recording the trajectory; and the same episode through
+//! `evaluate_gains` on one thread beside it (its per-episode cost against the raw episode's),
+//! and a batch of episodes on one and on two threads.
 //!
 //! `cargo bench -p morphenv-core --bench plant`
 
@@ -45,5 +47,45 @@ fn episode(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, plant_step, episode);
+/// `evaluate_gains` against the raw episode it runs: the same Case 2 MMFAC episode, one thread;
+/// then 16 random episodes (8 scenarios x 2 gain sets) on one and on two threads.
+fn evaluate(c: &mut Criterion) {
+    use morphenv_core::evaluate::{ScenarioRef, evaluate_gains};
+    use morphenv_core::gains::GainSet;
+    use morphenv_core::sim::RunOptions;
+    use std::sync::atomic::AtomicBool;
+
+    let never = AtomicBool::new(false);
+    let options = RunOptions::default();
+    let mut g = c.benchmark_group("evaluate");
+    g.sample_size(30);
+    g.throughput(Throughput::Elements(3600));
+    let mut sim = Simulation::new(Scenario::paper(2).unwrap(), ControllerConfig::paper(AttitudeLaw::Mmfac), 0).unwrap();
+    g.bench_function("raw_episode_paper_case2_mmfac", |b| {
+        b.iter(|| {
+            sim.reset(0);
+            while !sim.is_done() {
+                black_box(sim.step(TorqueInput::Controller).unwrap());
+            }
+        })
+    });
+    let paper = [ScenarioRef::Paper { case: 2, seed: 0 }];
+    g.bench_function("evaluate_gains_paper_case2_mmfac_1_thread", |b| {
+        b.iter(|| black_box(evaluate_gains(AttitudeLaw::Mmfac, &options, &[GainSet::paper()], &paper, 1, &never).unwrap()))
+    });
+    let random: Vec<_> = (0..8).map(|i| ScenarioRef::Random { seed: 2_000_000_000 + i }).collect();
+    let mut tuned = GainSet::paper();
+    tuned.mmfac.roll.rho1 *= 2.0;
+    g.throughput(Throughput::Elements(16));
+    for threads in [1, 2] {
+        g.bench_function(format!("evaluate_gains_16_random_episodes_{threads}_threads"), |b| {
+            b.iter(|| {
+                black_box(evaluate_gains(AttitudeLaw::Mmfac, &options, &[GainSet::paper(), tuned], &random, threads, &never).unwrap())
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, plant_step, episode, evaluate);
 criterion_main!(benches);

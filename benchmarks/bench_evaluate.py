@@ -1,0 +1,68 @@
+"""``morphenv.evaluate_gains`` on one thread against two, and its per-episode cost against a plain
+``morphenv.simulate`` of the same episode, side by side in one run.
+
+    python benchmarks/bench_evaluate.py [--repeats N] [--episodes N]
+
+Each repeat times the three alternately (one thread, two threads, simulate), so machine noise
+hits them alike; the ratios are what to read. The per-episode cost against the raw Rust episode
+(no Python, no trajectory) is criterion's: ``cargo bench -p morphenv-core --bench plant --
+evaluate`` prints ``raw_episode_paper_case2_mmfac`` beside ``evaluate_gains_paper_case2_mmfac_1_thread``.
+"""
+
+import argparse
+import os
+import platform
+import statistics
+import time
+
+import morphenv
+from morphenv import suites
+
+
+def timed(fn):
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeats", type=int, default=7, help="alternating timed repeats (default 7)")
+    parser.add_argument("--episodes", type=int, default=200, help="episodes per evaluate_gains call: 10 gain sets x N/10 scenarios (default 200)")
+    args = parser.parse_args()
+    suite = suites.get("val-v0").head(max(1, args.episodes // 10))
+    gain_sets = [{"mmfac": {"roll": {"rho1": 0.008 * (1 + 0.1 * g)}}} for g in range(10)]
+    episodes = len(gain_sets) * len(suite)
+
+    def one():
+        return morphenv.evaluate_gains("mmfac", gain_sets, suite, threads=1)
+
+    def two():
+        return morphenv.evaluate_gains("mmfac", gain_sets, suite, threads=2)
+
+    refs = list(suite)  # the same scenarios, one simulate call each
+
+    def simulate():
+        for ref in refs:
+            morphenv.simulate(**ref.simulate_kwargs())
+
+    one(), two(), simulate()  # warm-up
+    t1, t2, ts, speedups = [], [], [], []
+    for _ in range(args.repeats):
+        t1.append(timed(one) / episodes)
+        t2.append(timed(two) / episodes)
+        ts.append(timed(simulate) / len(refs))
+        speedups.append(t1[-1] / t2[-1])
+    m1, m2, ms = (statistics.median(t) for t in (t1, t2, ts))
+    print(f"evaluate_gains, MMFAC, {episodes} episodes of 36 s (val-v0) per call; {os.cpu_count()} cores, {platform.processor() or platform.machine()}")
+    print("| run | per episode | episodes/s |")
+    print("|---|---|---|")
+    print(f"| evaluate_gains, 1 thread | {m1 * 1e3:.3f} ms | {1 / m1:,.0f} |")
+    print(f"| evaluate_gains, 2 threads | {m2 * 1e3:.3f} ms | {1 / m2:,.0f} |")
+    print(f"| simulate (one call per episode, trajectory recorded) | {ms * 1e3:.3f} ms | {1 / ms:,.0f} |")
+    print(f"2 threads / 1 thread: {statistics.median(speedups):.2f}x (median of {args.repeats} repeats; range {min(speedups):.2f}-{max(speedups):.2f})")
+    print(f"simulate / evaluate_gains on 1 thread: {ms / m1:.2f}x")
+
+
+if __name__ == "__main__":
+    main()
