@@ -288,6 +288,7 @@ def train(
 
     from morphenv.rollout import HELD_OUT_SEED, VALIDATION_SEED
     from morphenv.sb3 import MorphVecEnv, resolve_env_id
+    from morphenv.suites import SEED_RANGES
 
     env_id = resolve_env_id(env_id)
     if algo not in ALGOS:
@@ -302,6 +303,16 @@ def train(
         ("eval_episodes", eval_episodes, 0),
     ):
         check_int(name, value, lo)
+    # Training's reset seeds stay in the training range, clear of the validation and test suites'
+    # scenarios (morphenv.suites explains why the later episodes stay clear too).
+    train_seeds = SEED_RANGES["train"]
+    if int(seed) + int(n_envs) > train_seeds.stop:
+        valid = f"[0, {train_seeds.stop - int(n_envs)}]"
+        raise ParameterError(
+            f"seed = {seed}: sub-env i is reset with seed + i, which must stay in the training seed range [0, {train_seeds.stop}); valid range is {valid}",
+            name="seed",
+            valid=valid,
+        )
     env_kwargs = dict(env_kwargs or {})
     # A deep copy: SB3 writes into nested dicts such as policy_kwargs (use_sde), which would
     # leak into the caller's kwargs and config.json (and TD3's policy refuses use_sde).

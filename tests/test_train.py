@@ -365,6 +365,8 @@ def test_train_without_sb3_says_how_to_install(tmp_path, capsys, monkeypatch):
         (["--env-kwargs", '{"bogus": 1}'], "bogus"),
         (["--algo", "dqn"], "invalid choice"),
         (["--timesteps", "0"], "timesteps"),
+        # sub-env 7 would be reset with 10**9: the validation suites' first seed
+        (["--seed", str(10**9 - 7), "--n-envs", "8"], "training seed range"),
     ],
 )
 @needs_sb3
