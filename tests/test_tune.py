@@ -23,26 +23,21 @@ optuna = pytest.importorskip("optuna")
 
 import morphenv  # noqa: E402
 from morphenv import gains as gains_module  # noqa: E402
+from morphenv import suites as SUITES  # noqa: E402, N812
 from morphenv.errors import ParameterError  # noqa: E402
+from morphenv.evaluation import evaluate_gains as EVALUATE  # noqa: E402, N812
 from morphenv.tuning import run as tuning_run  # noqa: E402
 from morphenv.tuning.objective import parse_objective  # noqa: E402
 from morphenv.tuning.optimizers import OPTIMIZERS  # noqa: E402
 from morphenv.tuning.space import space_for, valid_range  # noqa: E402
 
 TESTS = pathlib.Path(__file__).parent
-_spec = importlib.util.spec_from_file_location("tune_standin", TESTS / "tune_standin.py")
-standin = importlib.util.module_from_spec(_spec)
-sys.modules["tune_standin"] = standin  # dataclasses look their module up
-_spec.loader.exec_module(standin)
+_spec = importlib.util.spec_from_file_location("tune_worker", TESTS / "tune_worker.py")
+worker = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(worker)
 
-SUITES, EVALUATE = standin.api()
 SHORT = {"steps": 300}
 K = 2
-
-
-@pytest.fixture(autouse=True)
-def _suites(monkeypatch):
-    monkeypatch.setattr(tuning_run, "_suites", lambda: SUITES)
 
 
 def small(out, **kw):
@@ -233,7 +228,7 @@ def _spec(tmp_path, name, **kw):
 
 def _worker(spec):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS.parent), os.environ.get("PYTHONPATH", "")])}
-    return subprocess.Popen([sys.executable, str(TESTS / "tune_standin.py"), json.dumps(spec)], env=env, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen([sys.executable, str(TESTS / "tune_worker.py"), json.dumps(spec)], env=env, stderr=subprocess.PIPE, text=True)
 
 
 def _trials(tmp_path):
@@ -291,9 +286,9 @@ def test_a_sigkilled_worker_restarted_completes_the_study(tmp_path):
 
 def test_a_worker_with_other_settings_is_refused(tmp_path):
     spec = _spec(tmp_path, "w")
-    standin.run_worker(spec)
+    worker.run_worker(spec)
     with pytest.raises(ParameterError, match="budget") as e:
-        standin.run_worker({**spec, "budget": K * 13})
+        worker.run_worker({**spec, "budget": K * 13})
     assert e.value.name == "budget"
 
 

@@ -281,13 +281,30 @@ def score_on_test(
         from morphenv.evaluation import evaluate_gains as evaluate
     suite = _suites().get(suite) if isinstance(suite, str) else suite
     res = evaluate(controller, [gains, None], suite, threads=threads, **dict(overrides or {}))
-    out: dict[str, Any] = {"suite": suite.name, "episodes": int(np.asarray(res.ase).size), "tuned": {}, "paper": {}, "relative": {}}
+    out: dict[str, Any] = {"suite": suite.name, "episodes": int(np.asarray(res.ase).size), "tuned": {}, "paper": {}, "relative": {}, "relative_ci": {}}
     for row, key in ((0, "tuned"), (1, "paper")):
         out[key] = {k: float(np.mean(getattr(res, k)[row])) for k in INDICES}
         out[key]["failed"] = int(np.sum(res.failed[row]))
     for k in INDICES:
         out["relative"][k] = out["tuned"][k] / out["paper"][k] - 1 if out["paper"][k] else math.nan
+    try:
+        from morphenv.confidence import MissingScipy, relative_change
+    except ImportError:
+        return out
+    # the paired bootstrap CI of the relative change, over the scenarios neither side diverged on
+    both = ~(np.asarray(res.failed[0], dtype=bool) | np.asarray(res.failed[1], dtype=bool))
+    try:
+        for k in INDICES:
+            values = np.asarray(getattr(res, k), dtype=float)
+            out["relative_ci"][k] = relative_change(values[0][both], values[1][both], n_resamples=TEST_RESAMPLES)
+    except MissingScipy:
+        pass
     return out
+
+
+#: Bootstrap resamples of the test-suite comparison's CIs (``morphenv score --suite`` gives the
+#: full report: every index, paired differences, failure bounds, a verdict).
+TEST_RESAMPLES = 2000
 
 
 def format_test(result: Mapping[str, Any]) -> str:
@@ -297,6 +314,15 @@ def format_test(result: Mapping[str, Any]) -> str:
         lines.append(f"  {key:<8}{r['atae']:>12.4f}{r['ase']:>14.6g}{r['tec']:>12.5f}{r['failed']:>8d}")
     rel = result["relative"]
     lines.append(f"  {'change':<8}{rel['atae']:>+12.1%}{rel['ase']:>+14.1%}{rel['tec']:>+12.1%}")
+    cis = result.get("relative_ci") or {}
+    if cis:
+
+        def ci(k: str) -> str:
+            c = cis.get(k) or {}
+            return "[-]" if c.get("low") is None else f"[{c['low']:+.1%}, {c['high']:+.1%}]"
+
+        lines.append(f"  {'95% CI':<8}{ci('atae'):>20}{ci('ase'):>20}{ci('tec'):>20}  (paired bootstrap of the ratio of means)")
+    lines.append(f"  full report: morphenv score --policy <out>/gains.json --suite {result['suite']}")
     return "\n".join(lines)
 
 
@@ -790,7 +816,7 @@ def tune(
         "val_paper": val_paper,
         "overrides": overrides,
     }
-    write_atomic(out / "gains.json", _json({**gain_set.to_dict(), "provenance": provenance}))
+    gains_module.GainSet(gain_set.table(), controller, json.loads(_json(provenance))).save(out / "gains.json")
     write_atomic(out / "history.csv", run.history.csv())
     config = {
         **provenance,
