@@ -92,8 +92,8 @@ DEFAULTS: dict[str, Any] = {
     "optimizer": "cmaes",
     "objective": "atae;tec<=1.05x",
     "suite": "train-v0",
-    "scenarios": 10,
-    "budget": 60_000,
+    "scenarios": 32,
+    "budget": 200_000,
     "seed": 0,
     "population": None,
     "finalists": 5,
@@ -155,11 +155,16 @@ def _versions() -> dict[str, str]:
 
 
 def _git_commit() -> str | None:
+    """The checkout's commit, with ``+dirty`` when tracked files differ from it (None outside git)."""
+    here = str(Path(__file__).parent)
     try:
-        r = subprocess.run(["git", "-C", str(Path(__file__).parent), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5, check=False)
+        head = subprocess.run(["git", "-C", here, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5, check=False)
+        status = subprocess.run(["git", "-C", here, "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True, timeout=5, check=False)
     except (OSError, subprocess.SubprocessError):
         return None
-    return r.stdout.strip() or None if r.returncode == 0 else None
+    if head.returncode != 0 or not head.stdout.strip():
+        return None
+    return head.stdout.strip() + ("+dirty" if status.returncode == 0 and status.stdout.strip() else "")
 
 
 # --------------------------------------------------------------------------------------------
