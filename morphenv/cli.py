@@ -325,7 +325,10 @@ def _add_score_options(group, *, policy_required: bool) -> None:
         ),
     )
     group.add_argument(
-        "--baselines", metavar="LIST", help=f"comma-separated baselines to score beside the policy and compare it with (default {','.join(BASELINES)})"
+        "--baselines",
+        metavar="LIST",
+        help=f"comma-separated baselines to score beside the policy and compare it with: {', '.join(BASELINES)} (the paper's gains), "
+        "or gains presets or files, e.g. tuned-pd-mfac-v0 (default " + ",".join(BASELINES) + ")",
     )
     group.add_argument("--env", metavar="ID", help="the env the policy flies (default: from DIR/config.json or the model's action space)")
     group.add_argument(
@@ -345,17 +348,13 @@ def _add_score_options(group, *, policy_required: bool) -> None:
     group.add_argument("--device", metavar="DEV", help="torch device to load an SB3 model on (default cpu)")
 
 
-def _baselines_arg(command: str, text: str | None) -> list[str] | None:
-    """``--baselines``: comma-separated names (None when not given); prints the error and returns
-    None on an unknown one."""
+def _baselines_arg(text: str | None) -> list[str] | None:
+    """``--baselines``: comma-separated names, presets or gains files (None when not given); the
+    scorer refuses an unknown one."""
     if text is None:
         return None
-    names = [name.strip().lower() for name in text.split(",") if name.strip()]
-    unknown = [name for name in names if name not in BASELINES]
-    if unknown:
-        _error(command, f"--baselines: unknown baseline {unknown[0]!r}: valid baselines are {', '.join(BASELINES)}")
-        return None
-    return names
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    return [name.lower() if name.lower() in BASELINES else name for name in names]
 
 
 def cmd_score(args: argparse.Namespace) -> int:
@@ -364,8 +363,8 @@ def cmd_score(args: argparse.Namespace) -> int:
     and a held-out randomised set (:func:`morphenv.rollout.evaluate`)."""
     command = args.command  # "score", or "eval" for the deprecated alias
     env_kwargs = _json_arg(command, "--env-kwargs", args.env_kwargs)
-    baselines = _baselines_arg(command, args.baselines)
-    if env_kwargs is None or (baselines is None and args.baselines is not None):
+    baselines = _baselines_arg(args.baselines)
+    if env_kwargs is None:
         return 2
     held_out = args.episodes is not None or args.seed is not None
     if held_out and args.suite:

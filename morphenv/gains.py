@@ -23,13 +23,13 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from morphenv import _core
 from morphenv._checks import check_choice
+from morphenv._files import write_atomic
 from morphenv.errors import ParameterError
 
 __all__ = ["CHANNELS", "CONTROLLERS", "GainSet", "LOOPS", "PRESETS", "load", "resolve"]
@@ -121,16 +121,7 @@ class GainSet(Mapping[str, Any]):
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Writes the gains file atomically: a reader never sees a half-written file."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w") as f:
-                f.write(self.to_json() + "\n")
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        path = write_atomic(path, self.to_json() + "\n")
         return path
 
     def attitude_loop_for(self, controller: str) -> None:

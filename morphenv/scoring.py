@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from morphenv import _core
+from morphenv import gains as gains_module
 from morphenv._checks import check_float, check_int
 from morphenv.baselines import BASELINES, LABELS, _ControllerPolicy
 from morphenv.confidence import N_RESAMPLES, TEC_MARGIN, failure_rate, holm, mean_ci, paired_difference, relative_change, verdict
@@ -75,12 +76,24 @@ def _controller_of(loaded: LoadedPolicy) -> tuple[str, Any] | None:
     return None
 
 
-def _is_baseline(controller: tuple[str, Any] | None, baseline: str) -> bool:
-    """Whether the policy flies ``baseline`` with the paper's gains (then comparing is moot)."""
-    if controller is None or controller[0] != baseline:
+def _baseline(spec: str) -> tuple[str, Any, str]:
+    """``(controller, gain set, label)`` of a baseline: ``mmfac`` / ``pd-mfac`` (the paper's
+    gains), or a gains preset or file (the controller it names, MMFAC when it names none)."""
+    if spec in BASELINES:
+        return spec, gains_module.GainSet.paper(), LABELS[spec]
+    try:
+        gain_set = gains_module.resolve(spec)
+    except ParameterError as exc:
+        valid = f"{', '.join(BASELINES)}, a gains preset ({', '.join(gains_module.PRESETS)}) or a gains file"
+        raise ParameterError(f"unknown baseline {spec!r}: valid baselines are {valid} ({exc})", name="baselines", valid=valid) from exc
+    return gain_set.controller or "mmfac", gain_set, spec
+
+
+def _is_baseline(controller: tuple[str, Any] | None, baseline: tuple[str, Any, str]) -> bool:
+    """Whether the policy flies the baseline's controller with its gains (then comparing is moot)."""
+    if controller is None or controller[0] != baseline[0]:
         return False
-    changed = controller[1].overrides()
-    return not any(loop in changed for loop in (baseline, "rudder"))
+    return controller[1].table() == baseline[1].table()
 
 
 def _env_kwargs(suite: Any, ref: Any, base: Mapping[str, Any]) -> dict[str, Any]:
@@ -269,8 +282,9 @@ def score_suites(
     Args:
         policy: anything :func:`~morphenv.policies.load_policy` takes.
         suites: suite names or :class:`~morphenv.suites.Suite` objects (e.g. ``suites.get("test-v0").head(20)``).
-        baselines: of ``mmfac``, ``pd-mfac``; one the policy is itself (the same controller with the
-            paper's gains) is scored but not compared.
+        baselines: ``mmfac``, ``pd-mfac`` (the paper's gains) or gains presets or files (e.g.
+            ``tuned-pd-mfac-v0``); one the policy is itself (the same controller and gains) is
+            scored but not compared.
         env_id: the env an SB3 model flies (default: the loader's choice).
         env_kwargs: overrides of :data:`ACTION_KWARGS` for a policy that flies its env.
         threads: threads of ``evaluate_gains`` and of the env batch (0: all cores).
@@ -287,9 +301,7 @@ def score_suites(
     """
     suite_list = _resolve_suites(suites)
     baselines = list(baselines)
-    for b in baselines:
-        if b not in BASELINES:
-            raise ParameterError(f"unknown baseline {b!r}: valid baselines are {', '.join(BASELINES)}", name="baselines", valid=", ".join(BASELINES))
+    specs = {b: _baseline(b) for b in baselines}
     if len(set(baselines)) != len(baselines):
         raise ParameterError(f"baselines {baselines} name one twice", name="baselines")
     check_float("confidence", confidence, 0.5, 0.999999)
@@ -316,13 +328,13 @@ def score_suites(
     base.update(extra)
     if controller is None:
         core_config(kind, **base)  # refuses what the kind does not take, before any episode
-    compared = [b for b in baselines if not _is_baseline(controller, b)]
-    labels = {**{b: LABELS[b] for b in baselines}, "policy": loaded.label}
+    compared = [b for b in baselines if not _is_baseline(controller, specs[b])]
+    labels = {**{b: specs[b][2] for b in baselines}, "policy": loaded.label}
     settings = {"confidence": confidence, "alpha": alpha, "tec_margin": tec_margin, "n_resamples": n_resamples, "seed": seed}
 
     results = []
     for suite in suite_list:
-        runs = {b: _fly_gains(b, "paper", suite, threads) for b in baselines}
+        runs = {b: _fly_gains(specs[b][0], specs[b][1], suite, threads) for b in baselines}
         same = [b for b in baselines if b not in compared]  # the policy is this baseline: the same episodes
         if same:
             runs["policy"] = runs[same[0]]

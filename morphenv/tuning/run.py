@@ -64,7 +64,6 @@ import platform
 import socket
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -75,6 +74,7 @@ import numpy as np
 from morphenv import _core
 from morphenv import gains as gains_module
 from morphenv._checks import check_choice, check_int
+from morphenv._files import write_atomic
 from morphenv.errors import ParameterError
 from morphenv.tuning.objective import INDICES, Evaluator, Objective, Score, parse_objective, rank_key
 from morphenv.tuning.optimizers import CMAES, CONSTRAINED_SAMPLERS, MULTI_OBJECTIVE, OPTIMIZERS, Cmaes, default_population, optuna_sampler
@@ -114,20 +114,6 @@ JOURNAL = "study.journal"
 
 # --------------------------------------------------------------------------------------------
 # files
-
-
-def write_atomic(path: Path, data: str | bytes) -> Path:
-    """Writes ``data`` to ``path`` through a temporary file in the same directory."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data.encode() if isinstance(data, str) else data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def _json(value: Any) -> str:
