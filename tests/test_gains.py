@@ -154,3 +154,48 @@ def test_a_preset_name_wins_over_a_file_of_the_same_name(tmp_path, monkeypatch):
     (tmp_path / "paper").write_text(json.dumps({"controller": "mmfac", "gains": TUNED}))
     assert gains.resolve("paper") == GainSet.paper()
     assert gains.resolve(str(tmp_path / "paper")).overrides() == TUNED, "a path still loads the file"
+
+
+TUNED_PRESETS = {"tuned-mmfac-v0": "mmfac", "tuned-pd-mfac-v0": "pd-mfac"}
+
+
+@pytest.mark.parametrize("name", sorted(TUNED_PRESETS))
+def test_tuned_presets_ship_with_their_provenance(name):
+    preset = gains.PRESETS[name]
+    assert preset.controller == TUNED_PRESETS[name]
+    p = preset.provenance
+    assert p is not None
+    assert p["command"][:2] == ["morphenv", "tune"] and p["controller"] == TUNED_PRESETS[name]
+    assert p["commit"] and not p["commit"].endswith("+dirty"), "a preset comes from a committed tree"
+    assert {"morphenv", "numpy", "cmaes", "optuna"} <= set(p["versions"])
+    assert p["seed"] == 0 and p["episodes"] == p["budget"]
+    assert p["wall_clock_s"] <= 600, "the default run takes at most 10 minutes"
+    assert morphenv.simulate(case=1, controller=TUNED_PRESETS[name], gains=name).termination == "none"
+
+
+@pytest.mark.parametrize("name", sorted(TUNED_PRESETS))
+def test_tuned_presets_still_score_what_their_run_measured(name):
+    """The validation score recorded when the preset was tuned, flown again: the plant, the
+    controllers and the suite are unchanged (if this fails after a deliberate model change, the
+    presets must be tuned again and shipped as -v1)."""
+    preset = gains.PRESETS[name]
+    res = morphenv.evaluate_gains(TUNED_PRESETS[name], [preset], preset.provenance["val_suite"])
+    for k in ("ase", "atae", "tec"):
+        assert res.index(k)[0].mean() == pytest.approx(preset.provenance["val"][k], rel=1e-12)
+
+
+def test_a_preset_is_a_baseline_of_the_score():
+    from morphenv import suites
+    from morphenv.scoring import score_suites
+
+    fast = {"n_resamples": 200}
+    head = suites.get("test-v0").head(12)
+    result = score_suites("tuned-mmfac-v0", [head], baselines=("mmfac", "tuned-pd-mfac-v0"), **fast)
+    assert result["compared"] == ["mmfac", "tuned-pd-mfac-v0"]
+    pd = morphenv.evaluate_gains("pd-mfac", ["tuned-pd-mfac-v0"], head)
+    assert result["suites"][0]["scores"]["tuned-pd-mfac-v0"]["atae"]["mean"] == pytest.approx(pd.atae.mean(), rel=1e-12)
+    itself = score_suites("tuned-mmfac-v0", [head], baselines=("tuned-mmfac-v0",), **fast)
+    assert itself["compared"] == []
+    with pytest.raises(ParameterError, match="unknown baseline 'tuned-lqr-v0'") as e:
+        score_suites("mmfac", [head], baselines=("tuned-lqr-v0",))
+    assert e.value.name == "baselines"
