@@ -86,7 +86,8 @@ def _baseline(spec: str) -> tuple[str, Any, str]:
     except ParameterError as exc:
         valid = f"{', '.join(BASELINES)}, a gains preset ({', '.join(gains_module.PRESETS)}) or a gains file"
         raise ParameterError(f"unknown baseline {spec!r}: valid baselines are {valid} ({exc})", name="baselines", valid=valid) from exc
-    return gain_set.controller or "mmfac", gain_set, spec
+    controller = gain_set.controller or "mmfac"
+    return controller, gain_set, f"{LABELS[controller]} ({spec} gains)"
 
 
 def _is_baseline(controller: tuple[str, Any] | None, baseline: tuple[str, Any, str]) -> bool:

@@ -1,7 +1,7 @@
 //! Criterion benches: one plant step; one closed-loop paper episode (3600 steps, MMFAC plus the
 //! rudder loop), with and without recording the trajectory; and the same episode through
 //! `evaluate_gains` on one thread beside it (its per-episode cost against the raw episode's),
-//! and a batch of episodes on one and on two threads.
+//! and a batch of 64 episodes on one and on two threads.
 //!
 //! `cargo bench -p morphenv-core --bench plant`
 
@@ -48,7 +48,7 @@ fn episode(c: &mut Criterion) {
 }
 
 /// `evaluate_gains` against the raw episode it runs: the same Case 2 MMFAC episode, one thread;
-/// then 16 random episodes (8 scenarios x 2 gain sets) on one and on two threads.
+/// then 64 random episodes (32 scenarios x 2 gain sets) on one and on two threads.
 fn evaluate(c: &mut Criterion) {
     use morphenv_core::evaluate::{ScenarioRef, evaluate_gains};
     use morphenv_core::gains::GainSet;
@@ -73,12 +73,12 @@ fn evaluate(c: &mut Criterion) {
     g.bench_function("evaluate_gains_paper_case2_mmfac_1_thread", |b| {
         b.iter(|| black_box(evaluate_gains(AttitudeLaw::Mmfac, &options, &[GainSet::paper()], &paper, 1, &never).unwrap()))
     });
-    let random: Vec<_> = (0..8).map(|i| ScenarioRef::Random { seed: 2_000_000_000 + i }).collect();
+    let random: Vec<_> = (0..32).map(|i| ScenarioRef::Random { seed: 2_000_000_000 + i }).collect();
     let mut tuned = GainSet::paper();
     tuned.mmfac.roll.rho1 *= 2.0;
-    g.throughput(Throughput::Elements(16));
+    g.throughput(Throughput::Elements(64));
     for threads in [1, 2] {
-        g.bench_function(format!("evaluate_gains_16_random_episodes_{threads}_threads"), |b| {
+        g.bench_function(format!("evaluate_gains_64_random_episodes_{threads}_threads"), |b| {
             b.iter(|| {
                 black_box(evaluate_gains(AttitudeLaw::Mmfac, &options, &[GainSet::paper(), tuned], &random, threads, &never).unwrap())
             })

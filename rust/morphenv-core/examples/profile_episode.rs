@@ -1,6 +1,7 @@
 //! Paper Case 2 MMFAC episodes through `Simulation::step`, for instruction counts:
 //! `valgrind --tool=callgrind target/release/examples/profile_episode 10` (`run10` for the
-//! recorded path: `Simulation::run` and the column-major hand-over `morphenv.simulate` makes).
+//! recorded path: `Simulation::run` and the column-major hand-over `morphenv.simulate` makes;
+//! `evaluate10` for the same episodes through `evaluate_gains` on one thread, what tuners call).
 //!
 //! `profile_episode check` instead runs one MMFAC and one PD-MFAC episode and prints a digest of
 //! every row, so a speed-up can be checked to leave the results bit-identical.
@@ -37,6 +38,17 @@ fn main() {
             sim.reset(0);
             black_box(sim.run().into_column_major());
         }
+        return;
+    }
+    if let Some(n) = arg.strip_prefix("evaluate") {
+        // `evaluate N`: N copies of the episode in one `evaluate_gains` call, one thread.
+        use morphenv_core::evaluate::{ScenarioRef, evaluate_gains};
+        use morphenv_core::gains::GainSet;
+        use morphenv_core::sim::RunOptions;
+        let gains = vec![GainSet::paper(); n.trim().parse().unwrap_or(10)];
+        let never = std::sync::atomic::AtomicBool::new(false);
+        let paper = [ScenarioRef::Paper { case: 2, seed: 0 }];
+        black_box(evaluate_gains(AttitudeLaw::Mmfac, &RunOptions::default(), &gains, &paper, 1, &never).unwrap());
         return;
     }
     let episodes: usize = arg.parse().unwrap_or(10);
