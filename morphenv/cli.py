@@ -18,6 +18,7 @@ that pair and call the adder in :func:`build_parser`.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import os
@@ -520,6 +521,26 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
 # tune
 
 
+def _open_backend(command: str, backend: str, address: str | None) -> tuple[Any, int]:
+    """The backend ``--backend``/``--address`` name, connected, or None and the exit code (2: a
+    bad address, 1: Ray missing) after printing why."""
+    if backend == "local":
+        if address is not None:
+            _error(command, "--address is for --backend ray")
+            return None, 2
+        return None, 0
+    try:
+        from morphenv.backends.ray import RayBackend
+
+        return RayBackend(address=address).connect(), 0
+    except ImportError as exc:
+        _error(command, str(exc))
+        return None, 1
+    except ParameterError as exc:
+        _error(command, str(exc))
+        return None, 2
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
     """``morphenv tune``: an optimiser over a controller's gains (:mod:`morphenv.tuning`)."""
     try:
@@ -527,6 +548,14 @@ def cmd_tune(args: argparse.Namespace) -> int:
     except ImportError as exc:  # cmaes / optuna missing
         _error("tune", f"{exc}: pip install cmaes optuna scipy")
         return 1
+    backend, code = _open_backend("tune", args.backend, args.address)
+    if code:
+        return code
+    evaluate = None
+    if backend is not None:
+        from morphenv.evaluation import evaluate_gains
+
+        evaluate = functools.partial(evaluate_gains, backend=backend)
     try:
         config = tune(
             args.controller,
@@ -550,6 +579,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
             allow_test_suite=args.allow_test_suite,
             progress=not args.no_progress and not args.json,
             command=[PROG, *args.argv] if getattr(args, "argv", None) is not None else None,
+            evaluate=evaluate,
         )
     except ParameterError as exc:
         _error("tune", str(exc))
@@ -561,6 +591,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
         hint = "--resume" if args.optimizer == "cmaes" else "the same command (the study keeps every finished trial)"
         _error("tune", f"interrupted: continue with {hint}")
         return 130
+    finally:
+        if backend is not None:
+            backend.close()
     if args.json:
         print(json.dumps(config, indent=2, default=str))
         return 0
@@ -616,6 +649,13 @@ def add_tune_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--study", metavar="NAME", help=f"Optuna study name (default {d['study']})")
     p.add_argument("--resume", action="store_true", help="continue the cmaes run checkpointed in DIR")
     p.add_argument("--threads", type=int, default=d["threads"], metavar="T", help="threads of the episode batches (default 0: all cores)")
+    p.add_argument(
+        "--backend",
+        default="local",
+        choices=("local", "ray"),
+        help="where the episodes run: this machine's threads, or Ray tasks (needs morphenv[distributed]; same numbers bit for bit)",
+    )
+    p.add_argument("--address", metavar="ADDR", help="with --backend ray: the head's HOST:PORT or auto (default: start a local Ray instance)")
     p.add_argument("--params", metavar="GLOBS", help="tune only these gains: comma-separated globs of loop.channel.gain, e.g. 'mmfac.*.rho*' or 'roll'")
     p.add_argument("--include-rudder", action="store_true", help="also tune the rudder loop's eta, rho, lam, phi_init")
     p.add_argument("--population", type=int, metavar="P", help="CMA-ES's first population and the Optuna batch (default 4 + floor(3 ln d))")
