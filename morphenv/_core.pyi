@@ -61,6 +61,7 @@ __all__ = [
     "simulate",
     "integrate_open_loop",
     "evaluate_gains",
+    "evaluate_runs",
     "scenario_fingerprint",
     "COLUMNS",
     "STATE_NAMES",
@@ -209,6 +210,16 @@ def evaluate_gains(
     across ``threads`` threads (0: one per core), GIL released, indices only. Returns
     ``(indices (G, S, 3), termination codes (G, S), control steps flown (G, S))``; Ctrl-C raises
     KeyboardInterrupt between episodes. morphenv.evaluate_gains wraps it."""
+
+def evaluate_runs(
+    controller: str,
+    runs: list[tuple[tuple[str, int, int], dict[str, Any] | None]],
+    threads: int = 0,
+    record_every: int = 0,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.uint8], npt.NDArray[np.uint64], npt.NDArray[np.float64], npt.NDArray[np.float32] | None]:
+    """Every run ``((kind, case, seed), run options)`` flown with its own options, GIL released.
+    Returns ``(indices (R, 3), termination codes (R,), steps (R,), peak |attitude error| (R, 3),
+    errors (R, T, 3) float32 every ``record_every`` steps or None)``. morphenv.evaluation.evaluate_runs wraps it."""
 
 def scenario_fingerprint(scenario: tuple[str, int, int], options: dict[str, Any] | None = None) -> int:
     """A 64-bit digest of the scenario ``(kind, case, seed)`` with the run ``options``: its initial

@@ -34,17 +34,24 @@ from morphenv._checks import check_choice, check_int
 from morphenv.errors import ParameterError
 from morphenv.simulation import CONTROLLERS, run_options, shorthand_names
 
-__all__ = ["Backend", "EvaluationResult", "LocalBackend", "evaluate_gains"]
+__all__ = ["Backend", "EvaluationResult", "LocalBackend", "RunsResult", "evaluate_gains", "evaluate_runs"]
 
 TERMINATION_NAMES = np.array(_core.TERMINATION_NAMES)
 
 
 class Backend(Protocol):
-    """Runs a batch of episodes: gain tables x core scenario tuples ``(kind, case, seed)``."""
+    """Runs batches of episodes. ``run``: gain tables x core scenario tuples ``(kind, case, seed)``
+    with one set of run options (``_core.evaluate_gains``'s result). ``run_many``: runs
+    ``((kind, case, seed), run options)`` each with its own options (``_core.evaluate_runs``'s
+    result). Either must return exactly what the local core returns for the same input."""
 
     def run(
         self, controller: str, gain_tables: Sequence[Mapping[str, Any]], scenarios: Sequence[tuple[str, int, int]], options: Mapping[str, Any]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+    def run_many(
+        self, controller: str, runs: Sequence[tuple[tuple[str, int, int], Mapping[str, Any]]], record_every: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]: ...
 
 
 class LocalBackend:
@@ -55,6 +62,9 @@ class LocalBackend:
 
     def run(self, controller, gain_tables, scenarios, options):
         return _core.evaluate_gains(controller, list(gain_tables), list(scenarios), dict(options), self.threads)
+
+    def run_many(self, controller, runs, record_every):
+        return _core.evaluate_runs(controller, [(tuple(ref), dict(options)) for ref, options in runs], self.threads, record_every)
 
     def __repr__(self) -> str:
         return f"LocalBackend(threads={self.threads})"
@@ -170,5 +180,87 @@ def evaluate_gains(
         tec=indices[:, :, 2],
         termination=TERMINATION_NAMES[np.asarray(codes, dtype=np.intp)].reshape(len(tables), len(suite)),
         steps=np.asarray(steps, dtype=np.int64).reshape(len(tables), len(suite)),
+        seconds=seconds,
+    )
+
+
+@dataclass(frozen=True)
+class RunsResult:
+    """The outcome of every run of :func:`evaluate_runs`: arrays of shape ``(R,)`` (``ase``,
+    ``atae``, ``tec``, ``termination``, ``failed``, ``steps``), ``peak_error`` ``(R, 3)`` (the
+    largest ``|attitude error|`` per channel, roll, yaw, pitch, rad), and with ``record_every``
+    ``errors`` ``(R, T, 3)`` float32 (the signed attitude error every ``record_every`` control
+    steps, NaN past a run's end) at ``times`` ``(T,)`` s; else both None."""
+
+    controller: str
+    ase: np.ndarray
+    atae: np.ndarray
+    tec: np.ndarray
+    termination: np.ndarray
+    steps: np.ndarray
+    peak_error: np.ndarray
+    errors: np.ndarray | None
+    times: np.ndarray | None
+    seconds: float
+
+    @property
+    def failed(self) -> np.ndarray:
+        return self.termination != "none"
+
+    def index(self, name: str) -> np.ndarray:
+        """``ase``, ``atae`` or ``tec`` by name."""
+        return getattr(self, check_choice("index", name, ("ase", "atae", "tec")))
+
+
+def evaluate_runs(
+    controller: str,
+    runs: Sequence[tuple[suites_module.ScenarioRef, Mapping[str, Any]]],
+    threads: int = 0,
+    backend: Backend | None = None,
+    record_every: int = 0,
+) -> RunsResult:
+    """Flies each run ``(scenario, overrides)`` with ``controller``, every run with its own
+    overrides (any of ``morphenv.simulation.OVERRIDES``, ``gains`` included): what a Monte Carlo
+    study of dispersed runs calls. Run ``r`` is exactly ``morphenv.simulate(**scenario.simulate_kwargs(),
+    controller=controller, **overrides)``, bit for bit, for any thread count or backend.
+
+    Args:
+        controller: ``"mmfac"`` or ``"pd-mfac"``.
+        runs: ``(ScenarioRef, overrides)`` pairs.
+        threads: threads of the default backend (0: one per core).
+        backend: where the runs fly (default :class:`LocalBackend`).
+        record_every: also record the attitude error every this many control steps (0: no).
+
+    Raises:
+        ParameterError: an unknown controller, an override out of range (named ``runs[r]...``).
+    """
+    check_choice("controller", controller, CONTROLLERS)
+    record_every = check_int("record_every", record_every, 0, _core.MAX_STEPS)
+    core_runs = []
+    for r, (ref, overrides) in enumerate(runs):
+        if not isinstance(ref, suites_module.ScenarioRef):
+            raise ParameterError(f"runs[{r}]: expected (ScenarioRef, overrides), got {type(ref).__name__}", name=f"runs[{r}]")
+        try:
+            with shorthand_names(overrides):
+                options = run_options(overrides, controller)
+        except ParameterError as exc:
+            raise ParameterError(f"runs[{r}]: {exc}", name=f"runs[{r}].{exc.name}", valid=exc.valid) from exc
+        core_runs.append((ref.core(), options))
+    backend = backend if backend is not None else LocalBackend(threads)
+    start = time.perf_counter()
+    indices, codes, steps, peak, errors = backend.run_many(controller, core_runs, record_every)
+    seconds = time.perf_counter() - start
+    indices = np.asarray(indices, dtype=np.float64).reshape(len(core_runs), 3)
+    times = None if errors is None else np.arange(np.shape(errors)[1]) * record_every * _core.CONTROL_STEP
+    return RunsResult(
+        controller=controller,
+        ase=indices[:, 0],
+        atae=indices[:, 1],
+        tec=indices[:, 2],
+        termination=TERMINATION_NAMES[np.asarray(codes, dtype=np.intp)],
+        steps=np.asarray(steps, dtype=np.int64),
+        peak_error=np.asarray(peak, dtype=np.float64).reshape(len(core_runs), 3),
+        errors=None if errors is None else np.asarray(errors),
+        times=times,
         seconds=seconds,
     )

@@ -47,6 +47,13 @@ def test_env_signatures_and_docstrings_agree_with_the_schema(cls):
         assert entry in " ".join(doc.split()), name
     for section in ("Action space", "Observation space", "Reward", "Episode end", "Arguments", "Seeding", "Version history"):
         assert f"## {section}" in doc, section
+    # and the other way round: every field of the core's env config is an argument of every env
+    # that takes it (the kind-only ones of their own kind)
+    from morphenv.envs import KIND_KWARGS
+
+    others = {k for kind, names in KIND_KWARGS.items() if kind != cls.kind for k in names}
+    missing = set(fields) - set(params) - others - {"kind"}
+    assert not missing, missing
 
 
 def test_simulate_overrides_are_the_run_options_schema():

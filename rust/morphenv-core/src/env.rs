@@ -69,9 +69,10 @@ use crate::gains::{GainSet, MmfacGains, PerChannel};
 use crate::indices::Indices;
 use crate::randomize::{Randomization, draw_episode, random_scenario};
 use crate::rng::StableRng;
-use crate::scenario::{MAX_STEPS, Scenario, SensorNoise, Termination};
+use crate::scenario::{MAX_STEPS, Scenario, SensorBias, SensorNoise, Termination};
 use crate::schema::{Configurable, Named, Valid};
 use crate::sim::{Actuation, AttitudeLaw, ControllerConfig, Simulation, TorqueInput};
+use crate::vehicle::VehicleScale;
 
 /// Number of observation values.
 pub const OBS_DIM: usize = 18;
@@ -260,6 +261,14 @@ crate::config_struct! {
         /// Measurement delay: the controllers and the agent see the state of this many control
         /// steps ago.
         delay_steps: usize = 0; "control steps"; Valid::closed(0.0, crate::scenario::MAX_DELAY_STEPS as f64),
+        /// Input delay: the torque command (the agent's, or MMFAC's) reaches the rudder loop this
+        /// many control steps after it is issued; the observation shows it as issued.
+        input_delay_steps: usize = 0; "control steps"; Valid::closed(0.0, crate::scenario::MAX_DELAY_STEPS as f64),
+        /// A constant bias on each measured Euler angle.
+        sensor_bias: SensorBias = SensorBias::default(); ""; Valid::Any,
+        /// Multiplicative uncertainty on the vehicle, applied to the nominal vehicle at every
+        /// episode (1: nominal; see `morphenv.vehicle.PARAMETERS`).
+        vehicle_scale: VehicleScale = VehicleScale::default(); ""; Valid::Any,
         /// The reward's weights.
         reward_weights: RewardWeights = RewardWeights::default(); ""; Valid::Any,
         /// Residual's torque at action 1.
@@ -341,8 +350,14 @@ impl EnvConfig {
             sensor_noise: SensorNoise {
                 angle_std: self.sensor_angle_std,
                 rate_std: self.sensor_rate_std,
+                angle_bias: self.sensor_bias.to_array(),
             },
             delay_steps: self.delay_steps,
+            input_delay_steps: self.input_delay_steps,
+            plant: crate::dynamics::Plant {
+                vehicle: self.vehicle_scale.apply(&base.plant.vehicle),
+                ..base.plant.clone()
+            },
             ..base
         }
     }

@@ -14,7 +14,7 @@ use crate::error::{Error, Result};
 use crate::gains::GainSet;
 use crate::indices::Indices;
 use crate::randomize::{Randomization, random_episode};
-use crate::scenario::{Scenario, Termination};
+use crate::scenario::{Scenario, Termination, attitude_error};
 use crate::sim::{AttitudeLaw, ControllerConfig, RunOptions, Simulation, TorqueInput};
 
 /// Most episodes (gain sets x scenarios) one call runs: bounds the result's allocation.
@@ -119,10 +119,125 @@ pub fn evaluate_gains(
     if episodes == 0 {
         return Ok(Vec::new());
     }
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let threads = if threads == 0 { cores } else { threads }.clamp(1, episodes);
+    parallel_map(episodes, threads, cancel, |i| {
+        let (g, s) = (i / scenarios.len(), i % scenarios.len());
+        let (scenario, config, noise_seed) = &built[s];
+        let config = ControllerConfig {
+            gains: gain_sets[g],
+            ..*config
+        };
+        run_episode(scenario.clone(), config, *noise_seed)
+    })
+}
 
-    let slots: Vec<Mutex<Option<Result<EpisodeOutcome>>>> = (0..episodes).map(|_| Mutex::new(None)).collect();
+/// One run of [`evaluate_runs`]: a scenario and the options it is flown with (gains included).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSpec {
+    /// The scenario.
+    pub scenario: ScenarioRef,
+    /// Everything else: gains, sensors, delays, actuator, vehicle uncertainty.
+    pub options: RunOptions,
+}
+
+/// How one run of [`evaluate_runs`] went.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOutcome {
+    /// Its indices, termination and length.
+    pub episode: EpisodeOutcome,
+    /// The largest `|attitude error|` per channel (roll, yaw, pitch) over the steps flown, rad.
+    pub peak_error: [f64; 3],
+    /// The signed attitude error of every `record_every`-th control step (steps 0, `record_every`,
+    /// ...) up to the end or the divergence, rad; empty when not recorded.
+    pub errors: Vec<[f32; 3]>,
+}
+
+/// Flies every run of `runs` with `law` across `threads` threads (0: one per core), each with
+/// its own options, recording the indices, the peak attitude error per channel and, when
+/// `record_every > 0`, the attitude error every `record_every` control steps. Run `r` is
+/// exactly the run `simulate` makes of the same scenario and options; the result does not depend
+/// on the thread count. Checks every run before the first starts; `cancel` as in
+/// [`evaluate_gains`].
+pub fn evaluate_runs(
+    law: AttitudeLaw,
+    runs: &[RunSpec],
+    threads: usize,
+    record_every: usize,
+    cancel: &AtomicBool,
+) -> Result<Vec<RunOutcome>> {
+    if runs.len() > MAX_EPISODES {
+        return Err(Error::invalid("runs", runs.len(), format!("[0, {MAX_EPISODES}]")));
+    }
+    if threads > MAX_THREADS {
+        return Err(Error::invalid("threads", threads, format!("[0, {MAX_THREADS}] (0: one per core)")));
+    }
+    if record_every > crate::scenario::MAX_STEPS {
+        return Err(Error::invalid(
+            "record_every",
+            record_every,
+            format!("[0, {}]", crate::scenario::MAX_STEPS),
+        ));
+    }
+    let built = runs
+        .iter()
+        .enumerate()
+        .map(|(r, run)| run.scenario.build(&run.options, law).map_err(|e| e.within(&format!("runs[{r}]"))))
+        .collect::<Result<Vec<_>>>()?;
+    // Sizes before allocation: every recorded run holds at most ceil(steps / record_every) samples.
+    if record_every > 0 {
+        let samples: usize = built.iter().map(|(s, _, _)| s.steps.div_ceil(record_every)).sum();
+        if samples > MAX_RECORDED_SAMPLES {
+            return Err(Error::invalid(
+                "record_every",
+                record_every,
+                format!("large enough that the runs record at most {MAX_RECORDED_SAMPLES} samples (these would record {samples})"),
+            ));
+        }
+    }
+    parallel_map(runs.len(), threads, cancel, |r| {
+        let (scenario, config, noise_seed) = &built[r];
+        let mut sim = Simulation::new(scenario.clone(), config.clone(), *noise_seed)?;
+        let mut peak = [0.0f64; 3];
+        let mut errors = Vec::with_capacity(if record_every > 0 {
+            scenario.steps.div_ceil(record_every)
+        } else {
+            0
+        });
+        while !sim.is_done() {
+            let k = sim.step_index();
+            let row = sim.step(TorqueInput::Controller)?;
+            let error = attitude_error(&row.state, row.reference);
+            for c in 0..3 {
+                peak[c] = peak[c].max(error[c].abs());
+            }
+            if record_every > 0 && k % record_every == 0 {
+                errors.push(error.map(|e| e as f32));
+            }
+        }
+        Ok(RunOutcome {
+            episode: EpisodeOutcome {
+                indices: sim.indices(),
+                termination: sim.termination(),
+                steps: sim.step_index(),
+            },
+            peak_error: peak,
+            errors,
+        })
+    })
+}
+
+/// Most attitude-error samples (3 values each) one [`evaluate_runs`] call records: 1.2 GB of f32.
+pub const MAX_RECORDED_SAMPLES: usize = 100_000_000;
+
+/// `f(i)` for `i` in `0..n` on `threads` threads (0: one per core), each result in its own slot:
+/// the output is in index order whatever the scheduling. Threads take the next index as they
+/// finish, so uneven items balance. `cancel` is read before every item.
+fn parallel_map<T: Send>(n: usize, threads: usize, cancel: &AtomicBool, f: impl Fn(usize) -> Result<T> + Sync) -> Result<Vec<T>> {
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+    let threads = if threads == 0 { cores } else { threads }.clamp(1, n);
+    let slots: Vec<Mutex<Option<Result<T>>>> = (0..n).map(|_| Mutex::new(None)).collect();
     let next = AtomicUsize::new(0);
     let work = || {
         loop {
@@ -130,16 +245,10 @@ pub fn evaluate_gains(
                 return;
             }
             let i = next.fetch_add(1, Ordering::Relaxed);
-            if i >= episodes {
+            if i >= n {
                 return;
             }
-            let (g, s) = (i / scenarios.len(), i % scenarios.len());
-            let (scenario, config, noise_seed) = &built[s];
-            let config = ControllerConfig {
-                gains: gain_sets[g],
-                ..*config
-            };
-            let outcome = run_episode(scenario.clone(), config, *noise_seed);
+            let outcome = f(i);
             *crate::pool::lock(&slots[i]) = Some(outcome);
         }
     };
@@ -330,6 +439,51 @@ mod tests {
         )
         .unwrap_err();
         assert!(matches!(err, Error::State { .. }), "{err}");
+    }
+
+    #[test]
+    fn a_run_is_simulate_bit_for_bit_with_its_own_options() {
+        let mut noisy = short();
+        noisy.sensor_angle_std = 1e-4;
+        noisy.input_delay_steps = 2;
+        noisy.vehicle_scale.inertia_y = 1.1;
+        noisy.sensor_bias.pitch = 0.01;
+        let runs = [
+            RunSpec {
+                scenario: ScenarioRef::Paper { case: 2, seed: 3 },
+                options: noisy.clone(),
+            },
+            RunSpec {
+                scenario: ScenarioRef::Random { seed: 11 },
+                options: short(),
+            },
+        ];
+        let never = AtomicBool::new(false);
+        let got = evaluate_runs(AttitudeLaw::PdMfac, &runs, 2, 7, &never).unwrap();
+        assert_eq!(got, evaluate_runs(AttitudeLaw::PdMfac, &runs, 1, 7, &never).unwrap());
+        for (run, out) in runs.iter().zip(&got) {
+            let (scenario, config, seed) = run.scenario.build(&run.options, AttitudeLaw::PdMfac).unwrap();
+            let traj = Simulation::new(scenario, config, seed).unwrap().run();
+            assert_eq!(out.episode.indices, traj.indices);
+            assert_eq!(out.episode.steps, traj.rows());
+            assert_eq!(out.errors.len(), traj.rows().div_ceil(7));
+            let column = |name: &str| traj.column(name).unwrap().to_vec();
+            let angles = [column("gamma"), column("psi"), column("phi")];
+            let references = [column("gamma_ref"), column("psi_ref"), column("phi_ref")];
+            let mut peak = [0.0f64; 3];
+            for k in 0..traj.rows() {
+                let e: [f64; 3] = std::array::from_fn(|c| references[c][k] - angles[c][k]);
+                (0..3).for_each(|c| peak[c] = peak[c].max(e[c].abs()));
+                if k % 7 == 0 {
+                    assert_eq!(out.errors[k / 7], e.map(|v| v as f32));
+                }
+            }
+            assert_eq!(out.peak_error, peak);
+        }
+        assert_ne!(got[0].episode.indices, {
+            let (s, c, seed) = runs[0].scenario.build(&short(), AttitudeLaw::PdMfac).unwrap();
+            run_episode(s, c, seed).unwrap().indices
+        });
     }
 
     #[test]

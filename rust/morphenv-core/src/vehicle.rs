@@ -129,6 +129,80 @@ crate::config_struct! {
     }
 }
 
+/// The range of every [`VehicleScale`] factor.
+const SCALE: Valid = Valid::left_open(0.0, 10.0);
+
+crate::config_struct! {
+    /// Multiplicative uncertainty on a [`Vehicle`]: one factor per named quantity, 1 the nominal
+    /// value. [`VehicleScale::apply`] scales the nominal vehicle's fields, never a scaled one, so
+    /// scales never compound; at 1 every field is unchanged bit for bit.
+    #[allow(non_snake_case)]
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct VehicleScale: "vehicle_scale" {
+        /// Mass `m`.
+        mass: f64 = 1.0; "1"; SCALE,
+        /// The whole roll inertia `J_x` (`jx0` and `jx_span2`).
+        inertia_x: f64 = 1.0; "1"; SCALE,
+        /// The whole yaw inertia `J_y` (`jy0` and `jy_span2`).
+        inertia_y: f64 = 1.0; "1"; SCALE,
+        /// The whole pitch inertia `J_z` (`jz0` and `jz_span2`).
+        inertia_z: f64 = 1.0; "1"; SCALE,
+        /// The axial force coefficient `C_A` (`ca0`, `ca_alpha2`, `ca_e`).
+        C_A: f64 = 1.0; "1"; SCALE,
+        /// The normal force coefficient `C_N` (`cn_alpha`).
+        C_N: f64 = 1.0; "1"; SCALE,
+        /// The lateral force coefficient `C_Z` (`cz_beta`).
+        C_Z: f64 = 1.0; "1"; SCALE,
+        /// The pitching moment `C_m` except its deflection term (`cm_e`, `cm_alpha`, `cm_alpha_e`, `cm_q`).
+        C_m: f64 = 1.0; "1"; SCALE,
+        /// The yawing moment `C_n` except its deflection term (`cn_beta`, `cn_beta_e`, `cn_r`).
+        C_n: f64 = 1.0; "1"; SCALE,
+        /// The rolling moment `C_l` except its deflection term (`cl_beta`, `cl_beta_e`, `cl_p`).
+        C_l: f64 = 1.0; "1"; SCALE,
+        /// Pitch control effectiveness `cm_delta`.
+        C_m_delta: f64 = 1.0; "1"; SCALE,
+        /// Yaw control effectiveness `cn_delta`.
+        C_n_delta: f64 = 1.0; "1"; SCALE,
+        /// Roll control effectiveness `cl_delta`.
+        C_l_delta: f64 = 1.0; "1"; SCALE,
+    }
+}
+
+impl VehicleScale {
+    /// `nominal` with every field multiplied by its quantity's factor.
+    pub fn apply(&self, nominal: &Vehicle) -> Vehicle {
+        let v = nominal;
+        Vehicle {
+            mass: v.mass * self.mass,
+            jx0: v.jx0 * self.inertia_x,
+            jx_span2: v.jx_span2 * self.inertia_x,
+            jy0: v.jy0 * self.inertia_y,
+            jy_span2: v.jy_span2 * self.inertia_y,
+            jz0: v.jz0 * self.inertia_z,
+            jz_span2: v.jz_span2 * self.inertia_z,
+            ca0: v.ca0 * self.C_A,
+            ca_alpha2: v.ca_alpha2 * self.C_A,
+            ca_e: v.ca_e * self.C_A,
+            cn_alpha: v.cn_alpha * self.C_N,
+            cz_beta: v.cz_beta * self.C_Z,
+            cm_e: v.cm_e * self.C_m,
+            cm_alpha: v.cm_alpha * self.C_m,
+            cm_alpha_e: v.cm_alpha_e * self.C_m,
+            cm_q: v.cm_q * self.C_m,
+            cm_delta: v.cm_delta * self.C_m_delta,
+            cn_beta: v.cn_beta * self.C_n,
+            cn_beta_e: v.cn_beta_e * self.C_n,
+            cn_r: v.cn_r * self.C_n,
+            cn_delta: v.cn_delta * self.C_n_delta,
+            cl_beta: v.cl_beta * self.C_l,
+            cl_beta_e: v.cl_beta_e * self.C_l,
+            cl_p: v.cl_p * self.C_l,
+            cl_delta: v.cl_delta * self.C_l_delta,
+            ..v.clone()
+        }
+    }
+}
+
 impl Vehicle {
     /// The `paper-surrogate` vehicle of `docs/vehicle.md#numbers` (calibrated, not the paper's
     /// data): the defaults declared above.
@@ -237,5 +311,70 @@ impl Vehicle {
                 span.pitch_alpha.mul_add(alpha, span.pitch_damping.mul_add(q, span.pitch_trim)),
             ),
         }
+    }
+}
+
+#[cfg(test)]
+mod scale_tests {
+    use super::*;
+    use crate::schema::{Configurable, Value};
+
+    /// The fields of the nominal vehicle each scale must multiply, and no other.
+    const TERMS: [(&str, &[&str]); 13] = [
+        ("mass", &["mass"]),
+        ("inertia_x", &["jx0", "jx_span2"]),
+        ("inertia_y", &["jy0", "jy_span2"]),
+        ("inertia_z", &["jz0", "jz_span2"]),
+        ("C_A", &["ca0", "ca_alpha2", "ca_e"]),
+        ("C_N", &["cn_alpha"]),
+        ("C_Z", &["cz_beta"]),
+        ("C_m", &["cm_e", "cm_alpha", "cm_alpha_e", "cm_q"]),
+        ("C_n", &["cn_beta", "cn_beta_e", "cn_r"]),
+        ("C_l", &["cl_beta", "cl_beta_e", "cl_p"]),
+        ("C_m_delta", &["cm_delta"]),
+        ("C_n_delta", &["cn_delta"]),
+        ("C_l_delta", &["cl_delta"]),
+    ];
+
+    fn float(v: &Vehicle, name: &str) -> f64 {
+        match v.get(name).unwrap() {
+            Value::Float(x) => x,
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn nominal_scales_leave_the_vehicle_unchanged_bit_for_bit() {
+        let nominal = Vehicle::paper_surrogate();
+        assert_eq!(VehicleScale::default().apply(&nominal), nominal);
+    }
+
+    #[test]
+    fn each_scale_multiplies_exactly_the_terms_it_names() {
+        let nominal = Vehicle::paper_surrogate();
+        assert_eq!(TERMS.len(), VehicleScale::FIELDS.len());
+        for (scale, terms) in TERMS {
+            let mut s = VehicleScale::default();
+            s.set(scale, &Value::Float(1.5)).unwrap();
+            let scaled = s.apply(&nominal);
+            for field in Vehicle::FIELDS {
+                let (before, after) = (float(&nominal, field.name), float(&scaled, field.name));
+                if terms.contains(&field.name) {
+                    assert_eq!(after, before * 1.5, "{scale} scales {}", field.name);
+                } else {
+                    assert_eq!(after.to_bits(), before.to_bits(), "{scale} leaves {} alone", field.name);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_scale_out_of_range_is_refused_naming_it() {
+        let mut s = VehicleScale::default();
+        for bad in [0.0, -1.0, 11.0, f64::NAN] {
+            let err = s.set("C_m_delta", &Value::Float(bad)).unwrap_err();
+            assert!(err.to_string().starts_with("C_m_delta"), "{err}");
+        }
+        assert_eq!(s, VehicleScale::default());
     }
 }

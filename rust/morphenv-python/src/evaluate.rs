@@ -4,7 +4,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
 
-use morphenv_core::evaluate::{self, EpisodeOutcome};
+use morphenv_core::evaluate;
 use morphenv_core::scenario::termination_code;
 use morphenv_core::schema::Named;
 use morphenv_core::sim::{AttitudeLaw, RunOptions};
@@ -67,13 +67,81 @@ pub fn evaluate_gains<'py>(
     ))
 }
 
+/// One run as Python gives it: `((kind, case, seed), run options)`.
+type PyRun<'py> = ((String, u32, u64), Option<Bound<'py, PyDict>>);
+
+/// What [`evaluate_runs`] returns: indices `(R, 3)`, termination codes `(R,)`, steps `(R,)`, peak
+/// errors `(R, 3)` and, when recorded, the attitude errors `(R, T, 3)`.
+type RunsOutput<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<u8>>,
+    Bound<'py, PyArray1<u64>>,
+    Bound<'py, PyArray2<f64>>,
+    Option<Bound<'py, PyArray3<f32>>>,
+);
+
+/// Flies every run `((kind, case, seed), options)` of `runs` with `controller`, each with its own
+/// run options (gains included), on `threads` threads (0: one per core), GIL released. Returns
+/// `(indices, terminations, steps, peak_error, errors)`: `(ase, atae, tec)` per run, the
+/// termination code, the control steps flown, the largest `|attitude error|` per channel, and
+/// with `record_every > 0` the signed attitude error every `record_every` control steps as
+/// float32 `(R, T, 3)`, NaN past a run's end (else None). Ctrl-C stops it between runs.
+#[pyfunction]
+#[pyo3(signature = (controller, runs, threads=0, record_every=0))]
+pub fn evaluate_runs<'py>(
+    py: Python<'py>,
+    controller: &str,
+    runs: Vec<PyRun<'py>>,
+    threads: usize,
+    record_every: usize,
+) -> PyResult<RunsOutput<'py>> {
+    let (law, specs) = guard(py, || {
+        let specs = runs
+            .iter()
+            .enumerate()
+            .map(|(r, ((kind, case, seed), options))| {
+                let scope = format!("runs[{r}]");
+                let options: RunOptions = config_from_py(options.as_ref(), |_| Ok(())).map_err(|e| e.within(&scope))?;
+                let scenario = scenario_ref(kind, *case, *seed).map_err(|e| e.within(&scope))?;
+                Ok(evaluate::RunSpec { scenario, options })
+            })
+            .collect::<morphenv_core::Result<Vec<_>>>()?;
+        Ok((AttitudeLaw::by_name(controller)?, specs))
+    })?;
+    let outcomes = run_interruptibly(py, |cancel| evaluate::evaluate_runs(law, &specs, threads, record_every, cancel))?;
+    let r = outcomes.len();
+    let indices: Vec<f64> = outcomes
+        .iter()
+        .flat_map(|o| [o.episode.indices.ase, o.episode.indices.atae, o.episode.indices.tec])
+        .collect();
+    let codes: Vec<u8> = outcomes.iter().map(|o| termination_code(o.episode.termination)).collect();
+    let steps: Vec<u64> = outcomes.iter().map(|o| o.episode.steps as u64).collect();
+    let peak: Vec<f64> = outcomes.iter().flat_map(|o| o.peak_error).collect();
+    let errors = if record_every > 0 {
+        let t = outcomes.iter().map(|o| o.errors.len()).max().unwrap_or(0);
+        let mut flat = vec![f32::NAN; r * t * 3];
+        for (i, o) in outcomes.iter().enumerate() {
+            for (k, e) in o.errors.iter().enumerate() {
+                flat[(i * t + k) * 3..(i * t + k) * 3 + 3].copy_from_slice(e);
+            }
+        }
+        Some(PyArray1::from_vec(py, flat).reshape([r, t, 3])?)
+    } else {
+        None
+    };
+    Ok((
+        PyArray1::from_vec(py, indices).reshape([r, 3])?,
+        PyArray1::from_vec(py, codes),
+        PyArray1::from_vec(py, steps),
+        PyArray1::from_vec(py, peak).reshape([r, 3])?,
+        errors,
+    ))
+}
+
 /// Runs `f` on its own thread with the GIL released while this thread waits, looking for
 /// Ctrl-C every [`SIGNAL_POLL`]: a pending signal sets the cancel flag `f` reads between
 /// episodes, and its exception (KeyboardInterrupt) is what the call raises once `f` returns.
-fn run_interruptibly(
-    py: Python<'_>,
-    f: impl FnOnce(&AtomicBool) -> morphenv_core::Result<Vec<EpisodeOutcome>> + Send,
-) -> PyResult<Vec<EpisodeOutcome>> {
+fn run_interruptibly<T: Send>(py: Python<'_>, f: impl FnOnce(&AtomicBool) -> morphenv_core::Result<T> + Send) -> PyResult<T> {
     let cancel = AtomicBool::new(false);
     let (result, interrupted) = py.detach(|| {
         std::thread::scope(|scope| {

@@ -26,6 +26,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::integrate_open_loop, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate::evaluate_gains, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate::evaluate_runs, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate::scenario_fingerprint, m)?)?;
     m.add("COLUMNS", morphenv_core::sim::COLUMNS.to_vec())?;
     m.add("STATE_NAMES", morphenv_core::dynamics::STATE_NAMES.to_vec())?;

@@ -164,6 +164,11 @@ pub fn add_schemas(m: &Bound<'_, PyModule>) -> PyResult<()> {
     s.set_item("reward_weights", schema_of(py, Some(&RewardWeights::default()))?)?;
     s.set_item("gains", schema_of(py, Some(&GainSet::paper()))?)?;
     s.set_item("vehicle", schema_of(py, Some(&morphenv_core::vehicle::Vehicle::paper_surrogate()))?)?;
+    s.set_item(
+        "vehicle_scale",
+        schema_of(py, Some(&morphenv_core::vehicle::VehicleScale::default()))?,
+    )?;
+    s.set_item("sensor_bias", schema_of(py, Some(&morphenv_core::scenario::SensorBias::default()))?)?;
     s.set_item("mmfac gains by channel", schema_of::<MmfacGains>(py, None)?)?;
     s.set_item("pd-mfac gains by channel", schema_of::<PdMfacGains>(py, None)?)?;
     s.set_item("rudder gains by channel", schema_of::<RudderGains>(py, None)?)?;

@@ -13,13 +13,40 @@ pub const RUDDER_RATE_LIMIT_RANGE: Valid = Valid::left_open(0.0, f64::INFINITY);
 /// Valid sensor-noise standard deviations (rad or rad/s).
 pub const SENSOR_STD_RANGE: Valid = Valid::at_least(0.0);
 
-/// Gaussian noise on the measured angles and body rates (zero by default: the paper has none).
+/// Gaussian noise on the measured angles and body rates, and a constant bias on the measured
+/// angles (zero by default: the paper has none).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SensorNoise {
     /// Standard deviation on each Euler angle, rad. Default 0.
     pub angle_std: f64,
     /// Standard deviation on each body rate, rad/s. Default 0.
     pub rate_std: f64,
+    /// Bias added to each measured Euler angle, in body-axis order (roll `gamma`, yaw `psi`,
+    /// pitch `phi`), rad, each in [`SENSOR_BIAS_RANGE`]. Default 0.
+    pub angle_bias: [f64; 3],
+}
+
+/// The range of a sensor bias, rad (about 5.7 deg).
+pub const SENSOR_BIAS_RANGE: crate::schema::Valid = crate::schema::Valid::closed(-0.1, 0.1);
+
+crate::config_struct! {
+    /// A constant bias on each measured Euler angle ([`SensorNoise::angle_bias`]).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct SensorBias: "sensor_bias" {
+        /// Bias on the measured roll angle `gamma`.
+        roll: f64 = 0.0; "rad"; SENSOR_BIAS_RANGE,
+        /// Bias on the measured yaw angle `psi`.
+        yaw: f64 = 0.0; "rad"; SENSOR_BIAS_RANGE,
+        /// Bias on the measured pitch angle `phi`.
+        pitch: f64 = 0.0; "rad"; SENSOR_BIAS_RANGE,
+    }
+}
+
+impl SensorBias {
+    /// In body-axis order (roll, yaw, pitch).
+    pub fn to_array(&self) -> [f64; 3] {
+        [self.roll, self.yaw, self.pitch]
+    }
 }
 
 /// The rudder actuators, one per channel.

@@ -12,7 +12,9 @@ mod limits;
 mod morphing;
 mod reference;
 
-pub use actuator::{Actuator, RUDDER_LAG_RANGE, RUDDER_LIMIT_RANGE, RUDDER_RATE_LIMIT_RANGE, SENSOR_STD_RANGE, SensorNoise};
+pub use actuator::{
+    Actuator, RUDDER_LAG_RANGE, RUDDER_LIMIT_RANGE, RUDDER_RATE_LIMIT_RANGE, SENSOR_BIAS_RANGE, SENSOR_STD_RANGE, SensorBias, SensorNoise,
+};
 pub use disturbance::{BandLimitedNoise, DisturbanceTerm};
 pub use limits::{DivergenceLimits, TERMINATIONS, Termination, attitude_error, termination_code};
 pub use morphing::{MorphSegment, MorphingSchedule, RampShape};
@@ -90,6 +92,10 @@ pub struct Scenario {
     pub sensor_noise: SensorNoise,
     /// Measurement delay, control steps, in `[0, MAX_DELAY_STEPS]`. Default 0.
     pub delay_steps: usize,
+    /// Input delay, control steps, in `[0, MAX_DELAY_STEPS]`: the attitude controller's torque
+    /// command reaches the rudder loop (or, with ideal actuation, the plant) this many control
+    /// steps after it is issued; zero torque is commanded before the first one arrives. Default 0.
+    pub input_delay_steps: usize,
     /// The rudders between the controllers and the plant. Default: the paper's 0.52 rad limit, no lag.
     pub actuator: Actuator,
     /// The vehicle and its model's options. Default: the paper-surrogate vehicle.
@@ -126,6 +132,7 @@ impl Default for Scenario {
             disturbance: Vec::new(),
             sensor_noise: SensorNoise::default(),
             delay_steps: 0,
+            input_delay_steps: 0,
             actuator: Actuator::default(),
             plant: Plant::default(),
             limits: DivergenceLimits::default(),
@@ -174,6 +181,20 @@ impl Scenario {
         actuator::SENSOR_STD_RANGE.check("sensor_rate_std", self.sensor_noise.rate_std)?;
         if self.delay_steps > MAX_DELAY_STEPS {
             return Err(Error::invalid("delay_steps", self.delay_steps, format!("[0, {MAX_DELAY_STEPS}]")));
+        }
+        if self.input_delay_steps > MAX_DELAY_STEPS {
+            return Err(Error::invalid(
+                "input_delay_steps",
+                self.input_delay_steps,
+                format!("[0, {MAX_DELAY_STEPS}]"),
+            ));
+        }
+        for (c, b) in self.sensor_noise.angle_bias.iter().enumerate() {
+            // The name is only formatted on failure: every run built is validated.
+            if !actuator::SENSOR_BIAS_RANGE.contains(*b) {
+                let channel = crate::control::Channel::ALL[c].name();
+                actuator::SENSOR_BIAS_RANGE.check(format_args!("sensor_bias.{channel}"), *b)?;
+            }
         }
         self.actuator.validate()
     }

@@ -82,6 +82,10 @@ pub struct Simulation {
     pending: Vec<Measurement>,
     /// Index in `pending` of the measurement in force; the others follow it round the ring.
     pending_front: usize,
+    /// Torque commands issued but not yet delivered (the input delay), as a ring; empty without one.
+    commands: Vec<[f64; 3]>,
+    /// Index in `commands` of the command delivered next.
+    command_front: usize,
     rng: StableRng,
     termination: Termination,
     indices: IndexAccumulator,
@@ -112,6 +116,8 @@ impl Simulation {
             deflection: [0.0; 3],
             pending: Vec::new(),
             pending_front: 0,
+            commands: Vec::new(),
+            command_front: 0,
             rng: StableRng::seed_from_u64(seed),
             termination: Termination::None,
             indices: IndexAccumulator::default(),
@@ -152,6 +158,9 @@ impl Simulation {
         for _ in 0..=self.scenario.delay_steps {
             self.pending.push(first);
         }
+        self.commands.clear();
+        self.commands.resize(self.scenario.input_delay_steps, [0.0; 3]);
+        self.command_front = 0;
     }
 
     /// The scenario being flown.
@@ -269,12 +278,17 @@ impl Simulation {
         if noise.angle_std > 0.0 {
             attitude.iter_mut().for_each(|a| *a += noise.angle_std * self.rng.standard_normal());
         }
+        let biased = noise.angle_bias != [0.0; 3];
+        if biased {
+            (0..3).for_each(|c| attitude[c] += noise.angle_bias[c]);
+        }
         if noise.rate_std > 0.0 {
             body_rates
                 .iter_mut()
                 .for_each(|w| *w += noise.rate_std * self.rng.standard_normal());
         }
-        let [phi_dot, psi_dot, gamma_dot] = if noise.angle_std > 0.0 {
+        // The kinematics convert the rates with the angles as measured.
+        let [phi_dot, psi_dot, gamma_dot] = if noise.angle_std > 0.0 || biased {
             euler_rates(attitude[0], attitude[1], body_rates)
         } else {
             self.trig.euler_rates(body_rates)
@@ -360,6 +374,14 @@ impl Simulation {
                 [0, 1, 2].map(|c| (u[c] + r[c]).clamp(-limits[c], limits[c]))
             }
         };
+        // What reaches the actuation this step: the command issued `input_delay_steps` ago.
+        let delivered = if self.commands.is_empty() {
+            torque_command
+        } else {
+            let oldest = std::mem::replace(&mut self.commands[self.command_front], torque_command);
+            self.command_front = (self.command_front + 1) % self.commands.len();
+            oldest
+        };
 
         let h = self.scenario.dt / self.scenario.substeps as f64;
         let stage = plain[0];
@@ -389,14 +411,14 @@ impl Simulation {
                 let dt = self.scenario.dt;
                 let actuator = self.scenario.actuator;
                 // A channel whose inputs are not finite holds its deflection.
-                let commands = self.rudders.step(measured, torque_command, self.deflection);
+                let commands = self.rudders.step(measured, delivered, self.deflection);
                 let mut delta = [0.0; 3];
                 for c in 0..3 {
                     delta[c] = actuator.respond_with(self.deflection[c], commands[c], dt, self.rudder_lag);
                 }
                 (delta, [0.0; 3])
             }
-            Actuation::Ideal => ([0.0; 3], torque_command),
+            Actuation::Ideal => ([0.0; 3], delivered),
         };
 
         let scenario = &self.scenario;
@@ -494,6 +516,53 @@ mod tests {
 
     use crate::scenario::{BandLimitedNoise, DisturbanceTerm, SensorNoise};
 
+    /// The input delay delivers the command issued `d` steps earlier, zero before: a run with
+    /// delay `d` fed `u(k)` is the run without delay fed `u(k - d)`, for either actuation.
+    #[test]
+    fn an_input_delay_delivers_the_command_issued_that_many_steps_earlier() {
+        let u = |k: usize| {
+            [
+                ((k % 7) as f64 - 3.0) * 5.0,
+                ((k % 5) as f64 - 2.0) * 4.0,
+                ((k % 3) as f64 - 1.0) * 6.0,
+            ]
+        };
+        for actuation in [Actuation::Ideal, Actuation::RudderMfac] {
+            let make = |delay: usize| {
+                let mut scenario = Scenario::paper(2).unwrap();
+                scenario.steps = 300;
+                scenario.input_delay_steps = delay;
+                let config = ControllerConfig {
+                    actuation,
+                    ..ControllerConfig::paper(AttitudeLaw::Mmfac)
+                };
+                Simulation::new(scenario, config, 0).unwrap()
+            };
+            let (mut delayed, mut shifted) = (make(3), make(0));
+            for k in 0..300 {
+                let a = delayed.step(TorqueInput::Direct(u(k))).unwrap();
+                let b = shifted.step(TorqueInput::Direct(if k < 3 { [0.0; 3] } else { u(k - 3) })).unwrap();
+                assert_eq!(a.state, b.state, "{actuation:?} step {k}");
+                assert_eq!(a.deflection, b.deflection);
+                assert_eq!(a.torque_command, u(k), "the row records the command as issued");
+            }
+        }
+    }
+
+    /// A sensor bias shifts the measured angles by exactly the bias, and nothing else.
+    #[test]
+    fn a_sensor_bias_shifts_the_measured_angles() {
+        let mut scenario = Scenario::paper(1).unwrap();
+        scenario.sensor_noise.angle_bias = [0.01, -0.02, 0.03];
+        let biased = Simulation::new(scenario, ControllerConfig::paper(AttitudeLaw::Mmfac), 0).unwrap();
+        let plain = Simulation::new(Scenario::paper(1).unwrap(), ControllerConfig::paper(AttitudeLaw::Mmfac), 0).unwrap();
+        for c in 0..3 {
+            let shift = biased.measurement().attitude[c] - plain.measurement().attitude[c];
+            assert!((shift - [0.01, -0.02, 0.03][c]).abs() < 1e-15, "channel {c}: {shift}");
+        }
+        assert_eq!(biased.state(), plain.state());
+    }
+
     /// Runs the simulation `make` builds to its end with `input(k)` twice, once through the
     /// dispatching `step` and once through the portable copy; every row must agree bit for bit.
     fn assert_copies_agree(make: impl Fn() -> Simulation, input: impl Fn(usize) -> TorqueInput) {
@@ -538,6 +607,7 @@ mod tests {
         scenario.sensor_noise = SensorNoise {
             angle_std: 1e-4,
             rate_std: 1e-4,
+            angle_bias: [0.0; 3],
         };
         scenario.initial_state[idx::GAMMA] = 50f64.to_radians();
         scenario

@@ -6,9 +6,10 @@ use crate::error::Result;
 use crate::gains::GainSet;
 use crate::scenario::{
     DEFAULT_SUBSTEPS, MAX_DELAY_STEPS, MAX_STEPS, MAX_SUBSTEPS, PAPER_STEPS, RUDDER_LAG_RANGE, RUDDER_LIMIT_RANGE, RUDDER_RATE_LIMIT_RANGE,
-    SENSOR_STD_RANGE, Scenario,
+    SENSOR_STD_RANGE, Scenario, SensorBias,
 };
 use crate::schema::Valid;
+use crate::vehicle::VehicleScale;
 
 crate::config_struct! {
     /// Overrides of the paper scenario and its controllers for one run.
@@ -27,6 +28,13 @@ crate::config_struct! {
         sensor_rate_std: f64 = 0.0; "rad/s"; SENSOR_STD_RANGE,
         /// Measurement delay: the controllers see the state of this many control steps ago.
         delay_steps: usize = 0; "control steps"; Valid::closed(0.0, MAX_DELAY_STEPS as f64),
+        /// Input delay: the torque command reaches the rudder loop this many control steps late
+        /// (the paper's "input delay"; `delay_steps` is the measurement's).
+        input_delay_steps: usize = 0; "control steps"; Valid::closed(0.0, MAX_DELAY_STEPS as f64),
+        /// A constant bias on each measured Euler angle.
+        sensor_bias: SensorBias = SensorBias::default(); ""; Valid::Any,
+        /// Multiplicative uncertainty on the vehicle (1: the nominal `paper-surrogate`).
+        vehicle_scale: VehicleScale = VehicleScale::default(); ""; Valid::Any,
         /// Rudder deflection limit; the rudder loop's own limit follows it.
         rudder_limit: f64 = 0.52; "rad"; RUDDER_LIMIT_RANGE,
         /// Time constant of a first-order rudder lag (0: none, the paper).
@@ -56,6 +64,9 @@ impl RunOptions {
         scenario.sensor_noise.angle_std = self.sensor_angle_std;
         scenario.sensor_noise.rate_std = self.sensor_rate_std;
         scenario.delay_steps = self.delay_steps;
+        scenario.input_delay_steps = self.input_delay_steps;
+        scenario.sensor_noise.angle_bias = self.sensor_bias.to_array();
+        scenario.plant.vehicle = self.vehicle_scale.apply(&scenario.plant.vehicle);
         scenario.actuator.limit = self.rudder_limit;
         scenario.actuator.time_constant = self.rudder_lag;
         scenario.actuator.rate_limit = self.rudder_rate_limit;
