@@ -23,6 +23,9 @@ pids=()
 stop_nodes() {
     for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null || true; done
     for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
+    # What `ray stop` would remove: the head's address, which ray.init() would try to join.
+    current="${TMPDIR:-/tmp}/ray/ray_current_cluster"
+    if [ -f "$current" ] && grep -q ":$PORT\$" "$current"; then rm -f "$current"; fi
     echo "nodes stopped"
 }
 trap stop_nodes EXIT

@@ -20,7 +20,6 @@ import pytest
 ray = pytest.importorskip("ray")
 
 import morphenv  # noqa: E402
-from morphenv import _core  # noqa: E402
 from morphenv import suites as SUITES  # noqa: E402, N812
 from morphenv.backends import RayBackend  # noqa: E402
 from morphenv.errors import ParameterError  # noqa: E402
@@ -33,7 +32,7 @@ GAIN_SETS = [None, {"mmfac": {"roll": {"rho1": 0.016}}}, "tuned-mmfac-v0"]
 def cluster():
     if ray.is_initialized():
         ray.shutdown()
-    ray.init(num_cpus=2, include_dashboard=False, logging_level="warning")
+    ray.init(address="local", num_cpus=2, include_dashboard=False, logging_level="warning")
     yield
     ray.shutdown()
 
@@ -69,24 +68,54 @@ def test_full_episodes_with_divergences_equal_the_local_backend():
     assert_same(far, local)
 
 
-@pytest.mark.skipif(not hasattr(_core, "evaluate_runs"), reason="evaluate_runs is not in this build of the core yet")
+def dispersed_runs(n, steps=None):
+    """``n`` runs of val-v0 scenarios, each with its own dispersed vehicle, delays, sensor faults
+    and gains, some of them diverging."""
+    rng = np.random.default_rng(11)
+    refs = list(SUITES.get("val-v0"))
+    runs = []
+    for i in range(n):
+        overrides = {
+            "vehicle_scale": {"mass": float(rng.uniform(0.9, 1.1)), "C_m_delta": float(rng.uniform(0.7, 1.3))},
+            "input_delay_steps": int(i % 4),
+            "sensor_bias": {"roll": float(rng.uniform(-0.01, 0.01))},
+            "sensor_noise": (0.001 * (i % 3), 0.0),
+            "gains": "tuned-mmfac-v0" if i % 5 == 0 else None,
+        }
+        if steps is not None:
+            overrides["steps"] = steps + 20 * (i % 4)
+        runs.append((refs[i % len(refs)], overrides))
+    return runs
+
+
 @pytest.mark.parametrize("record_every", [0, 7])
-def test_run_many_equals_the_local_backend_bit_for_bit(record_every):
+def test_evaluate_runs_equals_the_local_backend_bit_for_bit(record_every):
+    from morphenv.evaluation import evaluate_runs
+
+    runs = dispersed_runs(23, steps=150)
+    local = evaluate_runs("mmfac", runs, backend=LocalBackend(2), record_every=record_every)
+    far = evaluate_runs("mmfac", runs, backend=RayBackend(chunk=4), record_every=record_every)
+    for k in ("ase", "atae", "tec", "termination", "steps", "peak_error"):
+        x, y = getattr(far, k), getattr(local, k)
+        assert x.dtype == y.dtype and np.array_equal(x, y), k
+    if record_every:
+        assert far.errors.dtype == local.errors.dtype == np.float32
+        assert far.errors.shape == local.errors.shape and np.array_equal(far.errors, local.errors, equal_nan=True)
+        assert np.array_equal(far.times, local.times)
+    else:
+        assert far.errors is None and local.errors is None
+
+
+def test_run_many_refusal_names_the_run_by_its_index_in_the_call():
     from morphenv.simulation import run_options
 
-    runs = []
-    for i, ref in enumerate(SUITES.get("val-v0").head(20)):
-        overrides = {"steps": 150 + 20 * (i % 4), "sensor_noise": (0.001 * (i % 3), 0.0)}
-        runs.append((ref.core(), run_options(overrides, "mmfac")))
-    local = LocalBackend(2).run_many("mmfac", runs, record_every)
-    far = RayBackend(chunk=3).run_many("mmfac", runs, record_every)
-    assert len(far) == len(local) == 5
-    for x, y in zip(far[:4], local[:4], strict=True):
-        assert np.asarray(x).dtype == np.asarray(y).dtype and np.array_equal(x, y)
-    if record_every:
-        assert np.array_equal(far[4], local[4], equal_nan=True)
-    else:
-        assert far[4] is None and local[4] is None
+    runs = [(ref.core(), run_options({"steps": 50}, "mmfac")) for ref in SUITES.get("val-v0").head(9)]
+    runs[7] = (("paper", 9, 0), runs[7][1])
+    with pytest.raises(ParameterError, match=r"runs\[7\]\.case") as far:
+        RayBackend(chunk=2).run_many("mmfac", runs, 0)
+    with pytest.raises(ParameterError, match=r"runs\[7\]\.case") as local:
+        LocalBackend(1).run_many("mmfac", runs, 0)
+    assert (str(far.value), far.value.name, far.value.valid) == (str(local.value), local.value.name, local.value.valid)
 
 
 # --------------------------------------------------------------------------------------------
@@ -109,20 +138,19 @@ def _chunk_workers():
                 grandparent = int(f.read().rsplit(")", 1)[1].split()[1])
         except (OSError, ValueError, IndexError):
             continue
-        if title.startswith(b"ray::_gains_chunk") and grandparent == os.getpid():
+        if title.startswith((b"ray::_gains_chunk", b"ray::_runs_chunk")) and grandparent == os.getpid():
             pids.append(int(entry))
     return pids
 
 
-@pytest.mark.skipif(not os.path.isdir("/proc"), reason="finds the worker processes in /proc")
-def test_a_sigkilled_worker_is_retried_and_every_episode_counted_once():
-    suite = SUITES.get("val-v0")
-    gains = [None, "tuned-mmfac-v0"] * 12  # 2400 episodes: seconds on 2 workers
+def kill_workers_while(job, count):
+    """``job()``'s result while ``count`` chunk workers are SIGKILLed, one after the other, as
+    each is seen running a chunk."""
     killed = []
 
-    def kill_two_workers():
+    def kill():
         deadline = time.monotonic() + 30
-        while len(killed) < 2 and time.monotonic() < deadline:
+        while len(killed) < count and time.monotonic() < deadline:
             for pid in _chunk_workers():
                 if pid not in killed:
                     os.kill(pid, signal.SIGKILL)
@@ -131,13 +159,35 @@ def test_a_sigkilled_worker_is_retried_and_every_episode_counted_once():
                     break
             time.sleep(0.01)
 
-    killer = threading.Thread(target=kill_two_workers)
+    killer = threading.Thread(target=kill)
     killer.start()
-    far = morphenv.evaluate_gains("mmfac", gains, suite, backend=RayBackend(chunk=50, max_retries=3))
+    result = job()
     killer.join()
-    assert len(killed) == 2, "no chunk was seen running: the job ended before a worker could be killed"
-    local = morphenv.evaluate_gains("mmfac", gains, suite, threads=2)
-    assert_same(far, local)
+    assert len(killed) == count, "the job ended before its workers could be killed"
+    return result
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="finds the worker processes in /proc")
+def test_a_sigkilled_worker_is_retried_and_every_episode_counted_once():
+    suite = SUITES.get("val-v0")
+    gains = [None, "tuned-mmfac-v0"] * 12  # 2400 episodes: seconds on 2 workers
+    backend = RayBackend(chunk=50, max_retries=3)
+    far = kill_workers_while(lambda: morphenv.evaluate_gains("mmfac", gains, suite, backend=backend), 2)
+    assert_same(far, morphenv.evaluate_gains("mmfac", gains, suite, threads=2))
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="finds the worker processes in /proc")
+def test_a_study_with_sigkilled_workers_yields_every_run_exactly_once():
+    from morphenv.evaluation import evaluate_runs
+
+    runs = dispersed_runs(1500)  # full episodes: seconds on 2 workers
+    backend = RayBackend(chunk=40, max_retries=3)
+    far = kill_workers_while(lambda: evaluate_runs("mmfac", runs, backend=backend, record_every=100), 2)
+    local = evaluate_runs("mmfac", runs, threads=2, record_every=100)
+    assert far.ase.shape == (len(runs),)
+    for k in ("ase", "atae", "tec", "termination", "steps", "peak_error"):
+        assert np.array_equal(getattr(far, k), getattr(local, k)), k
+    assert np.array_equal(far.errors, local.errors, equal_nan=True)
 
 
 def test_a_chunk_whose_workers_keep_dying_fails_clearly():

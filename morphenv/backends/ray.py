@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 import socket
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -120,8 +121,20 @@ def _gains_chunk(version, controller, tables, scenarios, options, segments):
     return _flown(version, run)
 
 
-def _runs_chunk(version, controller, runs_core, record_every):
-    return _flown(version, lambda: _core.evaluate_runs(controller, list(runs_core), 1, record_every))
+def _runs_chunk(version, controller, runs_core, record_every, first):
+    """Runs ``first..first + len(runs_core)``; a refusal names the run by its index in the call."""
+
+    def run():
+        try:
+            return _core.evaluate_runs(controller, runs_core, 1, record_every)
+        except ParameterError as exc:
+            match = re.match(r"runs\[(\d+)\]", exc.name or "")
+            if not match:
+                raise
+            local, call = match.group(0), f"runs[{first + int(match.group(1))}]"
+            raise ParameterError(str(exc).replace(local, call, 1), name=call + exc.name[len(local) :], valid=exc.valid) from None
+
+    return _flown(version, run)
 
 
 # --------------------------------------------------------------------------------------------
@@ -183,7 +196,8 @@ class RayBackend:
         if not ray.is_initialized():
             try:
                 if self.address is None:
-                    ray.init(num_cpus=self.num_cpus, include_dashboard=False, logging_level=logging.WARNING)
+                    # "local": a new instance even where `ray start` left one (or its stale address) behind
+                    ray.init(address="local", num_cpus=self.num_cpus, include_dashboard=False, logging_level=logging.WARNING)
                 else:
                     ray.init(address=self.address, logging_level=logging.WARNING)
             except ConnectionError as exc:
@@ -258,9 +272,9 @@ class RayBackend:
         """``evaluate_runs``' batch: ``(indices (R, 3), codes (R,), steps (R,), peak (R, 3),
         errors (R, T, 3) or None)``."""
         self.connect()
-        runs = list(runs_core)
+        runs = [(tuple(ref), dict(options)) for ref, options in runs_core]
         bounds = self._chunks(len(runs))
-        refs = [self._tasks["runs"].remote(_core.__version__, controller, runs[a:b], record_every) for a, b in bounds]
+        refs = [self._tasks["runs"].remote(_core.__version__, controller, runs[a:b], record_every, a) for a, b in bounds]
         parts = self._gather(refs)
         if not parts:
             return _core.evaluate_runs(controller, [], 1, record_every)
