@@ -111,11 +111,11 @@ def _flown(version: str, run):
         return ("refused", str(exc), exc.name, exc.valid)
 
 
-def _gains_chunk(version, controller, tables, scenarios, options, segments):
-    """Episodes ``(g, scenarios[lo:hi])`` for each ``(g, lo, hi)`` of ``segments``, in order."""
+def _gains_chunk(version, controller, options, segments):
+    """Episodes ``(table, scenario)`` for each ``(table, scenarios)`` of ``segments``, in order."""
 
     def run():
-        parts = [_core.evaluate_gains(controller, [tables[g]], scenarios[lo:hi], options, 1) for g, lo, hi in segments]
+        parts = [_core.evaluate_gains(controller, [table], scenarios, options, 1) for table, scenarios in segments]
         return tuple(np.concatenate([np.asarray(p[k]).reshape((-1, 3) if k == 0 else (-1,)) for p in parts]) for k in range(3))
 
     return _flown(version, run)
@@ -261,9 +261,13 @@ class RayBackend:
         n = g_count * s_count
         if n == 0:
             return np.zeros((g_count, s_count, 3)), np.zeros((g_count, s_count), np.uint8), np.zeros((g_count, s_count), np.uint64)
-        shared = [ray.put(tables), ray.put(scenarios), ray.put(dict(options))]
-        bounds = self._chunks(n)
-        refs = [self._tasks["gains"].remote(_core.__version__, controller, *shared, _segments(a, b, s_count)) for a, b in bounds]
+        # each task carries only its own tables and scenarios: what it deserialises grows with
+        # the chunk, not with the batch
+        options = ray.put(dict(options))
+        refs = []
+        for a, b in self._chunks(n):
+            segments = [(tables[g], scenarios[lo:hi]) for g, lo, hi in _segments(a, b, s_count)]
+            refs.append(self._tasks["gains"].remote(_core.__version__, controller, options, segments))
         parts = self._gather(refs)
         indices, codes, steps = (np.concatenate([p[k] for p in parts]) for k in range(3))
         return indices.reshape(g_count, s_count, 3), codes.reshape(g_count, s_count), steps.reshape(g_count, s_count)
@@ -273,8 +277,7 @@ class RayBackend:
         errors (R, T, 3) or None)``."""
         self.connect()
         runs = [(tuple(ref), dict(options)) for ref, options in runs_core]
-        bounds = self._chunks(len(runs))
-        refs = [self._tasks["runs"].remote(_core.__version__, controller, runs[a:b], record_every, a) for a, b in bounds]
+        refs = [self._tasks["runs"].remote(_core.__version__, controller, runs[a:b], record_every, a) for a, b in self._chunks(len(runs))]
         parts = self._gather(refs)
         if not parts:
             return _core.evaluate_runs(controller, [], 1, record_every)
