@@ -223,6 +223,14 @@ def test_a_refusal_on_a_worker_keeps_its_name():
     assert info.value.name == "rudder_lag" and info.value.valid
 
 
+def test_a_worker_with_another_morphenv_version_is_refused(monkeypatch):
+    from morphenv import _core
+
+    monkeypatch.setattr(_core, "__version__", "0.0.0-other")  # this process only: the workers keep theirs
+    with pytest.raises(morphenv.MorphenvError, match="same version on every node"):
+        morphenv.evaluate_gains("mmfac", [None], SUITES.get("val-v0").head(4), backend=RayBackend())
+
+
 def test_an_unreachable_address_is_refused_within_seconds():
     start = time.monotonic()
     with pytest.raises(ParameterError, match="127.0.0.1:1") as info:

@@ -144,7 +144,8 @@ class RayBackend:
     """Runs ``evaluate_gains`` batches and ``evaluate_runs`` studies as Ray tasks.
 
     Args:
-        address: None starts a local Ray instance (``ray.init(num_cpus=...)``); ``"auto"``
+        address: None starts a new local Ray instance (``ray.init(address="local",
+            num_cpus=...)``), even where ``ray start`` runs on this machine; ``"auto"``
             joins the cluster ``ray start`` made on this machine; ``"HOST:PORT"`` the head at
             that address. If this process already called ``ray.init``, that connection is used.
         chunk: episodes per task at most (fewer when a batch is too small to keep every CPU
@@ -231,18 +232,19 @@ class RayBackend:
         return [(a, min(a + size, n)) for a in range(0, n, size)]
 
     def _gather(self, refs: list[Any]) -> list[Any]:
-        """Every chunk's result, by chunk index; Ctrl-C cancels what is still running."""
+        """Every chunk's result, by chunk index. When one fails (or on Ctrl-C) the others still
+        running are cancelled: the call returns nothing, so their work would be wasted."""
         ray = _import_ray()
         try:
             answers = ray.get(refs)
-        except KeyboardInterrupt:
+        except BaseException as exc:
             for ref in refs:
                 ray.cancel(ref, force=True)
+            if isinstance(exc, ray.exceptions.RayTaskError):
+                raise exc.cause if isinstance(exc.cause, Exception) else RayTaskFailed(str(exc)) from exc
+            if isinstance(exc, ray.exceptions.RayError):
+                raise RayTaskFailed(f"a chunk of episodes failed on the cluster after max_retries = {self.max_retries} retries: {exc}") from exc
             raise
-        except ray.exceptions.RayTaskError as exc:
-            raise exc.cause if isinstance(exc.cause, Exception) else RayTaskFailed(str(exc)) from exc
-        except ray.exceptions.RayError as exc:
-            raise RayTaskFailed(f"a chunk of episodes failed on the cluster after max_retries = {self.max_retries} retries: {exc}") from exc
         out = []
         for answer in answers:
             if answer[0] == "version":
