@@ -17,6 +17,7 @@ use crate::scenario::{
     AttitudeReference, BandLimitedNoise, DisturbanceTerm, MorphSegment, MorphingSchedule, PAPER_DT, RampShape, Scenario,
 };
 use crate::schema::{Configurable, Valid, Value};
+use crate::vehicle::VehicleScale;
 
 crate::config_struct! {
     /// Ranges a random episode is drawn from. `Default` gives the documented ranges below.
@@ -129,6 +130,13 @@ crate::config_struct! {
         /// integrator stage (about 0.17 us per control step, a fifth of a noiseless step), and 4
         /// random tones already give an irregular, broadband signal.
         noise_tones: usize = 4; "1"; Valid::closed(1.0, MAX_NOISE_TONES as f64),
+
+        /// Lowest factor of each vehicle quantity ([`VehicleScale`]): each drawn uniformly in
+        /// `[vehicle_scale_min.x, vehicle_scale_max.x]` and applied to the nominal vehicle. At
+        /// the default, 1 to 1, nothing is dispersed and no draw is taken.
+        vehicle_scale_min: VehicleScale = VehicleScale::default(); ""; Valid::Any,
+        /// Highest factor of each vehicle quantity.
+        vehicle_scale_max: VehicleScale = VehicleScale::default(); ""; Valid::Any,
     }
 }
 
@@ -152,6 +160,7 @@ const TAG_MORPHING: u64 = 2;
 const TAG_REFERENCE: u64 = 3;
 const TAG_SINUSOID: u64 = 4;
 const TAG_NOISE: u64 = 5;
+const TAG_VEHICLE: u64 = 6;
 
 /// `min <= max` for the pair of fields `(min, max)`, each inside its field's range and, when
 /// given, inside `[lo, hi]` (a range set by the vehicle or the divergence limits).
@@ -259,6 +268,25 @@ impl Randomization {
         if !tones.valid.contains(self.noise_tones as f64) {
             return Err(Error::invalid("noise_tones", self.noise_tones, tones.valid_text()));
         }
+        for f in VehicleScale::FIELDS {
+            let factor = |s: &VehicleScale| match s.get(f.name) {
+                Ok(Value::Float(x)) => x,
+                _ => unreachable!("vehicle scales are floats"),
+            };
+            let (lo, hi) = (factor(&self.vehicle_scale_min), factor(&self.vehicle_scale_max));
+            for (which, x) in [("vehicle_scale_min", lo), ("vehicle_scale_max", hi)] {
+                if !f.valid.contains(x) {
+                    return Err(Error::invalid(format!("{which}.{}", f.name), x, f.valid_text()));
+                }
+            }
+            if lo > hi {
+                return Err(Error::invalid(
+                    format!("vehicle_scale_min.{}", f.name),
+                    lo,
+                    format!("at most vehicle_scale_max.{} = {hi}", f.name),
+                ));
+            }
+        }
         Ok(())
     }
 }
@@ -359,7 +387,7 @@ pub fn random_scenario(r: &Randomization, steps: usize, rng: &mut StableRng) -> 
         )?));
     }
 
-    let scenario = Scenario {
+    let mut scenario = Scenario {
         steps,
         initial_state,
         morphing,
@@ -367,8 +395,26 @@ pub fn random_scenario(r: &Randomization, steps: usize, rng: &mut StableRng) -> 
         disturbance,
         ..Scenario::default()
     };
+    if r.vehicle_scale_min != r.vehicle_scale_max {
+        let scale = random_vehicle_scale(r, &mut base.fork(TAG_VEHICLE));
+        scenario.plant.vehicle = scale.apply(&scenario.plant.vehicle);
+    }
     scenario.validate()?;
     Ok(scenario)
+}
+
+/// One factor per [`VehicleScale`] quantity, in its declared order, each uniform in its range.
+fn random_vehicle_scale(r: &Randomization, g: &mut StableRng) -> VehicleScale {
+    let mut scale = VehicleScale::default();
+    for f in VehicleScale::FIELDS {
+        let bound = |s: &VehicleScale| match s.get(f.name) {
+            Ok(Value::Float(x)) => x,
+            _ => unreachable!("vehicle scales are floats"),
+        };
+        let x = draw(g, bound(&r.vehicle_scale_min), bound(&r.vehicle_scale_max));
+        scale.set(f.name, &Value::Float(x)).expect("inside the validated range");
+    }
+    scale
 }
 
 fn random_morphing(r: &Randomization, duration: f64, g: &mut StableRng) -> MorphingSchedule {
@@ -445,6 +491,32 @@ mod tests {
                 random_scenario(&r, steps, &mut rng).unwrap().validate().unwrap();
             }
         }
+    }
+
+    #[test]
+    fn vehicle_ranges_disperse_the_vehicle_and_nothing_else() {
+        let nominal = Randomization::default();
+        let mut wide = Randomization::default();
+        wide.vehicle_scale_min.mass = 0.9;
+        wide.vehicle_scale_max.mass = 1.1;
+        wide.vehicle_scale_min.C_m_delta = 0.8;
+        wide.vehicle_scale_max.C_m_delta = 1.2;
+        let plain = random_scenario(&nominal, 600, &mut StableRng::seed_from_u64(4)).unwrap();
+        let dispersed = random_scenario(&wide, 600, &mut StableRng::seed_from_u64(4)).unwrap();
+        assert_eq!(plain.plant.vehicle, crate::vehicle::Vehicle::default(), "no dispersion by default");
+        let (v, n) = (&dispersed.plant.vehicle, &plain.plant.vehicle);
+        assert!(v.mass != n.mass && (0.9..=1.1).contains(&(v.mass / n.mass)));
+        assert!(v.cm_delta != n.cm_delta && (0.8..=1.2).contains(&(v.cm_delta / n.cm_delta)));
+        assert_eq!(v.jx0, n.jx0);
+        let vehicle_aside = Scenario {
+            plant: plain.plant.clone(),
+            ..dispersed.clone()
+        };
+        assert_eq!(vehicle_aside, plain, "the other parts draw the same");
+        let mut inverted = wide;
+        inverted.vehicle_scale_min.mass = 1.2;
+        let err = inverted.validate().unwrap_err();
+        assert_eq!(err.name(), "vehicle_scale_min.mass");
     }
 
     #[test]
