@@ -29,12 +29,12 @@ Only RL training and its tests need it; 'make eval' does not.
 
 setup-sb3: $(PY)
 	@if $(PY) -c 'import stable_baselines3, torch' 2>/dev/null; then \
-		echo "$(PY) -m pip install --quiet -e '.[test,sb3,tune]'"; \
-		$(PY) -m pip install --quiet -e '.[test,sb3,tune]'; \
+		echo "$(PY) -m pip install --quiet -e '.[test,sb3,tune,distributed]'"; \
+		$(PY) -m pip install --quiet -e '.[test,sb3,tune,distributed]'; \
 	else \
 		echo "$(SB3_NOTE)"; \
-		echo "$(PY) -m pip install -e '.[test,sb3,tune]'"; \
-		$(PY) -m pip install -e '.[test,sb3,tune]'; \
+		echo "$(PY) -m pip install -e '.[test,sb3,tune,distributed]'"; \
+		$(PY) -m pip install -e '.[test,sb3,tune,distributed]'; \
 	fi
 
 setup-lint: setup
