@@ -1,6 +1,7 @@
 """Confidence statistics of a suite's scores (``morphenv score --suite``): bootstrap intervals of
 means, paired differences and relative changes, Clopper-Pearson failure bounds, Holm's step-down
-over a family of comparisons, and the verdict line built from them.
+over a family of comparisons, and the verdict line built from them; for Monte Carlo studies
+(``morphenv robustness``) the one-sided success lower bound and McNemar's test on paired outcomes.
 
 Every interval comes from :mod:`scipy.stats` (``bootstrap``, ``binomtest``, ``wilcoxon``), not
 from formulas restated here; scipy is imported inside the functions, so ``import morphenv`` works
@@ -45,9 +46,11 @@ __all__ = [
     "TEC_MARGIN",
     "failure_rate",
     "holm",
+    "mcnemar",
     "mean_ci",
     "paired_difference",
     "relative_change",
+    "success_lower_bound",
     "verdict",
 ]
 
@@ -187,6 +190,35 @@ def failure_rate(failures: int, n: int, confidence: float = 0.95) -> dict[str, A
 
     ci = stats.binomtest(failures, n).proportion_ci(confidence_level=confidence, method="exact")
     return {"failures": failures, "n": n, "rate": failures / n, "low": float(ci.low), "high": float(ci.high)}
+
+
+def success_lower_bound(successes: int, n: int, confidence: float = 0.95) -> float:
+    """The one-sided exact (Clopper-Pearson) lower confidence bound of a success rate: the
+    smallest rate that ``successes`` out of ``n`` runs do not rule out at ``confidence``
+    (``scipy.stats.binomtest(..., alternative="greater").proportion_ci(method="exact")``). With no
+    failure it is ``(1 - confidence) ** (1 / n)``: 299 clean runs show 99 % at 95 %."""
+    n = check_int("n", n, 1)
+    successes = check_int("successes", successes, 0, n)
+    check_float("confidence", confidence, 0.5, 0.999999)
+    stats = _scipy_stats()
+
+    return float(stats.binomtest(successes, n, alternative="greater").proportion_ci(confidence_level=confidence, method="exact").low)
+
+
+def mcnemar(a: Any, b: Any) -> dict[str, Any]:
+    """McNemar's exact test of paired success outcomes (``a[i]``, ``b[i]``: run ``i``'s success
+    under each policy, on the same draws): only the discordant pairs count, ``a_only`` (A
+    succeeded, B did not) and ``b_only``; under "no difference" each discordant pair is a fair
+    coin, so the two-sided p-value is ``binomtest(a_only, a_only + b_only, 0.5)``'s (1.0 with no
+    discordant pair). ``{"a_only", "b_only", "n", "p"}``."""
+    a, b = np.asarray(a, dtype=bool), np.asarray(b, dtype=bool)
+    if a.ndim != 1 or a.shape != b.shape:
+        raise ParameterError(f"mcnemar needs two 1-D outcome arrays of one length, got shapes {a.shape} and {b.shape}", name="b")
+    a_only, b_only = int(np.sum(a & ~b)), int(np.sum(~a & b))
+    p = 1.0
+    if a_only + b_only:
+        p = float(_scipy_stats().binomtest(a_only, a_only + b_only, 0.5).pvalue)
+    return {"a_only": a_only, "b_only": b_only, "n": int(a.size), "p": p}
 
 
 def holm(pvalues: Sequence[float | None], alpha: float = 0.05) -> list[bool]:
