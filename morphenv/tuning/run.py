@@ -60,7 +60,6 @@ import json
 import math
 import os
 import pickle
-import platform
 import socket
 import subprocess
 import sys
@@ -71,10 +70,11 @@ from typing import Any
 
 import numpy as np
 
-from morphenv import _core
 from morphenv import gains as gains_module
 from morphenv._checks import check_choice, check_int
 from morphenv._files import write_atomic
+from morphenv._provenance import git_commit as _git_commit
+from morphenv._provenance import versions as _versions
 from morphenv.errors import ParameterError
 from morphenv.tuning.objective import INDICES, Evaluator, Objective, Score, parse_objective, rank_key
 from morphenv.tuning.optimizers import CMAES, CONSTRAINED_SAMPLERS, MULTI_OBJECTIVE, OPTIMIZERS, Cmaes, default_population, optuna_sampler
@@ -128,29 +128,6 @@ def _plain(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return value.tolist()
     return str(value)
-
-
-def _versions() -> dict[str, str]:
-    out = {"morphenv": _core.__version__, "python": platform.python_version(), "numpy": np.__version__}
-    for name in ("cmaes", "optuna"):
-        try:
-            out[name] = __import__(name).__version__
-        except ImportError:
-            out[name] = "not installed"
-    return out
-
-
-def _git_commit() -> str | None:
-    """The checkout's commit, with ``+dirty`` when tracked files differ from it (None outside git)."""
-    here = str(Path(__file__).parent)
-    try:
-        head = subprocess.run(["git", "-C", here, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5, check=False)
-        status = subprocess.run(["git", "-C", here, "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True, timeout=5, check=False)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    if head.returncode != 0 or not head.stdout.strip():
-        return None
-    return head.stdout.strip() + ("+dirty" if status.returncode == 0 and status.stdout.strip() else "")
 
 
 # --------------------------------------------------------------------------------------------
