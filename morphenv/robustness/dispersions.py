@@ -155,27 +155,40 @@ class Distribution:
 def distribution(quantity: str, spec: Any) -> Distribution:
     """``spec`` (``{"dist": ..., params}``) checked for ``quantity``."""
     if quantity not in QUANTITIES:
-        raise ParameterError(f"unknown dispersed quantity {quantity!r}: valid quantities are {', '.join(QUANTITIES)}", name=quantity, valid=", ".join(QUANTITIES))
+        raise ParameterError(
+            f"unknown dispersed quantity {quantity!r}: valid quantities are {', '.join(QUANTITIES)}", name=quantity, valid=", ".join(QUANTITIES)
+        )
     q = QUANTITIES[quantity]
     if not isinstance(spec, Mapping) or "dist" not in spec:
         raise ParameterError(f"{quantity}: expected a table {{dist = ..., parameters}}, got {spec!r}", name=quantity)
     dist = spec["dist"]
     if dist not in DISTRIBUTIONS:
-        raise ParameterError(f"{quantity}: unknown distribution {dist!r}: valid distributions are {', '.join(DISTRIBUTIONS)}", name=f"{quantity}.dist", valid=", ".join(DISTRIBUTIONS))
+        raise ParameterError(
+            f"{quantity}: unknown distribution {dist!r}: valid distributions are {', '.join(DISTRIBUTIONS)}",
+            name=f"{quantity}.dist",
+            valid=", ".join(DISTRIBUTIONS),
+        )
     required, optional = DISTRIBUTIONS[dist]
     unknown = sorted(set(spec) - {"dist", *required, *optional})
     if unknown:
-        raise ParameterError(f"{quantity}: unknown parameter {unknown[0]!r} of a {dist} distribution: it takes {', '.join((*required, *optional))}", name=f"{quantity}.{unknown[0]}")
+        raise ParameterError(
+            f"{quantity}: unknown parameter {unknown[0]!r} of a {dist} distribution: it takes {', '.join((*required, *optional))}",
+            name=f"{quantity}.{unknown[0]}",
+        )
     missing = [k for k in required if k not in spec]
     if missing:
         raise ParameterError(f"{quantity}: a {dist} distribution needs {missing[0]!r}", name=f"{quantity}.{missing[0]}")
     p = {k: _number(quantity, k, spec[k]) for k in (*required, *optional) if k in spec}
     if "sigma" in p and (p["sigma"] < 0 or (dist == "truncnormal" and p["sigma"] == 0)):
         raise ParameterError(
-            f"{quantity}.sigma = {p['sigma']} must be {'> 0' if dist == 'truncnormal' else '>= 0'}", name=f"{quantity}.sigma", valid="(0, inf)" if dist == "truncnormal" else "[0, inf)"
+            f"{quantity}.sigma = {p['sigma']} must be {'> 0' if dist == 'truncnormal' else '>= 0'}",
+            name=f"{quantity}.sigma",
+            valid="(0, inf)" if dist == "truncnormal" else "[0, inf)",
         )
     if "low" in p and not p["low"] < p["high"]:
-        raise ParameterError(f"{quantity}: bounds inverted or empty: low = {p['low']} must be below high = {p['high']}", name=f"{quantity}.low", valid=f"low < high")
+        raise ParameterError(
+            f"{quantity}: bounds inverted or empty: low = {p['low']} must be below high = {p['high']}", name=f"{quantity}.low", valid="low < high"
+        )
     for key in ("low", "high", "value"):
         if key in p and not q.contains(p[key]):
             raise ParameterError(f"{quantity}.{key} = {p[key]} is outside the quantity's valid range {q.valid}", name=f"{quantity}.{key}", valid=q.valid)
@@ -224,7 +237,9 @@ def requirement(spec: Any) -> Requirement:
     keys = ("no_failure", *INDEX_LIMITS, "end_of_phase_error_deg", "phases")
     unknown = sorted(set(spec) - set(keys))
     if unknown:
-        raise ParameterError(f"requirement: unknown key {unknown[0]!r}: valid keys are {', '.join(keys)}", name=f"requirement.{unknown[0]}", valid=", ".join(keys))
+        raise ParameterError(
+            f"requirement: unknown key {unknown[0]!r}: valid keys are {', '.join(keys)}", name=f"requirement.{unknown[0]}", valid=", ".join(keys)
+        )
     no_failure = spec.get("no_failure", True)
     if not isinstance(no_failure, bool):
         raise ParameterError(f"requirement.no_failure: expected true or false, got {no_failure!r}", name="requirement.no_failure")
@@ -242,7 +257,9 @@ def requirement(spec: Any) -> Requirement:
     names = [p.name for p in PHASES]
     phases = spec.get("phases", ["A", "C", "E"])
     if isinstance(phases, str) or not isinstance(phases, (list, tuple)) or not phases or any(p not in names for p in phases):
-        raise ParameterError(f"requirement.phases: expected a list of phases from {', '.join(names)}, got {phases!r}", name="requirement.phases", valid=", ".join(names))
+        raise ParameterError(
+            f"requirement.phases: expected a list of phases from {', '.join(names)}, got {phases!r}", name="requirement.phases", valid=", ".join(names)
+        )
     return Requirement(no_failure, limits, eop, tuple(p for p in names if p in phases))
 
 
