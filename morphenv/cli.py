@@ -9,6 +9,7 @@ intervals and a verdict beside MMFAC and PD-MFAC (:mod:`morphenv.scoring`), or w
 ``morphenv eval --policy P`` is its deprecated alias, kept for one release. ``morphenv train`` trains a policy with stable-baselines3
 (:mod:`morphenv.train`; needs ``pip install 'morphenv[sb3]'``, imported only by that subcommand
 and by ``score`` of a model). ``morphenv tune`` tunes a controller's gains (:mod:`morphenv.tuning`).
+``morphenv robustness`` runs a Monte Carlo dispersion study (:mod:`morphenv.robustness`).
 
 Each subcommand is one ``add_<name>_parser(subparsers)`` that registers its options and sets
 ``func`` to one ``cmd_<name>(args) -> int``; :func:`main` dispatches. To add a subcommand, write
@@ -631,6 +632,92 @@ def add_tune_parser(subparsers) -> argparse.ArgumentParser:
 
 
 # --------------------------------------------------------------------------------------------
+# robustness
+
+
+def cmd_robustness(args: argparse.Namespace) -> int:
+    """``morphenv robustness``: a Monte Carlo dispersion study (:mod:`morphenv.robustness`)."""
+    from morphenv.robustness import robustness
+    from morphenv.robustness.report import format_summary
+
+    if args.suite is not None and args.case is not None:
+        _error("robustness", "--case applies to --scenario paper, not with --suite")
+        return 2
+    try:
+        summary = robustness(
+            args.policy,
+            scenario=args.scenario,
+            case=args.case,
+            suite=args.suite,
+            dispersions=args.dispersions,
+            runs=args.runs,
+            seed=args.seed,
+            out=args.out,
+            backend=args.backend,
+            address=args.address,
+            resume=args.resume,
+            grid=args.grid,
+            threads=args.threads,
+            progress=not args.no_progress and not args.json,
+            overrides={"steps": args.steps} if args.steps is not None else None,
+            command=[PROG, *args.argv] if getattr(args, "argv", None) is not None else None,
+        )
+    except ParameterError as exc:
+        _error("robustness", str(exc))
+        return 2
+    except MissingScipy as exc:
+        _error("robustness", str(exc))
+        return 1
+    except OSError as exc:
+        _error("robustness", f"cannot write to {exc.filename or args.out}: {exc.strerror or exc}")
+        return 1
+    except KeyboardInterrupt:
+        _error("robustness", "interrupted: every finished chunk is in the results file; continue with --resume")
+        return 130
+    if args.json:
+        print(json.dumps(summary, indent=2, default=str))
+        return 0
+    print(format_summary(summary, args.out))
+    return 0
+
+
+def add_robustness_parser(subparsers) -> argparse.ArgumentParser:
+    from morphenv.robustness.study import DEFAULT_GRID_RUNS, DEFAULT_RUNS
+
+    p = subparsers.add_parser(
+        "robustness",
+        help="Monte Carlo dispersion analysis: success rates with confidence, envelopes, sensitivity, noise x delay grids",
+        description=(
+            "Flies N dispersed runs per policy (every policy on the same draws) on a paper case or a suite, and "
+            "writes DIR/runs.csv (per run: sampled values, indices, termination, peak errors), summary.json (success "
+            "rate and its one-sided 95 %% Clopper-Pearson lower bound, index percentiles, McNemar and paired bootstrap "
+            "comparisons), provenance.json, envelope.png, histograms.png, sensitivity.png/.csv; with --grid a grid of "
+            "two quantities (grid.csv, grid_atae.png, grid_success.png, delay margins). See docs/robustness.md."
+        ),
+    )
+    p.add_argument("--policy", action="append", required=True, metavar="P", help="mmfac, pd-mfac, a gains preset or a gains file (.json); repeat to compare")
+    p.add_argument("--scenario", default="paper", choices=("paper",), help="the paper scenario (default)")
+    p.add_argument("--case", type=int, choices=CASES, help="the paper case (default 2: with the eq. 43 disturbance)")
+    p.add_argument("--suite", metavar="NAME", help="fly a scenario suite instead (run i: its scenario i mod size)")
+    p.add_argument("--dispersions", default="default", metavar="default|FILE", help="dispersion spec: default, or a JSON/TOML file (docs/robustness.md)")
+    p.add_argument("--runs", type=int, metavar="N", help=f"runs per policy (default {DEFAULT_RUNS}; per policy and cell with --grid: {DEFAULT_GRID_RUNS})")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the draws: run i draws from default_rng([S, i]) (default 0)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument(
+        "--grid", nargs="+", metavar="Q=V1,V2,...", help="one or two quantities and their values, e.g. sensor_noise=0,1e-4,3e-4 input_delay_steps=0,1,2,3"
+    )
+    p.add_argument("--steps", type=int, metavar="N", help="control steps per run (default the scenario's: 3600, the paper's 36 s)")
+    p.add_argument("--threads", type=int, default=0, metavar="T", help="threads of the local backend (default 0: all cores)")
+    p.add_argument("--backend", default="local", choices=("local", "ray"), help="where the runs fly (default local)")
+    p.add_argument("--address", metavar="ADDR", help="the Ray cluster's address (--backend ray; default: a local cluster)")
+    p.add_argument("--resume", action="store_true", help="continue the study in DIR from its results file")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print summary.json on stdout, nothing else")
+    p.set_defaults(func=cmd_robustness)
+    return p
+
+
+# --------------------------------------------------------------------------------------------
 # entry point
 
 
@@ -645,6 +732,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_score_parser(subparsers)
     add_train_parser(subparsers)
     add_tune_parser(subparsers)
+    add_robustness_parser(subparsers)
     return parser
 
 

@@ -225,3 +225,45 @@ def summary(study: Study, n_resamples: int = confidence.N_RESAMPLES) -> dict[str
     out["grid"] = {"quantities": [n for n, _ in study.grid], "values": {n: v for n, v in study.grid}, "cells": cells}
     out["delay_margin"] = delay_margins(study, cells)
     return out
+
+
+def _fmt(x: float | None, spec: str = ".4g") -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def format_summary(summary: Mapping[str, Any], out: Any) -> str:
+    """The summary as the command line prints it."""
+    lines = [f"requirement: {summary.get('requirement')}"]
+    if "policies" in summary:
+        lines.append(f"{summary['runs_per_policy']} dispersed runs per policy")
+        for label, s in summary["policies"].items():
+            p = s["percentiles"]["atae"]
+            lines.append(
+                f"  {label:<20} success {s['successes']}/{s['runs']} = {s['success_rate']:.4f} (>= {s['success_lower_bound']:.4f} at 95 %), "
+                f"failures {s['failures']}; ATAE median {_fmt(p['50'])}, 99.865 % {_fmt(p['99.865'])}"
+            )
+        for pair in summary["pairwise"]:
+            m, d = pair["mcnemar_success"], pair["difference_a_minus_b"]["atae"]
+            lines.append(
+                f"  {pair['a']} vs {pair['b']}: McNemar p = {m['p']:.3g} ({m['a_only']} vs {m['b_only']} discordant), "
+                f"ATAE difference {_fmt(d['mean'])} [{_fmt(d['low'])}, {_fmt(d['high'])}]"
+            )
+        if summary.get("sensitivity"):
+            lines.append("  sensitivity (Spearman with ATAE, top 3 per policy):")
+            for label in summary["policies"]:
+                top = [r for r in summary["sensitivity"] if r["policy"] == label][:3]
+                lines.append(f"    {label}: " + ", ".join(f"{r['quantity']} {_fmt(r['spearman_atae'], '+.2f')}" for r in top))
+    else:
+        g = summary["grid"]
+        lines.append(f"grid {' x '.join(g['quantities'])}, {summary['runs_per_policy']} runs per policy and cell")
+        for c in g["cells"]:
+            cell = ", ".join(f"{k}={v:g}" for k, v in c["values"].items())
+            parts = [f"{label} {s['success_rate']:.3f} (>= {s['success_lower_bound']:.3f})" for label, s in c["policies"].items()]
+            lines.append(f"  {cell}: " + "; ".join(parts))
+        dm = summary.get("delay_margin")
+        if dm is not None:
+            lines.append(f"delay margin ({dm['delay']}, success lower bound >= {dm['level']:g}):")
+            for label, per in dm["margins"].items():
+                lines.append(f"  {label}: " + ", ".join(f"{dm['by'] or 'all'}={k}: {v}" for k, v in per.items()))
+    lines.append(f"wrote {out}: summary.json, provenance.json, " + ", ".join(summary.get("files", [])))
+    return "\n".join(lines)

@@ -46,7 +46,7 @@ from morphenv._files import write_atomic
 from morphenv._provenance import git_commit, versions
 from morphenv.errors import ParameterError
 from morphenv.robustness import dispersions as disp
-from morphenv.simulation import CASES, split_sensor_noise
+from morphenv.simulation import CASES, run_options, split_sensor_noise
 
 __all__ = ["DEFAULT_GRID_RUNS", "DEFAULT_RUNS", "Policy", "parse_grid", "resolve_policy", "robustness"]
 
@@ -394,6 +394,12 @@ def robustness(
     ]
     # every draw first: a refused value (a normal's tail out of range) stops the study before it flies
     draws = [disp.sample(spec, seed, i) for i in range(runs)]
+
+    # the first run's options through simulate's checks: an override this build does not know stops
+    # the study before it writes anything
+    for policy in labels_policies:
+        first_options = _merge(base, disp.overrides({**draws[0][1], **{GRID_ALIASES.get(n, n): v for n, v in cells[0].items()}}))
+        run_options({**first_options, **({"gains": policy.gains} if policy.gains is not None else {})}, policy.controller)
 
     out = Path(out)
     results = out / ("grid.csv" if cells_axes else "runs.csv")
