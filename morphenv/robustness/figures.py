@@ -141,7 +141,7 @@ def grid_heatmap(study: report.Study, cells: list[dict[str, Any]], what: str) ->
         )
         for i in range(len(ys)):
             for j in range(len(xs)):
-                ax.text(j, i, text[i][j], ha="center", va="center", fontsize=6, color="w" if what == "success" else "k")
+                ax.text(j, i, text[i][j], ha="center", va="center", fontsize=6, color="k", bbox={"facecolor": "w", "alpha": 0.6, "linewidth": 0, "pad": 1})
         ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
         ax.set_ylabel(names[0])
         if len(names) == 2:

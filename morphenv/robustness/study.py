@@ -445,7 +445,27 @@ def robustness(
     if keep_errors:
         (out / "errors").mkdir(exist_ok=True)
 
-    start = time.perf_counter()
+    start, started_unix = time.perf_counter(), round(time.time(), 3)
+
+    def write_provenance(state: str) -> None:
+        # written as the session starts too, so a killed session still shows in the record
+        session = {"started_unix": started_unix, "wall_clock_s": round(time.perf_counter() - start, 3), "state": state}
+        sessions = [*previous_sessions, session]
+        provenance = {
+            "command": list(command) if command is not None else None,
+            "commit": git_commit(),
+            "versions": versions(("scipy", "matplotlib", "tqdm")),
+            "seed": seed,
+            "seeds": f"run i draws from numpy.random.default_rng([{seed}, i]): first its episode seed, then the quantities",
+            "backend": repr(backend_obj) if backend_obj is not None else f"local (threads={threads})",
+            "chunk": chunk,
+            "settings": settings,
+            "sessions": sessions,
+            "wall_clock_s": round(sum(x["wall_clock_s"] for x in sessions), 3),
+        }
+        write_atomic(out / "provenance.json", json.dumps(provenance, indent=2, default=str) + "\n")
+
+    write_provenance("running (or killed)")
     total = len(cells) * runs * len(labels_policies)
     bar = _Progress(total, len(done), progress, "robustness")
     ref_of = (lambda i, eseed: suites_module.ScenarioRef("paper", eseed, case)) if suite is None else (lambda i, eseed: suite[i % len(suite)])
@@ -502,24 +522,7 @@ def robustness(
         raise
     finally:
         bar.close()
-        session = {
-            "started_unix": round(time.time() - (time.perf_counter() - start), 3),
-            "wall_clock_s": round(time.perf_counter() - start, 3),
-            "interrupted": interrupted,
-        }
-        provenance = {
-            "command": list(command) if command is not None else None,
-            "commit": git_commit(),
-            "versions": versions(("scipy", "matplotlib", "tqdm")),
-            "seed": seed,
-            "seeds": f"run i draws from numpy.random.default_rng([{seed}, i]): first its episode seed, then the quantities",
-            "backend": repr(backend_obj) if backend_obj is not None else f"local (threads={threads})",
-            "chunk": chunk,
-            "settings": settings,
-            "sessions": [*previous_sessions, session],
-            "wall_clock_s": round(sum(s["wall_clock_s"] for s in (*previous_sessions, session)), 3),
-        }
-        write_atomic(out / "provenance.json", json.dumps(provenance, indent=2, default=str) + "\n")
+        write_provenance("interrupted" if interrupted else "finished")
 
     table = _columns_to_arrays(_read_rows(results, columns), columns)
     order = np.lexsort((table["run"], np.array([labels.index(x) for x in table["policy"]]), table["cell"] if cells_axes else np.zeros(len(table["run"]))))

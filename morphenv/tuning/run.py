@@ -61,7 +61,6 @@ import math
 import os
 import pickle
 import socket
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence

@@ -1,0 +1,381 @@
+"""morphenv robustness: dispersion specs and their refusals, sampling as a pure function of
+(seed, run), a tiny study and every file it writes, resume after a SIGKILL, the grid, and the
+statistics on known counts."""
+
+from __future__ import annotations
+
+import csv
+import importlib
+import importlib.util
+import json
+import math
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("scipy")
+pytest.importorskip("matplotlib")
+
+from morphenv import evaluation  # noqa: E402
+from morphenv.cli import main  # noqa: E402
+from morphenv.confidence import mcnemar, success_lower_bound  # noqa: E402
+from morphenv.errors import ParameterError  # noqa: E402
+from morphenv.robustness import dispersions as disp  # noqa: E402
+from morphenv.robustness import parse_grid, resolve_policy, robustness  # noqa: E402
+
+TESTS = pathlib.Path(__file__).parent
+# Quantities today's simulate takes (the vehicle scales, bias and input delay come with the core's
+# issue-11 options): a short paper case with lag, noise and measurement delay dispersed.
+SPEC = {
+    "rudder_lag": {"dist": "uniform", "low": 0.0, "high": 0.05},
+    "sensor_angle_std": {"dist": "truncnormal", "sigma": 3e-4, "low": 0.0, "high": 1e-3, "mean": 0.0},
+    "delay_steps": {"dist": "uniform", "low": 0, "high": 4},
+}
+STEPS = 300
+
+
+@pytest.fixture(autouse=True)
+def runs_backend(monkeypatch):
+    """evaluate_runs where the core does not have it yet: the simulate loop of robustness_standin."""
+    if not hasattr(evaluation, "evaluate_runs"):
+        spec = importlib.util.spec_from_file_location("robustness_standin", TESTS / "robustness_standin.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        monkeypatch.setattr(evaluation, "evaluate_runs", module.evaluate_runs, raising=False)
+
+
+def study(out, **kw):
+    args = {
+        "policies": ["mmfac", "pd-mfac"],
+        "case": 2,
+        "dispersions": SPEC,
+        "runs": 20,
+        "seed": 3,
+        "out": out,
+        "progress": False,
+        "overrides": {"steps": STEPS},
+        "n_resamples": 200,
+    }
+    args.update(kw)
+    return robustness(**args)
+
+
+def rows(path):
+    with open(path, newline="") as f:
+        return sorted(csv.DictReader(f), key=lambda r: (r.get("cell", ""), r["policy"], int(r["run"])))
+
+
+# ---------------------------------------------------------------------------------------------
+# specs
+
+
+def test_default_spec_is_the_documented_one():
+    d = disp.DEFAULT
+    assert d.requirement.no_failure and not d.requirement.limits
+    assert set(d.quantities) == {f"vehicle_scale.{k}" for k in disp.DEFAULT_BOUNDS}
+    mass = d.quantities["vehicle_scale.mass"]
+    assert mass.dist == "truncnormal"
+    assert mass.params["sigma"] == pytest.approx(0.05 / 3) and mass.params["low"] == 0.95 and mass.params["high"] == 1.05
+    assert d.quantities["vehicle_scale.C_l_delta"].params["high"] == pytest.approx(1.2)
+    assert d.quantities["vehicle_scale.inertia_y"].params["low"] == pytest.approx(0.9)
+    assert d.quantities["vehicle_scale.C_N"].params["low"] == pytest.approx(0.85)
+
+
+def test_json_and_toml_files(tmp_path):
+    j = tmp_path / "d.json"
+    j.write_text(json.dumps({**SPEC, "requirement": {"atae": 30, "end_of_phase_error_deg": 1.5, "phases": ["E", "A"]}}))
+    t = tmp_path / "d.toml"
+    t.write_text(
+        '[vehicle_scale.mass]\ndist = "normal"\nsigma = 0.01\n["sensor_bias.roll"]\ndist = "fixed"\nvalue = 0.001\n[requirement]\nno_failure = false\n'
+    )
+    a = disp.load(j)
+    assert list(a.quantities) == ["sensor_angle_std", "delay_steps", "rudder_lag"]  # sampling order, not the file's
+    assert a.requirement.limits == {"atae": 30.0} and a.requirement.phases == ("A", "E")
+    b = disp.parse(str(t))
+    assert b.quantities["vehicle_scale.mass"].params == {"sigma": 0.01}
+    assert b.dispersed == ["vehicle_scale.mass"] and not b.requirement.no_failure
+
+
+@pytest.mark.parametrize(
+    ("spec", "match"),
+    [
+        ({"vehicle_scale.mas": {"dist": "normal", "sigma": 0.1}}, "unknown dispersed quantity 'vehicle_scale.mas'"),
+        ({"rudder_lag": {"dist": "lognormal", "sigma": 0.1}}, "rudder_lag: unknown distribution 'lognormal'"),
+        ({"vehicle_scale.mass": {"dist": "normal", "sigma": -0.1}}, r"vehicle_scale.mass.sigma = -0.1 must be >= 0"),
+        ({"rudder_lag": {"dist": "uniform", "low": 0.05, "high": 0.01}}, "rudder_lag: bounds inverted"),
+        ({"rudder_lag": {"dist": "truncnormal", "sigma": 0.1, "low": 0.0}}, "needs 'high'"),
+        ({"rudder_lag": {"dist": "uniform", "low": 0.0, "high": 0.1, "mean": 2}}, "unknown parameter 'mean'"),
+        ({"rudder_limit": {"dist": "fixed", "value": 2.0}}, r"rudder_limit.value = 2.0 is outside"),
+        ({"rudder_rate_limit": {"dist": "normal", "sigma": 1.0}}, "needs a 'mean'"),
+        ({"rudder_lag": {"dist": "uniform", "low": "a", "high": 1}}, "rudder_lag.low: expected a number"),
+        ({"requirement": {"atea": 3}}, "requirement: unknown key 'atea'"),
+        ({"requirement": {"phases": ["Z"]}}, "requirement.phases"),
+    ],
+)
+def test_bad_specs_are_refused_naming_what(spec, match):
+    with pytest.raises(ParameterError, match=match):
+        disp.parse(spec)
+
+
+def test_malformed_files_are_refused_naming_the_file(tmp_path):
+    bad_json, bad_toml = tmp_path / "bad.json", tmp_path / "bad.toml"
+    bad_json.write_text("{oops")
+    bad_toml.write_text("[rudder_lag\n")
+    with pytest.raises(ParameterError, match="bad.json' is not valid JSON"):
+        disp.load(bad_json)
+    with pytest.raises(ParameterError, match="bad.toml' is not valid TOML"):
+        disp.load(bad_toml)
+    with pytest.raises(ParameterError, match="cannot be read"):
+        disp.load(tmp_path / "missing.json")
+
+
+# ---------------------------------------------------------------------------------------------
+# sampling
+
+
+def test_sampling_is_a_pure_function_of_seed_and_run():
+    spec = disp.parse(SPEC)
+    assert disp.sample(spec, 5, 17) == disp.sample(spec, 5, 17)
+    assert disp.sample(spec, 5, 17) != disp.sample(spec, 5, 18)
+    assert disp.sample(spec, 5, 17) != disp.sample(spec, 6, 17)
+    values = [disp.sample(spec, 5, i)[1] for i in range(200)]
+    assert all(v["delay_steps"] == int(v["delay_steps"]) for v in values)  # rounded
+    assert {v["delay_steps"] for v in values} == {0.0, 1.0, 2.0, 3.0, 4.0}
+    assert all(0.0 <= v["sensor_angle_std"] <= 1e-3 and 0 <= v["rudder_lag"] <= 0.05 for v in values)
+    # a fixed quantity consumes no draw: the others keep their values
+    fixed = disp.parse({**SPEC, "rudder_limit": {"dist": "fixed", "value": 0.4}})
+    ep, v = disp.sample(fixed, 5, 17)
+    assert v.pop("rudder_limit") == 0.4 and (ep, v) == disp.sample(spec, 5, 17)
+
+
+def test_default_spec_draws_stay_inside_three_sigma():
+    x = np.array([disp.sample(disp.DEFAULT, 0, i)[1]["vehicle_scale.C_m_delta"] for i in range(500)])
+    assert x.min() >= 0.8 and x.max() <= 1.2
+    assert 0.04 < x.std() < 0.075  # sigma = 0.2 / 3 (slightly less, truncated)
+
+
+def test_a_normal_tail_outside_the_valid_range_is_refused_before_anything_flies(tmp_path):
+    spec = {"vehicle_scale.mass": {"dist": "normal", "sigma": 5.0}}
+    with pytest.raises(ParameterError, match="vehicle_scale.mass: run .* drew"):
+        study(tmp_path / "o", dispersions=spec, runs=50)
+    assert not (tmp_path / "o").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# statistics on known counts
+
+
+def test_clopper_pearson_lower_bound_and_mcnemar():
+    assert success_lower_bound(299, 299) == pytest.approx(0.05 ** (1 / 299))  # 99 % at 95 %
+    assert success_lower_bound(230, 230, 0.90) == pytest.approx(0.1 ** (1 / 230))  # 99 % at 90 %
+    assert success_lower_bound(230, 230, 0.90) > 0.99 > success_lower_bound(229, 229, 0.90)
+    assert success_lower_bound(0, 10) == 0.0
+    # the exact bound is the beta quantile B(1 - C; k, n - k + 1)
+    from scipy.stats import beta
+
+    assert success_lower_bound(95, 100) == pytest.approx(beta.ppf(0.05, 95, 6), rel=1e-9)
+    a = np.array([1] * 10 + [0] * 2 + [1] * 80 + [0] * 8, dtype=bool)
+    b = np.array([0] * 10 + [1] * 2 + [1] * 80 + [0] * 8, dtype=bool)
+    m = mcnemar(a, b)
+    assert (m["a_only"], m["b_only"], m["n"]) == (10, 2, 100)
+    assert m["p"] == pytest.approx(2 * sum(math.comb(12, k) for k in range(3)) / 2**12)  # exact binomial, 0.0386
+    assert mcnemar(a, a)["p"] == 1.0
+
+
+# ---------------------------------------------------------------------------------------------
+# the study
+
+
+def test_tiny_study_writes_every_file(tmp_path):
+    out = tmp_path / "o"
+    s = study(out, policies=["mmfac", "pd-mfac", "tuned-mmfac-v0"])
+    for name in ("runs.csv", "summary.json", "provenance.json", "study.json", "envelope.png", "histograms.png", "sensitivity.png", "sensitivity.csv"):
+        assert (out / name).stat().st_size > 0, name
+    r = rows(out / "runs.csv")
+    assert len(r) == 60 and {(x["policy"], int(x["run"])) for x in r} == {(p, i) for p in ("mmfac", "pd-mfac", "tuned-mmfac-v0") for i in range(20)}
+    # every policy flew the same draws
+    by_run = {}
+    for x in r:
+        by_run.setdefault(x["run"], set()).add((x["episode_seed"], x["rudder_lag"], x["sensor_angle_std"], x["delay_steps"]))
+    assert all(len(v) == 1 for v in by_run.values())
+    # a run is the simulate call with its sampled values
+    import morphenv
+
+    x = next(x for x in r if x["policy"] == "pd-mfac" and x["run"] == "7")
+    traj = morphenv.simulate(
+        "paper",
+        2,
+        "pd-mfac",
+        seed=int(x["episode_seed"]),
+        steps=STEPS,
+        rudder_lag=float(x["rudder_lag"]),
+        sensor_angle_std=float(x["sensor_angle_std"]),
+        delay_steps=int(x["delay_steps"]),
+    )
+    assert float(x["atae"]) == traj.indices["atae"] and x["termination"] == traj.termination
+    saved = json.loads((out / "summary.json").read_text())
+    assert saved["policies"]["mmfac"]["runs"] == 20 and set(saved["policies"]["mmfac"]["percentiles"]["atae"]) == {
+        "0.135",
+        "1",
+        "5",
+        "50",
+        "95",
+        "99",
+        "99.865",
+    }
+    assert len(saved["pairwise"]) == 3 and "mcnemar_success" in saved["pairwise"][0]
+    assert s["policies"]["pd-mfac"]["success_lower_bound"] == pytest.approx(success_lower_bound(s["policies"]["pd-mfac"]["successes"], 20))
+    sens = list(csv.DictReader(open(out / "sensitivity.csv")))
+    assert {r["quantity"] for r in sens} == set(SPEC) and "Spearman" in sens[0]["method"]
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["seed"] == 3 and prov["versions"]["numpy"] == np.__version__ and prov["wall_clock_s"] >= 0
+
+
+def test_requirement_limits_and_end_of_phase_error(tmp_path):
+    spec = {**SPEC, "requirement": {"atae": 14.0, "end_of_phase_error_deg": 0.5}}
+    study(tmp_path / "o", dispersions=spec, overrides={"steps": 1100}, policies=["pd-mfac"])
+    r = rows(tmp_path / "o" / "runs.csv")
+    for x in r:
+        expect = x["failed"] == "0" and float(x["atae"]) <= 14.0 and float(x["end_error_deg_A"]) <= 0.5
+        assert (x["success"] == "1") == expect
+        assert math.isnan(float(x["end_error_deg_C"]))  # 11 s: phase C not reached, not applicable
+    assert {x["success"] for x in r} == {"0", "1"}
+
+
+def test_out_is_never_overwritten_and_resume_checks_the_settings(tmp_path):
+    out = tmp_path / "o"
+    study(out, runs=5)
+    with pytest.raises(ParameterError, match="holds a study: pass resume"):
+        study(out, runs=5)
+    with pytest.raises(ParameterError, match="another runs"):
+        study(out, runs=6, resume=True)
+    assert study(out, runs=5, resume=True)["policies"]["mmfac"]["runs"] == 5  # nothing left to fly
+
+
+def test_resume_after_sigkill_flies_every_run_once_with_the_same_results(tmp_path):
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    kw = {"runs": 40, "chunk": 5, "overrides": {"steps": 600}}
+    study(whole, **kw)
+    spec = {
+        "policies": ["mmfac", "pd-mfac"],
+        "case": 2,
+        "dispersions": SPEC,
+        "seed": 3,
+        "out": str(killed),
+        "progress": False,
+        "n_resamples": 200,
+        "sleep": 0.15,
+        **kw,
+    }
+    env = {**os.environ, "PYTHONPATH": str(TESTS.parent)}
+    proc = subprocess.Popen([sys.executable, str(TESTS / "robustness_worker.py"), json.dumps(spec)], env=env)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            path = killed / "runs.csv"
+            if path.exists() and path.read_text().count("\n") > 1 + 2 * 10:  # at least two chunks in
+                break
+            assert proc.poll() is None, "the worker ended before it could be killed"
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    partial = rows(killed / "runs.csv")
+    assert 0 < len(partial) < 80
+    s = study(killed, resume=True, **kw)
+    got, want = rows(killed / "runs.csv"), rows(whole / "runs.csv")
+    assert len(got) == 80 and len({(x["policy"], x["run"]) for x in got}) == 80
+    assert got == want
+    assert s == json.loads((whole / "summary.json").read_text()) | {"files": s["files"]}
+    prov = json.loads((killed / "provenance.json").read_text())
+    assert len(prov["sessions"]) >= 2
+
+
+def test_grid_two_by_two(tmp_path):
+    out = tmp_path / "g"
+    s = study(out, grid=["sensor_noise=0,1e-3", "input_delay_steps=0,2"] if _has_input_delay() else ["sensor_noise=0,1e-3", "delay_steps=0,2"], runs=10)
+    r = rows(out / "grid.csv")
+    assert len(r) == 4 * 10 * 2
+    assert (out / "grid_atae.png").stat().st_size > 0 and (out / "grid_success.png").stat().st_size > 0
+    cells = s["grid"]["cells"]
+    assert len(cells) == 4 and all(c["policies"]["mmfac"]["runs"] == 10 for c in cells)
+    assert {float(x["sensor_angle_std"]) for x in r if x["cell"] == "3"} == {1e-3}
+    # the cells fly the same draws of the other quantities
+    lag = {(x["cell"], x["run"]): x["rudder_lag"] for x in r}
+    assert all(lag[(c, str(i))] == lag[("0", str(i))] for c in "123" for i in range(10))
+    dm = s["delay_margin"]
+    assert dm["by"] == "sensor_noise" and set(dm["margins"]) == {"mmfac", "pd-mfac"}
+    for per in dm["margins"].values():
+        assert set(per) == {"0", "0.001"} and all(v in (None, 0, 2) for v in per.values())
+
+
+def _has_input_delay():
+    from morphenv.simulation import OVERRIDES
+
+    return "input_delay_steps" in OVERRIDES
+
+
+def test_grid_and_policy_refusals(tmp_path):
+    with pytest.raises(ParameterError, match="unknown quantity 'noise'"):
+        parse_grid(["noise=0,1"])
+    with pytest.raises(ParameterError, match="delay_steps = 1.5"):
+        parse_grid(["delay_steps=0,1.5"])
+    with pytest.raises(ParameterError, match="one or two quantities"):
+        parse_grid(["delay_steps=0", "rudder_lag=0", "sensor_noise=0"])
+    with pytest.raises(ParameterError, match="SB3 models are not supported by robustness yet"):
+        resolve_policy("runs/ppo/model.zip")
+    with pytest.raises(ParameterError, match="policy 'nope'"):
+        resolve_policy("nope")
+    assert resolve_policy("tuned-pd-mfac-v0").controller == "pd-mfac"
+    with pytest.raises(ParameterError, match="runs"):
+        study(tmp_path / "o", runs=0)
+    with pytest.raises(ParameterError, match="policies: .* twice"):
+        study(tmp_path / "o", policies=["mmfac", "mmfac"])
+
+
+def test_ray_backend_without_its_module_is_a_clear_error(tmp_path):
+    try:
+        importlib.import_module("morphenv.backends.ray")
+        pytest.skip("the ray backend is installed")
+    except ImportError:
+        pass
+    with pytest.raises(ParameterError, match="backend 'ray' unavailable"):
+        study(tmp_path / "o", backend="ray")
+
+
+def test_cli(tmp_path, capsys):
+    spec = tmp_path / "d.json"
+    spec.write_text(json.dumps(SPEC))
+    out = tmp_path / "o"
+    argv = [
+        "robustness",
+        "--policy",
+        "mmfac",
+        "--policy",
+        "pd-mfac",
+        "--dispersions",
+        str(spec),
+        "--runs",
+        "8",
+        "--steps",
+        "200",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "success 8/8" in text or "success" in text and "McNemar" in text
+    assert main([*argv[:-3], "--out", str(tmp_path / "j"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["policies"]["mmfac"]["runs"] == 8
+    (tmp_path / "bad.json").write_text(json.dumps({"rudder_lag": {"dist": "normal", "sigma": -1}}))
+    assert main(["robustness", "--policy", "mmfac", "--dispersions", str(tmp_path / "bad.json"), "--out", str(tmp_path / "b")]) == 2
+    assert "rudder_lag.sigma" in capsys.readouterr().err
