@@ -7,15 +7,12 @@ import json
 import sys
 import time
 
-import robustness_standin
-
 from morphenv import evaluation
 from morphenv.robustness import robustness
 
 if __name__ == "__main__":
     spec = json.loads(sys.argv[1])
     pause = spec.pop("sleep", 0.0)
-    robustness_standin.install()
     inner = evaluation.evaluate_runs
 
     def slow(*args, **kwargs):

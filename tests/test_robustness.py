@@ -22,7 +22,6 @@ import pytest
 pytest.importorskip("scipy")
 pytest.importorskip("matplotlib")
 
-from morphenv import evaluation  # noqa: E402
 from morphenv.cli import main  # noqa: E402
 from morphenv.confidence import mcnemar, success_lower_bound  # noqa: E402
 from morphenv.errors import ParameterError  # noqa: E402
@@ -30,24 +29,13 @@ from morphenv.robustness import dispersions as disp  # noqa: E402
 from morphenv.robustness import parse_grid, resolve_policy, robustness  # noqa: E402
 
 TESTS = pathlib.Path(__file__).parent
-# Quantities today's simulate takes (the vehicle scales, bias and input delay come with the core's
-# issue-11 options): a short paper case with lag, noise and measurement delay dispersed.
+# A short paper case with lag, noise and measurement delay dispersed (fast, and varied enough to fail some runs).
 SPEC = {
     "rudder_lag": {"dist": "uniform", "low": 0.0, "high": 0.05},
     "sensor_angle_std": {"dist": "truncnormal", "sigma": 3e-4, "low": 0.0, "high": 1e-3, "mean": 0.0},
     "delay_steps": {"dist": "uniform", "low": 0, "high": 4},
 }
 STEPS = 300
-
-
-@pytest.fixture(autouse=True)
-def runs_backend(monkeypatch):
-    """evaluate_runs where the core does not have it yet: the simulate loop of robustness_standin."""
-    if not hasattr(evaluation, "evaluate_runs"):
-        spec = importlib.util.spec_from_file_location("robustness_standin", TESTS / "robustness_standin.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        monkeypatch.setattr(evaluation, "evaluate_runs", module.evaluate_runs, raising=False)
 
 
 def study(out, **kw):
@@ -237,6 +225,17 @@ def test_tiny_study_writes_every_file(tmp_path):
     assert prov["seed"] == 3 and prov["versions"]["numpy"] == np.__version__ and prov["wall_clock_s"] >= 0
 
 
+def test_default_spec_flies_the_vehicle_scales_it_draws(tmp_path):
+    import morphenv
+
+    study(tmp_path / "o", dispersions="default", runs=6, policies=["mmfac"])
+    x = rows(tmp_path / "o" / "runs.csv")[4]
+    scales = {k.removeprefix("vehicle_scale."): float(v) for k, v in x.items() if k.startswith("vehicle_scale.")}
+    assert len(scales) == 13 and all(0.8 <= v <= 1.2 for v in scales.values())
+    traj = morphenv.simulate("paper", 2, "mmfac", seed=int(x["episode_seed"]), steps=STEPS, vehicle_scale=scales)
+    assert float(x["atae"]) == traj.indices["atae"] and float(x["tec"]) == traj.indices["tec"]
+
+
 def test_requirement_limits_and_end_of_phase_error(tmp_path):
     spec = {**SPEC, "requirement": {"atae": 14.0, "end_of_phase_error_deg": 0.5}}
     study(tmp_path / "o", dispersions=spec, overrides={"steps": 1100}, policies=["pd-mfac"])
@@ -301,7 +300,7 @@ def test_resume_after_sigkill_flies_every_run_once_with_the_same_results(tmp_pat
 
 def test_grid_two_by_two(tmp_path):
     out = tmp_path / "g"
-    s = study(out, grid=["sensor_noise=0,1e-3", "input_delay_steps=0,2"] if _has_input_delay() else ["sensor_noise=0,1e-3", "delay_steps=0,2"], runs=10)
+    s = study(out, grid=["sensor_noise=0,1e-3", "input_delay_steps=0,2"], runs=10)
     r = rows(out / "grid.csv")
     assert len(r) == 4 * 10 * 2
     assert (out / "grid_atae.png").stat().st_size > 0 and (out / "grid_success.png").stat().st_size > 0
@@ -315,12 +314,6 @@ def test_grid_two_by_two(tmp_path):
     assert dm["by"] == "sensor_noise" and set(dm["margins"]) == {"mmfac", "pd-mfac"}
     for per in dm["margins"].values():
         assert set(per) == {"0", "0.001"} and all(v in (None, 0, 2) for v in per.values())
-
-
-def _has_input_delay():
-    from morphenv.simulation import OVERRIDES
-
-    return "input_delay_steps" in OVERRIDES
 
 
 def test_grid_and_policy_refusals(tmp_path):

@@ -49,15 +49,9 @@ import numpy as np
 
 from morphenv import _core
 from morphenv.errors import ParameterError
+from morphenv.vehicle import PARAMETERS as _VEHICLE_PARAMETERS
 
 __all__ = ["DEFAULT", "DISTRIBUTIONS", "QUANTITIES", "Dispersions", "Distribution", "Quantity", "Requirement", "load", "parse", "sample"]
-
-try:
-    from morphenv.vehicle import PARAMETERS as _VEHICLE_PARAMETERS
-except ImportError:  # the vehicle module lands with the core's vehicle_scale (issue 11, point 1)
-    _VEHICLE_PARAMETERS = dict.fromkeys(
-        ("mass", "inertia_x", "inertia_y", "inertia_z", "C_A", "C_N", "C_Z", "C_m", "C_n", "C_l", "C_m_delta", "C_n_delta", "C_l_delta"), ""
-    )
 
 BIAS_CHANNELS = ("roll", "yaw", "pitch")
 
