@@ -551,6 +551,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
             allow_test_suite=args.allow_test_suite,
             progress=not args.no_progress and not args.json,
             command=[PROG, *args.argv] if getattr(args, "argv", None) is not None else None,
+            dispersions=args.dispersions,
         )
     except ParameterError as exc:
         _error("tune", str(exc))
@@ -619,6 +620,11 @@ def add_tune_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, default=d["threads"], metavar="T", help="threads of the episode batches (default 0: all cores)")
     p.add_argument("--params", metavar="GLOBS", help="tune only these gains: comma-separated globs of loop.channel.gain, e.g. 'mmfac.*.rho*' or 'roll'")
     p.add_argument("--include-rudder", action="store_true", help="also tune the rudder loop's eta, rho, lam, phi_init")
+    p.add_argument(
+        "--dispersions",
+        metavar="default|FILE",
+        help="tune on dispersed scenarios: scenario s of every set flies the draw (seed, s) of this dispersion spec (docs/robustness.md)",
+    )
     p.add_argument("--population", type=int, metavar="P", help="CMA-ES's first population and the Optuna batch (default 4 + floor(3 ln d))")
     p.add_argument("--allow-test-suite", action="store_true", help="allow tuning (and validating) on a test suite")
     p.add_argument("--val-suite", default=d["val_suite"], metavar="NAME", help=f"suite choosing among the best candidates (default {d['val_suite']})")

@@ -372,3 +372,50 @@ def test_cli(tmp_path, capsys):
     (tmp_path / "bad.json").write_text(json.dumps({"rudder_lag": {"dist": "normal", "sigma": -1}}))
     assert main(["robustness", "--policy", "mmfac", "--dispersions", str(tmp_path / "bad.json"), "--out", str(tmp_path / "b")]) == 2
     assert "rudder_lag.sigma" in capsys.readouterr().err
+
+
+def test_dispersed_evaluate_flies_the_draw_of_each_scenario_index():
+    import morphenv
+    from morphenv import suites
+    from morphenv.robustness.tuning import dispersed_evaluate
+
+    suite = suites.get("val-v0").head(3)
+    evaluate = dispersed_evaluate(SPEC, seed=4)
+    res = evaluate("mmfac", [None, "tuned-mmfac-v0"], suite, steps=STEPS)
+    assert res.atae.shape == (2, 3)
+    values = disp.sample(disp.parse(SPEC), 4, 2)[1]
+    traj = morphenv.simulate(**suite[2].simulate_kwargs(), controller="mmfac", gains="tuned-mmfac-v0", steps=STEPS, **disp.overrides(values))
+    assert res.atae[1, 2] == traj.indices["atae"]
+    nominal = morphenv.evaluate_gains("mmfac", [None], suite, steps=STEPS)
+    assert not np.array_equal(res.atae[0], nominal.atae[0])
+
+
+def test_tune_with_dispersions(tmp_path):
+    pytest.importorskip("cmaes")
+    from morphenv.tuning.run import tune
+
+    spec = tmp_path / "d.json"
+    spec.write_text(json.dumps(SPEC))
+    kw = {
+        "controller": "mmfac",
+        "optimizer": "cmaes",
+        "suite": "train-v0",
+        "scenarios": 3,
+        "budget": 18,
+        "seed": 1,
+        "params": "mmfac.roll.rho1",
+        "progress": False,
+    }
+    kw |= {"val_suite": suites_head("val-v0", 2), "test_suite": None, "overrides": {"steps": STEPS}, "finalists": 1}
+    robust = tune(out=tmp_path / "r", dispersions=str(spec), **kw)
+    nominal = tune(out=tmp_path / "n", **kw)
+    assert robust["dispersions"] == disp.parse(SPEC).to_dict() and nominal["dispersions"] is None
+    assert robust["val"] != nominal["val"]  # the dispersed scenarios score differently
+    with pytest.raises(ParameterError, match="unknown dispersed quantity"):
+        tune(out=tmp_path / "x", dispersions={"nope": {"dist": "fixed", "value": 1}}, **kw)
+
+
+def suites_head(name, k):
+    from morphenv import suites
+
+    return suites.get(name).head(k)

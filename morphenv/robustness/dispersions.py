@@ -363,6 +363,19 @@ def overrides(values: Mapping[str, float]) -> dict[str, Any]:
     return out
 
 
+def merge(base: Mapping[str, Any], drawn: Mapping[str, Any]) -> dict[str, Any]:
+    """``drawn`` on top of ``base`` (tables such as ``vehicle_scale`` merged key by key; the
+    ``sensor_noise`` shorthand split so a drawn noise field replaces its half)."""
+    from morphenv.simulation import split_sensor_noise
+
+    out = dict(base)
+    if "sensor_noise" in out:
+        out.update(split_sensor_noise(out.pop("sensor_noise")))
+    for k, v in drawn.items():
+        out[k] = {**out[k], **v} if isinstance(v, Mapping) and isinstance(out.get(k), Mapping) else v
+    return out
+
+
 def _bounded(bound: float) -> dict[str, Any]:
     """Nominal 1 +- ``bound`` at 3 sigma: a normal of sigma bound/3 truncated at 3 sigma."""
     return {"dist": "truncnormal", "sigma": bound / 3.0, "low": 1.0 - bound, "high": 1.0 + bound}

@@ -46,7 +46,7 @@ from morphenv._files import write_atomic
 from morphenv._provenance import git_commit, versions
 from morphenv.errors import ParameterError
 from morphenv.robustness import dispersions as disp
-from morphenv.simulation import CASES, run_options, split_sensor_noise
+from morphenv.simulation import CASES, run_options
 
 __all__ = ["DEFAULT_GRID_RUNS", "DEFAULT_RUNS", "Policy", "parse_grid", "resolve_policy", "robustness"]
 
@@ -257,17 +257,6 @@ class _Progress:
 # the study
 
 
-def _merge(base: Mapping[str, Any], drawn: Mapping[str, Any]) -> dict[str, Any]:
-    """``drawn`` on top of ``base`` (tables such as ``vehicle_scale`` merged key by key; the
-    ``sensor_noise`` shorthand split so a drawn noise field replaces its half)."""
-    out = dict(base)
-    if "sensor_noise" in out:
-        out.update(split_sensor_noise(out.pop("sensor_noise")))
-    for k, v in drawn.items():
-        out[k] = {**out[k], **v} if isinstance(v, Mapping) and isinstance(out.get(k), Mapping) else v
-    return out
-
-
 def _phase_end_errors(errors: np.ndarray, times: np.ndarray, phases: Sequence[str]) -> np.ndarray:
     """(R, phases) max |attitude error| over the channels, deg, at each phase's last recorded
     sample before its end; NaN where the run did not fly that far."""
@@ -398,7 +387,7 @@ def robustness(
     # the first run's options through simulate's checks: an override this build does not know stops
     # the study before it writes anything
     for policy in labels_policies:
-        first_options = _merge(base, disp.overrides({**draws[0][1], **{GRID_ALIASES.get(n, n): v for n, v in cells[0].items()}}))
+        first_options = disp.merge(base, disp.overrides({**draws[0][1], **{GRID_ALIASES.get(n, n): v for n, v in cells[0].items()}}))
         run_options({**first_options, **({"gains": policy.gains} if policy.gains is not None else {})}, policy.controller)
 
     out = Path(out)
@@ -485,7 +474,7 @@ def robustness(
                         values = [{**draws[i][1], **fixed} for i in todo]
                         batch = []
                         for i, v in zip(todo, values, strict=True):
-                            o = _merge(base, disp.overrides(v))
+                            o = disp.merge(base, disp.overrides(v))
                             if policy.gains is not None:
                                 o["gains"] = policy.gains
                             batch.append((ref_of(i, draws[i][0]), o))

@@ -339,6 +339,7 @@ class _Run:
             "population": self.population,
             "space": self.space.describe(),
             "overrides": {k: _plain(v) if not isinstance(v, (int, float, str, bool, type(None))) else v for k, v in self.overrides.items()},
+            "dispersions": self.dispersions,
         }
 
     def check_fingerprint(self, stored: Mapping[str, Any], where: str, name: str) -> None:
@@ -662,6 +663,7 @@ def tune(
     overrides: Mapping[str, Any] | None = None,
     command: Sequence[str] | None = None,
     evaluate: Callable[..., Any] | None = None,
+    dispersions: Any = None,
 ) -> dict[str, Any]:
     """Tunes ``controller``'s gains (see the module docs) and returns the summary that
     ``out/config.json`` holds. None takes the value of :data:`DEFAULTS`.
@@ -689,6 +691,10 @@ def tune(
         overrides: simulate's overrides every episode gets (e.g. ``{"steps": 300}``).
         command: the command line recorded in the provenance.
         evaluate: replaces ``morphenv.evaluate_gains`` (same signature).
+        dispersions: a dispersion spec (a file, a table, ``"default"``; see
+            ``morphenv.robustness.dispersions``): every scenario, training, validation and test
+            alike, flies a dispersed vehicle, scenario ``s`` of a set the draw ``(seed, s)``
+            (``morphenv.robustness.tuning``). None: the nominal vehicle.
 
     Raises:
         ParameterError: naming the refused argument (``controller``, ``optimizer``,
@@ -729,6 +735,15 @@ def tune(
         raise ParameterError(f"storage: expected a URL string, got {type(storage).__name__}", name="storage")
     space = space_for(controller, include_rudder=include_rudder, params=params, bounds=bounds)
     overrides = dict(overrides or {})
+    spec = None
+    if dispersions is not None:
+        from morphenv.robustness import dispersions as dispersions_module
+        from morphenv.robustness.tuning import dispersed_evaluate
+
+        if evaluate is not None:
+            raise ParameterError("dispersions: give either dispersions or evaluate, not both", name="dispersions")
+        spec = dispersions_module.parse(dispersions)
+        evaluate = dispersed_evaluate(spec, seed)
     evaluator = Evaluator(controller, parsed, threads, overrides, **({"evaluate": evaluate} if evaluate is not None else {}))
 
     out = Path(out)
@@ -755,6 +770,7 @@ def tune(
         evaluator=evaluator,
         sampler_seed=seed,
         pareto=None,
+        dispersions=None if spec is None else spec.to_dict(),
     )
     details = _run_cmaes(run) if optimizer == CMAES else _run_optuna(run)
     winner, val_report, val_paper = _choose(run)
@@ -782,6 +798,7 @@ def tune(
         "val": val_report[0],
         "val_paper": val_paper,
         "overrides": overrides,
+        "dispersions": run.dispersions,
     }
     gains_module.GainSet(gain_set.table(), controller, json.loads(_json(provenance))).save(out / "gains.json")
     write_atomic(out / "history.csv", run.history.csv())
