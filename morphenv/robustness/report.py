@@ -195,7 +195,8 @@ def delay_margins(study: Study, cells: Sequence[Mapping[str, Any]]) -> dict[str,
     lb = {
         (c["values"][d_name], c["values"].get(o_name) if o_name else None, label): s["success_lower_bound"] for c in cells for label, s in c["policies"].items()
     }
-    out: dict[str, Any] = {"delay": d_name, "by": o_name, "level": MARGIN_LEVEL, "margins": {}}
+    # a margin equal to the grid's largest delay is a lower bound of the margin: the grid did not reach the limit
+    out: dict[str, Any] = {"delay": d_name, "by": o_name, "level": MARGIN_LEVEL, "largest_delay_flown": int(delays[-1]), "margins": {}}
     for label in study.labels:
         per = {}
         for o in others:
