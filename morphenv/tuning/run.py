@@ -60,9 +60,7 @@ import json
 import math
 import os
 import pickle
-import platform
 import socket
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -71,10 +69,11 @@ from typing import Any
 
 import numpy as np
 
-from morphenv import _core
 from morphenv import gains as gains_module
 from morphenv._checks import check_choice, check_int
 from morphenv._files import write_atomic
+from morphenv._provenance import git_commit as _git_commit
+from morphenv._provenance import versions as _versions
 from morphenv.errors import ParameterError
 from morphenv.tuning.objective import INDICES, Evaluator, Objective, Score, parse_objective, rank_key
 from morphenv.tuning.optimizers import CMAES, CONSTRAINED_SAMPLERS, MULTI_OBJECTIVE, OPTIMIZERS, Cmaes, default_population, optuna_sampler
@@ -128,29 +127,6 @@ def _plain(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return value.tolist()
     return str(value)
-
-
-def _versions() -> dict[str, str]:
-    out = {"morphenv": _core.__version__, "python": platform.python_version(), "numpy": np.__version__}
-    for name in ("cmaes", "optuna"):
-        try:
-            out[name] = __import__(name).__version__
-        except ImportError:
-            out[name] = "not installed"
-    return out
-
-
-def _git_commit() -> str | None:
-    """The checkout's commit, with ``+dirty`` when tracked files differ from it (None outside git)."""
-    here = str(Path(__file__).parent)
-    try:
-        head = subprocess.run(["git", "-C", here, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5, check=False)
-        status = subprocess.run(["git", "-C", here, "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True, timeout=5, check=False)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    if head.returncode != 0 or not head.stdout.strip():
-        return None
-    return head.stdout.strip() + ("+dirty" if status.returncode == 0 and status.stdout.strip() else "")
 
 
 # --------------------------------------------------------------------------------------------
@@ -363,6 +339,7 @@ class _Run:
             "population": self.population,
             "space": self.space.describe(),
             "overrides": {k: _plain(v) if not isinstance(v, (int, float, str, bool, type(None))) else v for k, v in self.overrides.items()},
+            "dispersions": self.dispersions,
         }
 
     def check_fingerprint(self, stored: Mapping[str, Any], where: str, name: str) -> None:
@@ -686,6 +663,7 @@ def tune(
     overrides: Mapping[str, Any] | None = None,
     command: Sequence[str] | None = None,
     evaluate: Callable[..., Any] | None = None,
+    dispersions: Any = None,
 ) -> dict[str, Any]:
     """Tunes ``controller``'s gains (see the module docs) and returns the summary that
     ``out/config.json`` holds. None takes the value of :data:`DEFAULTS`.
@@ -713,6 +691,10 @@ def tune(
         overrides: simulate's overrides every episode gets (e.g. ``{"steps": 300}``).
         command: the command line recorded in the provenance.
         evaluate: replaces ``morphenv.evaluate_gains`` (same signature).
+        dispersions: a dispersion spec (a file, a table, ``"default"``; see
+            ``morphenv.robustness.dispersions``): every scenario, training, validation and test
+            alike, flies a dispersed vehicle, scenario ``s`` of a set the draw ``(seed, s)``
+            (``morphenv.robustness.tuning``). None: the nominal vehicle.
 
     Raises:
         ParameterError: naming the refused argument (``controller``, ``optimizer``,
@@ -753,6 +735,15 @@ def tune(
         raise ParameterError(f"storage: expected a URL string, got {type(storage).__name__}", name="storage")
     space = space_for(controller, include_rudder=include_rudder, params=params, bounds=bounds)
     overrides = dict(overrides or {})
+    spec = None
+    if dispersions is not None:
+        from morphenv.robustness import dispersions as dispersions_module
+        from morphenv.robustness.tuning import dispersed_evaluate
+
+        if evaluate is not None:
+            raise ParameterError("dispersions: give either dispersions or evaluate, not both", name="dispersions")
+        spec = dispersions_module.parse(dispersions)
+        evaluate = dispersed_evaluate(spec, seed)
     evaluator = Evaluator(controller, parsed, threads, overrides, **({"evaluate": evaluate} if evaluate is not None else {}))
 
     out = Path(out)
@@ -779,6 +770,7 @@ def tune(
         evaluator=evaluator,
         sampler_seed=seed,
         pareto=None,
+        dispersions=None if spec is None else spec.to_dict(),
     )
     details = _run_cmaes(run) if optimizer == CMAES else _run_optuna(run)
     winner, val_report, val_paper = _choose(run)
@@ -806,6 +798,7 @@ def tune(
         "val": val_report[0],
         "val_paper": val_paper,
         "overrides": overrides,
+        "dispersions": run.dispersions,
     }
     gains_module.GainSet(gain_set.table(), controller, json.loads(_json(provenance))).save(out / "gains.json")
     write_atomic(out / "history.csv", run.history.csv())
