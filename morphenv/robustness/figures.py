@@ -116,8 +116,13 @@ def grid_heatmap(study: report.Study, cells: list[dict[str, Any]], what: str) ->
     names = [n for n, _ in study.grid]
     ys = study.grid[0][1]
     xs = study.grid[1][1] if len(names) == 2 else [0.0]
-    fig, axes = _figure(1, len(study.labels), 0.9 * len(xs) + 2.0, 0.6 * len(ys) + 1.6)
-    for ax, label in zip(axes[0], study.labels, strict=True):
+    # Two policies a row: one row of four made every cell's numbers unreadably small.
+    cols = min(2, len(study.labels))
+    rows = -(-len(study.labels) // cols)
+    fig, axes = _figure(rows, cols, 0.9 * len(xs) + 2.0, 0.6 * len(ys) + 1.6)
+    for ax in axes.flat[len(study.labels) :]:
+        ax.set_axis_off()
+    for ax, label in zip(axes.flat, study.labels, strict=False):
         z = np.full((len(ys), len(xs)), np.nan)
         text = [["" for _ in xs] for _ in ys]
         for c in cells:
@@ -141,7 +146,7 @@ def grid_heatmap(study: report.Study, cells: list[dict[str, Any]], what: str) ->
         )
         for i in range(len(ys)):
             for j in range(len(xs)):
-                ax.text(j, i, text[i][j], ha="center", va="center", fontsize=6, color="k", bbox={"facecolor": "w", "alpha": 0.6, "linewidth": 0, "pad": 1})
+                ax.text(j, i, text[i][j], ha="center", va="center", fontsize=8, color="k", bbox={"facecolor": "w", "alpha": 0.6, "linewidth": 0, "pad": 1})
         ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
         ax.set_ylabel(names[0])
         if len(names) == 2:
