@@ -1,5 +1,7 @@
 """``morphenv.evaluate_gains`` on one thread against two, and its per-episode cost against a plain
-``morphenv.simulate`` of the same episode, side by side in one run.
+``morphenv.simulate`` of the same episode; and the dispersed runs of a robustness study
+(``morphenv.evaluation.evaluate_runs``, each run with its own vehicle) on one thread against two;
+side by side in one run.
 
     python benchmarks/bench_evaluate.py [--repeats N] [--episodes N]
 
@@ -46,13 +48,30 @@ def main():
         for ref in refs:
             morphenv.simulate(**ref.simulate_kwargs())
 
-    one(), two(), simulate()  # warm-up
-    t1, t2, ts, speedups = [], [], [], []
+    # A robustness study's runs: paper Case 2, each run its own dispersed vehicle (the default spec).
+    from morphenv.evaluation import evaluate_runs
+    from morphenv.robustness import dispersions
+
+    spec = dispersions.parse("default")
+    case2 = suites.get("paper")[1]
+    runs = [(case2, dispersions.overrides(dispersions.sample(spec, 0, i)[1])) for i in range(episodes)]
+
+    def runs_one():
+        return evaluate_runs("mmfac", runs, threads=1)
+
+    def runs_two():
+        return evaluate_runs("mmfac", runs, threads=2)
+
+    one(), two(), simulate(), runs_one(), runs_two()  # warm-up
+    t1, t2, ts, speedups, r1, r2, run_speedups = [], [], [], [], [], [], []
     for _ in range(args.repeats):
         t1.append(timed(one) / episodes)
         t2.append(timed(two) / episodes)
         ts.append(timed(simulate) / len(refs))
         speedups.append(t1[-1] / t2[-1])
+        r1.append(timed(runs_one) / len(runs))
+        r2.append(timed(runs_two) / len(runs))
+        run_speedups.append(r1[-1] / r2[-1])
     m1, m2, ms = (statistics.median(t) for t in (t1, t2, ts))
     print(f"evaluate_gains, MMFAC, {episodes} episodes of 36 s (val-v0) per call; {os.cpu_count()} cores, {platform.processor() or platform.machine()}")
     print("| run | per episode | episodes/s |")
@@ -62,6 +81,10 @@ def main():
     print(f"| simulate (one call per episode, trajectory recorded) | {ms * 1e3:.3f} ms | {1 / ms:,.0f} |")
     print(f"2 threads / 1 thread: {statistics.median(speedups):.2f}x (median of {args.repeats} repeats; range {min(speedups):.2f}-{max(speedups):.2f})")
     print(f"simulate / evaluate_gains on 1 thread: {ms / m1:.2f}x")
+    q1, q2 = statistics.median(r1), statistics.median(r2)
+    print(f"dispersed runs (evaluate_runs, paper Case 2, default dispersion, {len(runs)} a call): 1 thread {1 / q1:,.0f} runs/s, 2 threads {1 / q2:,.0f}")
+    lo, hi = min(run_speedups), max(run_speedups)
+    print(f"2 threads / 1 thread: {statistics.median(run_speedups):.2f}x (median of {args.repeats} repeats; range {lo:.2f}-{hi:.2f})")
 
 
 if __name__ == "__main__":
