@@ -19,7 +19,6 @@ that pair and call the adder in :func:`build_parser`.
 from __future__ import annotations
 
 import argparse
-import functools
 import json
 import math
 import os
@@ -552,11 +551,6 @@ def cmd_tune(args: argparse.Namespace) -> int:
     backend, code = _open_backend("tune", args.backend, args.address)
     if code:
         return code
-    evaluate = None
-    if backend is not None:
-        from morphenv.evaluation import evaluate_gains
-
-        evaluate = functools.partial(evaluate_gains, backend=backend)
     try:
         config = tune(
             args.controller,
@@ -581,7 +575,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
             progress=not args.no_progress and not args.json,
             command=[PROG, *args.argv] if getattr(args, "argv", None) is not None else None,
             dispersions=args.dispersions,
-            evaluate=evaluate,
+            backend=backend,
         )
     except ParameterError as exc:
         _error("tune", str(exc))

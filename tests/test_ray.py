@@ -261,11 +261,13 @@ def test_bad_arguments_are_refused_naming_them(kw, name):
 # morphenv tune --backend ray
 
 
-def test_cli_tune_with_the_ray_backend_finds_the_same_gains(tmp_path, capsys):
+@pytest.mark.parametrize("dispersed", [False, True])
+def test_cli_tune_with_the_ray_backend_finds_the_same_gains(tmp_path, capsys, dispersed):
     pytest.importorskip("cmaes")
     from morphenv.cli import main
 
     common = ["tune", "--budget", "8", "--scenarios", "2", "--population", "4", "--test-suite", "none", "--no-progress", "--json"]
+    common += ["--dispersions", "default"] if dispersed else []
     assert main([*common, "--out", str(tmp_path / "local")]) == 0
     assert main([*common, "--out", str(tmp_path / "ray"), "--backend", "ray"]) == 0
     capsys.readouterr()

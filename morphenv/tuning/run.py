@@ -55,6 +55,7 @@ worker with one seed is deterministic; concurrent workers are not.
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import json
 import math
@@ -664,6 +665,7 @@ def tune(
     command: Sequence[str] | None = None,
     evaluate: Callable[..., Any] | None = None,
     dispersions: Any = None,
+    backend: Any = None,
 ) -> dict[str, Any]:
     """Tunes ``controller``'s gains (see the module docs) and returns the summary that
     ``out/config.json`` holds. None takes the value of :data:`DEFAULTS`.
@@ -695,6 +697,8 @@ def tune(
             ``morphenv.robustness.dispersions``): every scenario, training, validation and test
             alike, flies a dispersed vehicle, scenario ``s`` of a set the draw ``(seed, s)``
             (``morphenv.robustness.tuning``). None: the nominal vehicle.
+        backend: where every episode runs (``backend=`` of evaluate_gains and evaluate_runs,
+            e.g. a :class:`morphenv.backends.ray.RayBackend`); None: this machine's threads.
 
     Raises:
         ParameterError: naming the refused argument (``controller``, ``optimizer``,
@@ -744,6 +748,10 @@ def tune(
             raise ParameterError("dispersions: give either dispersions or evaluate, not both", name="dispersions")
         spec = dispersions_module.parse(dispersions)
         evaluate = dispersed_evaluate(spec, seed)
+    if backend is not None:
+        from morphenv.evaluation import evaluate_gains
+
+        evaluate = functools.partial(evaluate or evaluate_gains, backend=backend)
     evaluator = Evaluator(controller, parsed, threads, overrides, **({"evaluate": evaluate} if evaluate is not None else {}))
 
     out = Path(out)
