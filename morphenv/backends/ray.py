@@ -60,7 +60,7 @@ def _host_port(address: str) -> tuple[str, int]:
 def _refused(address: str, why: str) -> ParameterError:
     port = address.rpartition(":")[2]
     return ParameterError(
-        f"address {address!r}: {why}; start a head with `ray start --head --port={port}`, or give address=None for a local instance",
+        f"address {address!r}: {why}; start a head with `ray start --head --port={port}`, or give no address (address=None, no --address) for a local instance",
         name="address",
         valid=ADDRESS_VALID,
     )
