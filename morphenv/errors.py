@@ -24,6 +24,11 @@ class ParameterError(MorphenvError, ValueError):
         self.name = name
         self.valid = valid
 
+    def __reduce__(self):
+        # Keyword-only attributes survive pickling (a refusal raised on a Ray or multiprocessing
+        # worker arrives with its name and valid range).
+        return (_rebuild, (type(self), str(self), self.name, self.valid))
+
 
 class UnknownArgumentError(ParameterError, TypeError):
     """A keyword argument the callee does not take: a :class:`ParameterError` that is also the
@@ -37,3 +42,7 @@ class StateError(MorphenvError, RuntimeError):
 
 class InternalError(MorphenvError, RuntimeError):
     """A bug inside morphenv's Rust core was caught at the boundary. Please report it."""
+
+
+def _rebuild(cls: type[ParameterError], message: str, name: str | None, valid: str | None) -> ParameterError:
+    return cls(message, name=name, valid=valid)

@@ -148,3 +148,14 @@ def test_the_vehicles_nominal_data_is_a_schema_too():
     assert vehicle["mass"]["default"] == 1000.0 and vehicle["mass"]["unit"] == "kg"
     assert vehicle["span_max"]["valid"] == "(1, inf)"
     assert all(f["doc"] and f["unit"] for f in vehicle.values())
+
+
+def test_a_parameter_error_pickles_with_its_name_and_range():
+    """A refusal raised on a worker process (Ray, multiprocessing) keeps what it names."""
+    import pickle
+
+    from morphenv.errors import UnknownArgumentError
+
+    for cls in (ParameterError, UnknownArgumentError):
+        e = pickle.loads(pickle.dumps(cls("eta = 2 is out of range", name="eta", valid="(0, 1]")))
+        assert type(e) is cls and str(e) == "eta = 2 is out of range" and (e.name, e.valid) == ("eta", "(0, 1]")

@@ -162,11 +162,13 @@ def make_backend(backend: Any, address: str | None = None) -> Any:
             raise ParameterError("address: only with backend 'ray'", name="address")
         return None
     if backend == "ray":
+        from morphenv.backends.ray import RayBackend
+
+        # Connect now: a missing Ray or an unreachable address is refused before any file is written.
         try:
-            from morphenv.backends.ray import RayBackend
+            return RayBackend(address).connect()
         except ImportError as exc:
             raise ParameterError(f"backend 'ray' unavailable: {exc} (pip install 'morphenv[distributed]')", name="backend") from exc
-        return RayBackend(address)
     if hasattr(backend, "run_many"):
         return backend
     raise ParameterError(f"unknown backend {backend!r}: valid backends are 'local', 'ray' or an object with run_many", name="backend", valid="local, ray")
