@@ -29,7 +29,7 @@ use crate::env::{Env, EnvConfig, OBS_DIM};
 use crate::error::{Error, Result};
 use crate::indices::Indices;
 use crate::pool::{Pool, lock};
-use crate::scenario::Termination;
+use crate::scenario::{Termination, attitude_error};
 
 // Defined here until they moved next to `Termination`; re-exported for existing callers.
 pub use crate::scenario::{TERMINATIONS, termination_code};
@@ -455,11 +455,42 @@ impl EnvBatch {
     pub fn episode_lengths(&self) -> &[u64] {
         &self.final_lengths
     }
+
+    /// `N x 3` true attitude error (`reference - attitude`, rad, roll, yaw, pitch) of each
+    /// sub-env at its next control step: what [`crate::evaluate::evaluate_runs`] records before
+    /// that step, so a policy flown through the batch can be scored on the same errors.
+    pub fn attitude_errors(&self, out: &mut [f64]) -> Result<()> {
+        if out.len() != 3 * self.envs.len() {
+            return Err(Error::invalid("out", out.len(), format!("{} (3 per sub-env)", 3 * self.envs.len())));
+        }
+        for (env, row) in self.envs.iter().zip(out.chunks_exact_mut(3)) {
+            let sim = env.simulation();
+            row.copy_from_slice(&attitude_error(sim.state(), sim.reference_at(sim.step_index())));
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn attitude_errors_are_each_sub_envs_error_at_its_next_step_and_a_wrong_buffer_is_refused() {
+        let mut batch = EnvBatch::new(EnvConfig::default(), 3, AutoReset::SameStep).unwrap();
+        batch.reset_each(&[0, 1, 2], 1).unwrap();
+        batch.step(&vec![0.1; 3 * batch.act_dim()], 1).unwrap();
+        let mut out = vec![f64::NAN; 9];
+        batch.attitude_errors(&mut out).unwrap();
+        for i in 0..3 {
+            let sim = batch.env(i).simulation();
+            assert_eq!(
+                out[3 * i..3 * i + 3],
+                attitude_error(sim.state(), sim.reference_at(sim.step_index()))
+            );
+        }
+        assert!(batch.attitude_errors(&mut out[..8]).unwrap_err().to_string().contains("out"));
+    }
 
     #[test]
     fn a_panic_in_a_chunk_is_an_internal_error_and_the_batch_steps_again_only_after_a_reset() {

@@ -401,6 +401,14 @@ impl PyEnvBatch {
         matrix(py, self.inner.episode_indices(), 3)
     }
 
+    /// True attitude error (reference - attitude, rad; roll, yaw, pitch) of each sub-env at its
+    /// next control step, float64 `(num_envs, 3)`: what `evaluate_runs` records before that step.
+    fn attitude_errors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let mut out = vec![0.0; 3 * self.inner.len()];
+        self.inner.attitude_errors(&mut out).map_err(|e| to_pyerr(py, e))?;
+        matrix(py, &out, 3)
+    }
+
     /// Return of each sub-env's last finished episode (NaN before the first), float64.
     fn episode_returns<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, self.inner.episode_returns())
