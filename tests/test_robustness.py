@@ -323,8 +323,9 @@ def test_grid_and_policy_refusals(tmp_path):
         parse_grid(["delay_steps=0,1.5"])
     with pytest.raises(ParameterError, match="one or two quantities"):
         parse_grid(["delay_steps=0", "rudder_lag=0", "sensor_noise=0"])
-    with pytest.raises(ParameterError, match="SB3 models are not supported by robustness yet"):
+    with pytest.raises(ParameterError, match="no such policy file") as missing:
         resolve_policy("runs/ppo/model.zip")
+    assert missing.value.name == "policy"
     with pytest.raises(ParameterError, match="policy 'nope'"):
         resolve_policy("nope")
     assert resolve_policy("tuned-pd-mfac-v0").controller == "pd-mfac"
@@ -419,3 +420,54 @@ def suites_head(name, k):
     from morphenv import suites
 
     return suites.get(name).head(k)
+
+
+# Vehicle dispersion and a bias, no sensor noise or delay: MMFAC through the env sees float32
+# observations, MMFAC in Rust the exact state, so the two agree to float32 rounding, not bit for bit.
+VEHICLE_SPEC = {
+    "vehicle_scale.mass": {"dist": "uniform", "low": 0.9, "high": 1.1},
+    "vehicle_scale.C_m_delta": {"dist": "uniform", "low": 0.8, "high": 1.2},
+    "sensor_bias.pitch": {"dist": "uniform", "low": -0.002, "high": 0.002},
+}
+
+
+def test_a_policy_flown_through_its_env_agrees_with_the_same_controller_in_rust(tmp_path):
+    from morphenv.baselines import MmfacPolicy
+
+    model = MmfacPolicy()
+    assert model.env_id == "morphenv/Torque-v1"
+    summary = study(tmp_path / "o", policies=["mmfac", model], dispersions=VEHICLE_SPEC)
+    assert set(summary["policies"]) == {"mmfac", "MmfacPolicy"}
+    by = {(r["policy"], int(r["run"])): r for r in rows(tmp_path / "o" / "runs.csv")}
+    for i in range(20):
+        rust, env = by[("mmfac", i)], by[("MmfacPolicy", i)]
+        assert env["sensor_bias.pitch"] == rust["sensor_bias.pitch"] and env["vehicle_scale.mass"] == rust["vehicle_scale.mass"]
+        assert (env["steps"], env["termination"], env["success"]) == (rust["steps"], rust["termination"], rust["success"]) == (str(STEPS), "none", "1")
+        for k in ("ase", "atae", "tec"):
+            assert float(env[k]) == pytest.approx(float(rust[k]), rel=1e-6), (i, k)
+        for ch in ("roll", "yaw", "pitch"):
+            assert float(env[f"peak_error_{ch}"]) == pytest.approx(float(rust[f"peak_error_{ch}"]), rel=1e-6, abs=1e-9)
+    with np.load(next((tmp_path / "o" / "errors").glob("p0_*.npz"))) as rust, np.load(next((tmp_path / "o" / "errors").glob("p1_*.npz"))) as env:
+        assert env["errors"].shape == rust["errors"].shape == (20, STEPS // 10, 3)
+        np.testing.assert_array_equal(env["times"], rust["times"])
+        np.testing.assert_allclose(env["errors"], rust["errors"], rtol=1e-5, atol=1e-7)
+    described = json.loads((tmp_path / "o" / "study.json").read_text())["policies"][1]
+    assert (described["controller"], described["env_id"]) == ("env", "morphenv/Torque-v1")
+
+
+def test_a_policy_flown_through_its_env_refuses_what_its_env_does_not_take(tmp_path):
+    from morphenv.baselines import MmfacPolicy
+
+    with pytest.raises(ParameterError, match="'rudder_lag'") as refused:
+        study(tmp_path / "o", policies=[MmfacPolicy()])  # SPEC disperses the rudder lag
+    assert refused.value.name == "rudder_lag"
+    assert not (tmp_path / "o").exists()
+    with pytest.raises(ParameterError, match="not a suite"):
+        study(tmp_path / "s", policies=[MmfacPolicy()], case=None, suite="test-v0", dispersions=VEHICLE_SPEC, overrides=None)
+
+
+def test_cli_a_missing_model_is_a_policy_error(tmp_path, capsys):
+    missing = tmp_path / "nope.zip"
+    assert main(["robustness", "--policy", str(missing), "--runs", "2", "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert f"policy {str(missing)!r}" in err and "no such policy file" in err and "Traceback" not in err

@@ -33,7 +33,7 @@ import os
 import sys
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +48,7 @@ from morphenv.errors import ParameterError
 from morphenv.robustness import dispersions as disp
 from morphenv.simulation import CASES, run_options
 
-__all__ = ["DEFAULT_GRID_RUNS", "DEFAULT_RUNS", "Policy", "parse_grid", "resolve_policy", "robustness"]
+__all__ = ["DEFAULT_GRID_RUNS", "DEFAULT_RUNS", "ENV_OVERRIDES", "Policy", "fly_model", "model_env_kwargs", "parse_grid", "resolve_policy", "robustness"]
 
 #: Runs per policy of a study, and per policy and cell of a grid.
 DEFAULT_RUNS = 2000
@@ -70,37 +70,170 @@ STR_COLUMNS = ("policy", "scenario", "termination")
 @dataclass(frozen=True)
 class Policy:
     """A policy as the study flies it: its ``label``, ``controller`` and gains table (None: the
-    paper's)."""
+    paper's); or, with ``controller`` ``"env"``, ``model`` (a
+    :class:`~morphenv.policies.LoadedPolicy`) flying its env with ``env_kwargs`` (the action
+    kwargs of its training config)."""
 
     label: str
     controller: str
     gains: Mapping[str, Any] | None = None
+    model: Any = field(default=None, compare=False, repr=False)
+    env_kwargs: Mapping[str, Any] | None = None
 
     def describe(self) -> dict[str, Any]:
+        if self.model is not None:
+            return {"label": self.label, "controller": self.controller, "env_id": self.model.env_id, "source": self.model.source, "env_kwargs": dict(self.env_kwargs or {})}
         return {"label": self.label, "controller": self.controller, "gains": None if self.gains is None else gains_module.resolve(dict(self.gains)).overrides()}
+
+
+_POLICY_VALID = "mmfac, pd-mfac, a gains preset (" + ", ".join(gains_module.PRESETS) + "), a gains file (.json), an SB3 model .zip or a `morphenv train` directory"
 
 
 def resolve_policy(spec: Any) -> Policy:
     """``"mmfac"``, ``"pd-mfac"``, a gains preset name or a gains file (the controller it names,
-    MMFAC when none). SB3 models are refused: not supported by the study yet."""
+    MMFAC when none); or an SB3 model ``.zip``, a ``morphenv train`` directory, or from Python any
+    object :func:`morphenv.policies.load_policy` takes (a LoadedPolicy, an object with
+    ``predict`` and ``env_id``): flown through its env (:func:`fly_model`)."""
     if isinstance(spec, Policy):
         return spec
-    if spec in gains_module.CONTROLLERS:
+    if isinstance(spec, str) and spec in gains_module.CONTROLLERS:
         return Policy(spec, spec)
+    if not isinstance(spec, (str, os.PathLike)):
+        return _model_policy(spec, None)
     text = str(spec)
     if text.endswith(".zip") or (Path(text).is_dir() and (Path(text) / "config.json").exists()):
-        raise ParameterError(
-            f"policy {text!r}: SB3 models are not supported by robustness yet: give mmfac, pd-mfac, a gains preset or a gains file",
-            name="policy",
-            valid="mmfac, pd-mfac, a gains preset (" + ", ".join(gains_module.PRESETS) + ") or a gains file (.json)",
-        )
+        return _model_policy(spec, text)
     try:
         gain_set = gains_module.resolve(spec)
     except ParameterError as exc:
-        raise ParameterError(f"policy {text!r}: {exc}", name="policy", valid="mmfac, pd-mfac, a gains preset or a gains file (.json)") from exc
+        raise ParameterError(f"policy {text!r}: {exc}", name="policy", valid=_POLICY_VALID) from exc
     controller = gain_set.controller or "mmfac"
     gain_set.attitude_loop_for(controller)
     return Policy(text, controller, gain_set.table())
+
+
+def _model_policy(spec: Any, text: str | None) -> Policy:
+    from morphenv.envs import COMMON_KWARGS, ENV_IDS, KIND_KWARGS, core_config
+    from morphenv.policies import load_policy
+    from morphenv.scoring import ACTION_KWARGS
+
+    try:
+        loaded = load_policy(spec)
+    except ParameterError as exc:
+        raise ParameterError(f"policy {text or spec!r}: {exc}", name="policy", valid=_POLICY_VALID) from exc
+    kind = ENV_IDS[loaded.env_id]
+    allowed = COMMON_KWARGS + KIND_KWARGS[kind]
+    # only what gives the actions their meaning carries over: the study defines the runs
+    carried = {k: v for k, v in loaded.env_kwargs.items() if k in ACTION_KWARGS and k in allowed}
+    core_config(kind, **carried)
+    return Policy(text or loaded.label, "env", model=loaded, env_kwargs=carried)
+
+
+#: The simulate overrides a run of a policy flown through its env may have (the env kwargs of the
+#: same name; ``steps``, in control steps, becomes the env's ``episode_steps``).
+ENV_OVERRIDES = ("vehicle_scale", "sensor_angle_std", "sensor_rate_std", "sensor_bias", "delay_steps", "input_delay_steps", "steps")
+
+
+def model_env_kwargs(policy: Policy, case: int, options: Mapping[str, Any]) -> dict[str, Any]:
+    """The env kwargs of one run of ``policy`` (flown through its env) on paper case ``case``
+    with the run's simulate ``options``; ParameterError naming an option the env does not take."""
+    from morphenv.envs import ENV_IDS, env_info
+
+    unknown = [k for k in options if k not in ENV_OVERRIDES]
+    if unknown:
+        raise ParameterError(
+            f"policy {policy.label!r} flies {policy.model.env_id}, which has no {unknown[0]!r}: "
+            f"a policy flown through its env takes only {', '.join(ENV_OVERRIDES)} (drop {unknown[0]} from the dispersions, grid and overrides)",
+            name=unknown[0],
+            valid=", ".join(ENV_OVERRIDES),
+        )
+    kind = ENV_IDS[policy.model.env_id]
+    kwargs = {**(policy.env_kwargs or {}), "scenario": "paper", "case": case, **{k: v for k, v in options.items() if k != "steps"}}
+    if "steps" in options:
+        per = int(env_info(kind, **kwargs)["control_steps_per_env_step"])
+        steps = int(options["steps"])
+        if steps % per:
+            raise ParameterError(f"steps = {steps}: {policy.label!r} flies {per} control steps per env step, give a multiple of {per}", name="steps")
+        kwargs["episode_steps"] = steps // per
+    env_info(kind, **kwargs)  # the core's checks, before anything flies
+    return kwargs
+
+
+def fly_model(policy: Policy, runs: Sequence[tuple[Mapping[str, Any], int]], record_every: int) -> Any:
+    """Flies ``policy`` (a model, through its env) once per ``(env_kwargs, episode_seed)`` and
+    returns what :func:`morphenv.evaluation.evaluate_runs` returns (a ``RunsResult``).
+
+    Each run is its own ``EnvBatch`` of one sub-env (the runs' kwargs differ) reset with its
+    episode seed; all step together, one ``predict`` on the stacked observations per step. The
+    true attitude error is read before every env step of a run still flying: its peak per
+    channel, and every ``record_every`` control steps the envelope sample (NaN past the end). A
+    GainTuning model's env step is ``decision_interval`` control steps, so its error is seen only
+    at env steps: its peak is over those, and ``record_every`` must be a multiple of
+    ``decision_interval``. A noisy run's noise stream is the env's, drawn from the episode seed,
+    not the one ``evaluate_runs`` draws for a controller.
+    """
+    from morphenv import _core
+    from morphenv.baselines import _ControllerPolicy
+    from morphenv.envs import ENV_IDS, core_config, env_info
+    from morphenv.evaluation import RunsResult
+
+    started = time.perf_counter()
+    kind = ENV_IDS[policy.model.env_id]
+    infos = [env_info(kind, **kw) for kw, _ in runs]
+    per = int(infos[0]["control_steps_per_env_step"])
+    if record_every and record_every % per:
+        raise ParameterError(
+            f"decision_interval = {per}: the study records the attitude error every {record_every} control steps, so it must divide {record_every}",
+            name="decision_interval",
+        )
+    batches = [_core.EnvBatch(core_config(kind, **kw), num_envs=1, autoreset="same_step") for kw, _ in runs]
+    n = len(batches)
+    obs = np.concatenate([b.reset_each([int(seed)]) for b, (_, seed) in zip(batches, runs, strict=True)])
+    samples = max(math.ceil(int(info["episode_control_steps"]) / record_every) for info in infos) if record_every else 0
+    errors = np.full((n, samples, 3), np.nan, dtype=np.float32)
+    peak = np.zeros((n, 3))
+    indices = np.full((n, 3), np.nan)
+    steps = np.zeros(n, dtype=np.int64)
+    termination = np.full(n, "none", dtype=object)
+    done = np.zeros(n, dtype=bool)
+    starts = np.ones(n, dtype=bool)
+    model = policy.model.policy
+    if isinstance(model, _ControllerPolicy):
+        model.reset()
+    k = 0  # control steps flown by every run still flying
+    while not done.all():
+        flying = np.flatnonzero(~done).tolist()
+        for i in flying:
+            e = batches[i].attitude_errors()[0]
+            np.maximum(peak[i], np.abs(e), out=peak[i])
+            if record_every and k % record_every == 0:
+                errors[i, k // record_every] = e
+        actions, _ = model.predict(obs, episode_start=starts, deterministic=True)
+        actions = np.asarray(actions, dtype=np.float32).reshape(n, -1)
+        starts = np.zeros(n, dtype=bool)
+        for i in flying:
+            o, _, term, trunc = batches[i].step(actions[i : i + 1])
+            obs[i] = o[0]  # a finished run's next episode: predicted on (a fixed batch), never flown
+            if term[0] or trunc[0]:
+                done[i] = True
+                indices[i] = batches[i].episode_indices()[0]
+                steps[i] = int(batches[i].episode_lengths()[0])
+                termination[i] = batches[i].terminations()[0]
+        k += per
+    if record_every:
+        errors = errors[:, : max(math.ceil(int(s) / record_every) for s in steps)]
+    return RunsResult(
+        controller=policy.label,
+        ase=indices[:, 0],
+        atae=indices[:, 1],
+        tec=indices[:, 2],
+        termination=termination,
+        steps=steps,
+        peak_error=peak,
+        errors=errors if record_every else None,
+        times=np.arange(errors.shape[1]) * record_every * _core.CONTROL_STEP if record_every else None,
+        seconds=time.perf_counter() - started,
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -310,7 +443,10 @@ def robustness(
     """Runs the study (see the module docs) and returns what ``out/summary.json`` holds.
 
     Args:
-        policies: each ``"mmfac"``, ``"pd-mfac"``, a gains preset or a gains file.
+        policies: each ``"mmfac"``, ``"pd-mfac"``, a gains preset or a gains file; or an SB3
+            model (``.zip``, a ``morphenv train`` directory, from Python any policy object
+            :func:`morphenv.policies.load_policy` takes), flown through its env on the paper
+            case (:func:`fly_model`; no suite, only the overrides of :data:`ENV_OVERRIDES`).
         scenario, case: ``"paper"`` and its case (default 2); or give ``suite`` (a name or a
             Suite) instead.
         dispersions: ``"default"``, a spec file (JSON/TOML) or a table
@@ -388,7 +524,13 @@ def robustness(
     # the study before it writes anything
     for policy in labels_policies:
         first_options = disp.merge(base, disp.overrides({**draws[0][1], **{GRID_ALIASES.get(n, n): v for n, v in cells[0].items()}}))
-        run_options({**first_options, **({"gains": policy.gains} if policy.gains is not None else {})}, policy.controller)
+        if policy.model is not None:
+            if suite is not None:
+                raise ParameterError(f"policy {policy.label!r} flies its env on the paper scenario: give a case, not a suite", name="suite")
+            for cell in cells:  # a grid quantity the env does not take is refused here, not mid-study
+                model_env_kwargs(policy, case, disp.merge(base, disp.overrides({**draws[0][1], **{GRID_ALIASES.get(n, n): v for n, v in cell.items()}})))
+        else:
+            run_options({**first_options, **({"gains": policy.gains} if policy.gains is not None else {})}, policy.controller)
 
     out = Path(out)
     results = out / ("grid.csv" if cells_axes else "runs.csv")
@@ -472,13 +614,17 @@ def robustness(
                         if not todo:
                             continue
                         values = [{**draws[i][1], **fixed} for i in todo]
-                        batch = []
-                        for i, v in zip(todo, values, strict=True):
-                            o = disp.merge(base, disp.overrides(v))
-                            if policy.gains is not None:
-                                o["gains"] = policy.gains
-                            batch.append((ref_of(i, draws[i][0]), o))
-                        res = evaluation.evaluate_runs(policy.controller, batch, threads=threads, backend=backend_obj, record_every=record_every)
+                        if policy.model is not None:
+                            model_runs = [(model_env_kwargs(policy, case, disp.merge(base, disp.overrides(v))), draws[i][0]) for i, v in zip(todo, values, strict=True)]
+                            res = fly_model(policy, model_runs, record_every)
+                        else:
+                            batch = []
+                            for i, v in zip(todo, values, strict=True):
+                                o = disp.merge(base, disp.overrides(v))
+                                if policy.gains is not None:
+                                    o["gains"] = policy.gains
+                                batch.append((ref_of(i, draws[i][0]), o))
+                            res = evaluation.evaluate_runs(policy.controller, batch, threads=threads, backend=backend_obj, record_every=record_every)
                         failed = np.asarray(res.failed, dtype=bool)
                         indices = {k: np.asarray(getattr(res, k), dtype=np.float64) for k in ("ase", "atae", "tec")}
                         peak = np.asarray(res.peak_error, dtype=np.float64).reshape(len(todo), 3)
