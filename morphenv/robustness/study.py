@@ -82,11 +82,19 @@ class Policy:
 
     def describe(self) -> dict[str, Any]:
         if self.model is not None:
-            return {"label": self.label, "controller": self.controller, "env_id": self.model.env_id, "source": self.model.source, "env_kwargs": dict(self.env_kwargs or {})}
+            return {
+                "label": self.label,
+                "controller": self.controller,
+                "env_id": self.model.env_id,
+                "source": self.model.source,
+                "env_kwargs": dict(self.env_kwargs or {}),
+            }
         return {"label": self.label, "controller": self.controller, "gains": None if self.gains is None else gains_module.resolve(dict(self.gains)).overrides()}
 
 
-_POLICY_VALID = "mmfac, pd-mfac, a gains preset (" + ", ".join(gains_module.PRESETS) + "), a gains file (.json), an SB3 model .zip or a `morphenv train` directory"
+_POLICY_VALID = (
+    "mmfac, pd-mfac, a gains preset (" + ", ".join(gains_module.PRESETS) + "), a gains file (.json), an SB3 model .zip or a `morphenv train` directory"
+)
 
 
 def resolve_policy(spec: Any) -> Policy:
@@ -615,7 +623,9 @@ def robustness(
                             continue
                         values = [{**draws[i][1], **fixed} for i in todo]
                         if policy.model is not None:
-                            model_runs = [(model_env_kwargs(policy, case, disp.merge(base, disp.overrides(v))), draws[i][0]) for i, v in zip(todo, values, strict=True)]
+                            model_runs = [
+                                (model_env_kwargs(policy, case, disp.merge(base, disp.overrides(v))), draws[i][0]) for i, v in zip(todo, values, strict=True)
+                            ]
                             res = fly_model(policy, model_runs, record_every)
                         else:
                             batch = []
