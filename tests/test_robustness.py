@@ -471,3 +471,38 @@ def test_cli_a_missing_model_is_a_policy_error(tmp_path, capsys):
     assert main(["robustness", "--policy", str(missing), "--runs", "2", "--out", str(tmp_path / "o"), "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert f"policy {str(missing)!r}" in err and "no such policy file" in err and "Traceback" not in err
+
+
+class _BaseGains:
+    """GainTuning's all-zero action: MMFAC with the base gains, so MMFAC in Rust, every env step."""
+
+    env_id = "morphenv/GainTuning-v1"
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.zeros((len(obs), 12), dtype=np.float32), None
+
+
+def test_a_gain_tuning_policy_is_seen_at_its_env_steps(tmp_path):
+    from morphenv.policies import LoadedPolicy
+
+    summary = study(tmp_path / "o", policies=["mmfac", _BaseGains()], dispersions=VEHICLE_SPEC)
+    assert summary["policies"]["_BaseGains"]["runs"] == 20
+    by = {(r["policy"], int(r["run"])): r for r in rows(tmp_path / "o" / "runs.csv")}
+    for i in range(20):
+        rust, env = by[("mmfac", i)], by[("_BaseGains", i)]
+        assert env["steps"] == rust["steps"] == str(STEPS)
+        assert float(env["atae"]) == pytest.approx(float(rust["atae"]), rel=1e-9)
+        for ch in ("roll", "yaw", "pitch"):  # the peak over env steps only: never above every step's
+            assert float(env[f"peak_error_{ch}"]) <= float(rust[f"peak_error_{ch}"]) * (1 + 1e-9)
+    with np.load(next((tmp_path / "o" / "errors").glob("p0_*.npz"))) as rust, np.load(next((tmp_path / "o" / "errors").glob("p1_*.npz"))) as env:
+        np.testing.assert_allclose(env["errors"], rust["errors"], rtol=1e-6, atol=1e-9)
+
+    def tuning(interval):
+        return LoadedPolicy(_BaseGains(), "morphenv/GainTuning-v1", f"every {interval}", env_kwargs={"decision_interval": interval, "scenario": "random"})
+
+    with pytest.raises(ParameterError, match="must divide 10") as refused:
+        study(tmp_path / "d", policies=[tuning(4)], dispersions=VEHICLE_SPEC)
+    assert refused.value.name == "decision_interval" and not (tmp_path / "d").exists()
+    with pytest.raises(ParameterError, match="multiple of 5") as refused:
+        study(tmp_path / "s", policies=[tuning(5)], dispersions=VEHICLE_SPEC, overrides={"steps": 302})
+    assert refused.value.name == "steps"

@@ -11,10 +11,11 @@ draws for ``(seed, i)``: on a paper case with the drawn episode seed as its sens
 on a suite its scenario ``i mod len(suite)``. The runs go through
 :func:`morphenv.evaluation.evaluate_runs` in chunks of ``chunk`` runs; each chunk's rows (every
 policy) are appended to ``runs.csv`` (``grid.csv`` for a grid) in one write, flushed and fsynced,
-so a killed study loses at most the chunk in flight. ``resume=True`` reads the file back (a torn
-last line is dropped), checks the study's settings against ``study.json`` and flies only the
-``(cell, run, policy)`` triples it lacks: every run exactly once, the same numbers as an
-uninterrupted study (the summary is computed from the file, rows in run order). The attitude
+so a killed study loses at most the chunk in flight (a model, an SB3 ``.zip``, flies its own
+env instead, the chunk's runs stepped together: :func:`fly_model`). ``resume=True`` reads the
+file back (a torn last line is dropped), checks the study's settings against ``study.json`` and
+flies only the ``(cell, run, policy)`` triples it lacks: every run exactly once, the same
+numbers as an uninterrupted study (the summary is computed from the file, rows in run order). The attitude
 error every 0.1 s of paper-case runs is kept beside it (``errors/``) for the envelope figure.
 
 **Outputs**: ``summary.json`` (:mod:`morphenv.robustness.report`), ``provenance.json``
@@ -167,6 +168,22 @@ def model_env_kwargs(policy: Policy, case: int, options: Mapping[str, Any]) -> d
     return kwargs
 
 
+def _control_steps_per_env_step(policy: Policy, kwargs: Mapping[str, Any], record_every: int) -> int:
+    """Control steps of one env step of ``policy``'s env; refused unless they divide ``record_every``
+    (the error is seen only between env steps)."""
+    from morphenv.envs import ENV_IDS, env_info
+
+    per = int(env_info(ENV_IDS[policy.model.env_id], **kwargs)["control_steps_per_env_step"])
+    if record_every and record_every % per:
+        raise ParameterError(
+            f"policy {policy.label!r}: decision_interval = {per}: the study records the attitude error "
+            f"every {record_every} control steps, so it must divide {record_every}",
+            name="decision_interval",
+            valid=f"a divisor of {record_every}",
+        )
+    return per
+
+
 def fly_model(policy: Policy, runs: Sequence[tuple[Mapping[str, Any], int]], record_every: int) -> Any:
     """Flies ``policy`` (a model, through its env) once per ``(env_kwargs, episode_seed)`` and
     returns what :func:`morphenv.evaluation.evaluate_runs` returns (a ``RunsResult``).
@@ -188,12 +205,7 @@ def fly_model(policy: Policy, runs: Sequence[tuple[Mapping[str, Any], int]], rec
     started = time.perf_counter()
     kind = ENV_IDS[policy.model.env_id]
     infos = [env_info(kind, **kw) for kw, _ in runs]
-    per = int(infos[0]["control_steps_per_env_step"])
-    if record_every and record_every % per:
-        raise ParameterError(
-            f"decision_interval = {per}: the study records the attitude error every {record_every} control steps, so it must divide {record_every}",
-            name="decision_interval",
-        )
+    per = _control_steps_per_env_step(policy, runs[0][0], record_every)
     batches = [_core.EnvBatch(core_config(kind, **kw), num_envs=1, autoreset="same_step") for kw, _ in runs]
     n = len(batches)
     obs = np.concatenate([b.reset_each([int(seed)]) for b, (_, seed) in zip(batches, runs, strict=True)])
@@ -536,7 +548,10 @@ def robustness(
             if suite is not None:
                 raise ParameterError(f"policy {policy.label!r} flies its env on the paper scenario: give a case, not a suite", name="suite")
             for cell in cells:  # a grid quantity the env does not take is refused here, not mid-study
-                model_env_kwargs(policy, case, disp.merge(base, disp.overrides({**draws[0][1], **{GRID_ALIASES.get(n, n): v for n, v in cell.items()}})))
+                kwargs = model_env_kwargs(
+                    policy, case, disp.merge(base, disp.overrides({**draws[0][1], **{GRID_ALIASES.get(n, n): v for n, v in cell.items()}}))
+                )
+            _control_steps_per_env_step(policy, kwargs, record_every)
         else:
             run_options({**first_options, **({"gains": policy.gains} if policy.gains is not None else {})}, policy.controller)
 
