@@ -15,8 +15,9 @@ so a killed study loses at most the chunk in flight (a model, an SB3 ``.zip``, f
 env instead, the chunk's runs stepped together: :func:`fly_model`). ``resume=True`` reads the
 file back (a torn last line is dropped), checks the study's settings against ``study.json`` and
 flies only the ``(cell, run, policy)`` triples it lacks: every run exactly once, the same
-numbers as an uninterrupted study (the summary is computed from the file, rows in run order). The attitude
-error every 0.1 s of paper-case runs is kept beside it (``errors/``) for the envelope figure.
+numbers as an uninterrupted study (the summary is computed from the file, rows in run order).
+The attitude error every 0.1 s of paper-case runs is kept beside it (``errors/``) for the
+envelope figure.
 
 **Outputs**: ``summary.json`` (:mod:`morphenv.robustness.report`), ``provenance.json``
 (command, commit, versions, seed, settings, wall clock of every session), ``study.json``, and
