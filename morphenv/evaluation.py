@@ -20,6 +20,7 @@ plugs in behind the same method and must return the same numbers.
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -237,12 +238,24 @@ def evaluate_runs(
     check_choice("controller", controller, CONTROLLERS)
     record_every = check_int("record_every", record_every, 0, _core.MAX_STEPS)
     core_runs = []
+    # Runs mostly share their gains (a study's policy): each distinct gains value is resolved and
+    # checked once, since that costs a tenth of an episode and would run serially before the batch.
+    tables: dict[Any, dict[str, Any]] = {}
     for r, (ref, overrides) in enumerate(runs):
         if not isinstance(ref, suites_module.ScenarioRef):
             raise ParameterError(f"runs[{r}]: expected (ScenarioRef, overrides), got {type(ref).__name__}", name=f"runs[{r}]")
         try:
-            with shorthand_names(overrides):
-                options = run_options(overrides, controller)
+            rest = dict(overrides)
+            gains = rest.pop("gains", None)
+            with shorthand_names(rest):
+                options = run_options(rest, controller)
+            if gains is not None:
+                key = _gains_key(gains)
+                if key not in tables:
+                    gain_set = gains_module.resolve(gains)
+                    gain_set.attitude_loop_for(controller)
+                    tables[key] = gain_set.table()
+                options["gains"] = tables[key]
         except ParameterError as exc:
             raise ParameterError(f"runs[{r}]: {exc}", name=f"runs[{r}].{exc.name}", valid=exc.valid) from exc
         core_runs.append((ref.core(), options))
@@ -264,3 +277,12 @@ def evaluate_runs(
         times=times,
         seconds=seconds,
     )
+
+
+def _gains_key(gains: Any) -> Any:
+    """A hashable stand-in for a ``gains=`` value: equal keys resolve to the same gain set."""
+    if isinstance(gains, gains_module.GainSet):
+        return ("gain set", json.dumps(gains.to_dict(), sort_keys=True))
+    if isinstance(gains, Mapping):
+        return ("table", json.dumps(gains, sort_keys=True, default=str))
+    return ("name", str(gains))

@@ -204,8 +204,10 @@ pub fn evaluate_runs(
         });
         while !sim.is_done() {
             let k = sim.step_index();
-            let row = sim.step(TorqueInput::Controller)?;
-            let error = attitude_error(&row.state, row.reference);
+            // The error the step's row would record (state and reference at t_k), read before the
+            // step, so that the row itself is never built.
+            let error = attitude_error(sim.state(), sim.reference_at(k));
+            sim.step(TorqueInput::Controller)?;
             for c in 0..3 {
                 peak[c] = peak[c].max(error[c].abs());
             }
