@@ -506,3 +506,11 @@ def test_a_gain_tuning_policy_is_seen_at_its_env_steps(tmp_path):
     with pytest.raises(ParameterError, match="multiple of 5") as refused:
         study(tmp_path / "s", policies=[tuning(5)], dispersions=VEHICLE_SPEC, overrides={"steps": 302})
     assert refused.value.name == "steps"
+
+
+@pytest.mark.parametrize(("kw", "name"), [({"runs": 0}, "runs"), ({"policies": ["lqr"]}, "policy"), ({"case": 3}, "case")])
+def test_bad_study_arguments_are_refused_naming_them_and_write_nothing(tmp_path, kw, name):
+    with pytest.raises(ParameterError, match=name) as e:
+        study(tmp_path / "o", **kw)
+    assert e.value.name == name
+    assert not (tmp_path / "o" / "runs.csv").exists()
