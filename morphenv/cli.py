@@ -24,6 +24,7 @@ import math
 import os
 import sys
 import textwrap
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +67,26 @@ def _signed(value: float | None) -> str:
 
 def _error(command: str, message: str) -> None:
     print(f"{PROG} {command}: error: {message}", file=sys.stderr)
+
+
+def _guarded(command: str, out: str, interrupted: str, call: Callable[[], Any], missing: tuple[type[BaseException], ...] = ()) -> tuple[Any, int]:
+    """Runs a long command's ``call`` and maps what stops it to one line on stderr and an exit
+    code: a missing dependency 1, a refused parameter 2, an unwritable output 1, Ctrl-C 130
+    (``interrupted`` says what was kept). Returns ``(result, 0)`` or ``(None, code)``."""
+    try:
+        return call(), 0
+    except missing as exc:
+        _error(command, str(exc))
+        return None, 1
+    except ParameterError as exc:
+        _error(command, str(exc))
+        return None, 2
+    except OSError as exc:
+        _error(command, f"cannot write to {exc.filename or out}: {exc.strerror or exc}")
+        return None, 1
+    except KeyboardInterrupt:
+        _error(command, f"interrupted: {interrupted}")
+        return None, 130
 
 
 def _json_arg(command: str, flag: str, text: str | None) -> dict[str, Any] | None:
@@ -435,8 +456,11 @@ def cmd_train(args: argparse.Namespace) -> int:
         return 2
     from morphenv.train import MissingDependency, train
 
-    try:
-        config = train(
+    config, code = _guarded(
+        "train",
+        args.out,
+        f"the model so far is {Path(args.out) / 'interrupted_model.zip'}",
+        lambda: train(
             args.env,
             algo=args.algo,
             timesteps=args.timesteps,
@@ -453,19 +477,11 @@ def cmd_train(args: argparse.Namespace) -> int:
             verbose=1 if args.verbose else 0,
             overwrite=args.overwrite,
             command=[PROG, *args.argv] if getattr(args, "argv", None) is not None else None,
-        )
-    except MissingDependency as exc:
-        _error("train", str(exc))
-        return 1
-    except ParameterError as exc:
-        _error("train", str(exc))
-        return 2
-    except OSError as exc:
-        _error("train", f"cannot write to {exc.filename or args.out}: {exc.strerror or exc}")
-        return 1
-    except KeyboardInterrupt:
-        _error("train", f"interrupted: the model so far is {Path(args.out) / 'interrupted_model.zip'}")
-        return 130
+        ),
+        missing=(MissingDependency,),
+    )
+    if code:
+        return code
     out = Path(args.out)
     final = config["final_eval"]
     print(
@@ -551,45 +567,43 @@ def cmd_tune(args: argparse.Namespace) -> int:
     backend, code = _open_backend("tune", args.backend, args.address)
     if code:
         return code
+    hint = "--resume" if args.optimizer == "cmaes" else "the same command (the study keeps every finished trial)"
     try:
-        config = tune(
-            args.controller,
-            args.optimizer,
-            args.objective,
-            args.suite,
-            args.scenarios,
-            args.budget,
-            args.seed,
+        config, code = _guarded(
+            "tune",
             args.out,
-            resample=args.resample,
-            storage=args.storage,
-            study=args.study,
-            resume=args.resume,
-            threads=args.threads,
-            params=args.params,
-            include_rudder=args.include_rudder,
-            population=args.population,
-            val_suite=args.val_suite,
-            test_suite=None if args.test_suite == "none" else args.test_suite,
-            allow_test_suite=args.allow_test_suite,
-            progress=not args.no_progress and not args.json,
-            command=[PROG, *args.argv] if getattr(args, "argv", None) is not None else None,
-            dispersions=args.dispersions,
-            backend=backend,
+            f"continue with {hint}",
+            lambda: tune(
+                args.controller,
+                args.optimizer,
+                args.objective,
+                args.suite,
+                args.scenarios,
+                args.budget,
+                args.seed,
+                args.out,
+                resample=args.resample,
+                storage=args.storage,
+                study=args.study,
+                resume=args.resume,
+                threads=args.threads,
+                params=args.params,
+                include_rudder=args.include_rudder,
+                population=args.population,
+                val_suite=args.val_suite,
+                test_suite=None if args.test_suite == "none" else args.test_suite,
+                allow_test_suite=args.allow_test_suite,
+                progress=not args.no_progress and not args.json,
+                command=[PROG, *args.argv] if getattr(args, "argv", None) is not None else None,
+                dispersions=args.dispersions,
+                backend=backend,
+            ),
         )
-    except ParameterError as exc:
-        _error("tune", str(exc))
-        return 2
-    except OSError as exc:
-        _error("tune", f"cannot write to {exc.filename or args.out}: {exc.strerror or exc}")
-        return 1
-    except KeyboardInterrupt:
-        hint = "--resume" if args.optimizer == "cmaes" else "the same command (the study keeps every finished trial)"
-        _error("tune", f"interrupted: continue with {hint}")
-        return 130
     finally:
         if backend is not None:
             backend.close()
+    if code:
+        return code
     if args.json:
         print(json.dumps(config, indent=2, default=str))
         return 0
@@ -683,8 +697,11 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     if args.suite is not None and args.case is not None:
         _error("robustness", "--case applies to --scenario paper, not with --suite")
         return 2
-    try:
-        summary = robustness(
+    summary, code = _guarded(
+        "robustness",
+        args.out,
+        "every finished chunk is in the results file; continue with --resume",
+        lambda: robustness(
             args.policy,
             scenario=args.scenario,
             case=args.case,
@@ -701,19 +718,11 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             progress=not args.no_progress and not args.json,
             overrides={"steps": args.steps} if args.steps is not None else None,
             command=[PROG, *args.argv] if getattr(args, "argv", None) is not None else None,
-        )
-    except ParameterError as exc:
-        _error("robustness", str(exc))
-        return 2
-    except MissingScipy as exc:
-        _error("robustness", str(exc))
-        return 1
-    except OSError as exc:
-        _error("robustness", f"cannot write to {exc.filename or args.out}: {exc.strerror or exc}")
-        return 1
-    except KeyboardInterrupt:
-        _error("robustness", "interrupted: every finished chunk is in the results file; continue with --resume")
-        return 130
+        ),
+        missing=(MissingScipy,),
+    )
+    if code:
+        return code
     if args.json:
         print(json.dumps(summary, indent=2, default=str))
         return 0
