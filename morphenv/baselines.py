@@ -25,6 +25,10 @@ How the observation maps onto the controllers' inputs (obs layout: :class:`morph
   ``x1 = -e``, ``x1_ref_next = 0``, ``x2_ref_next = 0`` (what ``morphenv.simulate`` passes too) is
   exact: the policy reproduces ``morphenv.simulate(case, "mmfac")`` up to the float32 rounding of
   the observation (measured: 2e-9 relative on the paper's indices, 3e-7 on randomised scenarios).
+  With a measurement or input delay the closed loop amplifies that rounding instead: at
+  ``delay_steps=2`` a 1e-12 rad change of the measured angles moves MMFAC's TEC by 19 % in
+  ``simulate`` itself, so the policy and ``simulate`` then agree only statistically (TEC to a
+  few percent on one scenario), not run by run.
 - PD-MFAC also uses ``dy = y(k) - y(k-1)``, the angle's increment, which the error alone does not
   give when the reference steps. The policy reconstructs the angle: ``dy = dref - (e(k) - e(k-1))``
   with ``dref = obs[6:9] * 0.1 * T`` (``T`` = 0.01 s), exact while the reference rate observation
