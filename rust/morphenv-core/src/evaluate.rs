@@ -105,9 +105,7 @@ pub fn evaluate_gains(
             format!("[0, {MAX_EPISODES}] (gain sets x scenarios)"),
         ));
     }
-    if threads > MAX_THREADS {
-        return Err(Error::invalid("threads", threads, format!("[0, {MAX_THREADS}] (0: one per core)")));
-    }
+    check_threads(threads)?;
     for (g, gains) in gain_sets.iter().enumerate() {
         gains.validate().map_err(|e| e.within(&format!("gain_sets[{g}]")))?;
     }
@@ -116,10 +114,7 @@ pub fn evaluate_gains(
         .enumerate()
         .map(|(s, r)| r.build(options, law).map_err(|e| e.within(&format!("scenarios[{s}]"))))
         .collect::<Result<Vec<_>>>()?;
-    if episodes == 0 {
-        return Ok(Vec::new());
-    }
-    parallel_map(episodes, threads, cancel, |i| {
+    parallel_map("evaluate_gains", episodes, threads, cancel, |i| {
         let (g, s) = (i / scenarios.len(), i % scenarios.len());
         let (scenario, config, noise_seed) = &built[s];
         let config = ControllerConfig {
@@ -167,9 +162,7 @@ pub fn evaluate_runs(
     if runs.len() > MAX_EPISODES {
         return Err(Error::invalid("runs", runs.len(), format!("[0, {MAX_EPISODES}]")));
     }
-    if threads > MAX_THREADS {
-        return Err(Error::invalid("threads", threads, format!("[0, {MAX_THREADS}] (0: one per core)")));
-    }
+    check_threads(threads)?;
     if record_every > crate::scenario::MAX_STEPS {
         return Err(Error::invalid(
             "record_every",
@@ -193,7 +186,7 @@ pub fn evaluate_runs(
             ));
         }
     }
-    parallel_map(runs.len(), threads, cancel, |r| {
+    parallel_map("evaluate_runs", runs.len(), threads, cancel, |r| {
         let (scenario, config, noise_seed) = &built[r];
         let mut sim = Simulation::new(scenario.clone(), config.clone(), *noise_seed)?;
         let mut peak = [0.0f64; 3];
@@ -230,10 +223,25 @@ pub fn evaluate_runs(
 /// Most attitude-error samples (3 values each) one [`evaluate_runs`] call records: 1.2 GB of f32.
 pub const MAX_RECORDED_SAMPLES: usize = 100_000_000;
 
+/// `threads` in `[0, MAX_THREADS]`.
+fn check_threads(threads: usize) -> Result<()> {
+    if threads > MAX_THREADS {
+        return Err(Error::invalid("threads", threads, format!("[0, {MAX_THREADS}] (0: one per core)")));
+    }
+    Ok(())
+}
+
 /// `f(i)` for `i` in `0..n` on `threads` threads (0: one per core), each result in its own slot:
 /// the output is in index order whatever the scheduling. Threads take the next index as they
-/// finish, so uneven items balance. `cancel` is read before every item.
-fn parallel_map<T: Send>(n: usize, threads: usize, cancel: &AtomicBool, f: impl Fn(usize) -> Result<T> + Sync) -> Result<Vec<T>> {
+/// finish, so uneven items balance. `cancel` is read before every item; a cancelled call is a
+/// [`Error::State`] named `call`.
+fn parallel_map<T: Send>(
+    call: &str,
+    n: usize,
+    threads: usize,
+    cancel: &AtomicBool,
+    f: impl Fn(usize) -> Result<T> + Sync,
+) -> Result<Vec<T>> {
     if n == 0 {
         return Ok(Vec::new());
     }
@@ -278,7 +286,7 @@ fn parallel_map<T: Send>(n: usize, threads: usize, cancel: &AtomicBool, f: impl 
     });
     joined?;
     if cancel.load(Ordering::Relaxed) {
-        return Err(Error::state("evaluate_gains", "interrupted before every episode had run"));
+        return Err(Error::state(call, "interrupted before every episode had run"));
     }
     slots
         .into_iter()
