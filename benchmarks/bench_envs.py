@@ -1,9 +1,9 @@
 """RL-environment speed, side by side in one run:
 
-1. single env: ``morphenv/Torque-v1`` against Gymnasium's ``CartPole-v1``, both through
+1. single env: ``morphenv/Torque-v2`` against Gymnasium's ``CartPole-v1``, both through
    ``gym.make`` (so both carry the same default wrappers), stepped in a plain Python loop that
    resets at the end of each episode;
-2. vector env: ``gym.make_vec("morphenv/Torque-v1", num_envs=N,
+2. vector env: ``gym.make_vec("morphenv/Torque-v2", num_envs=N,
    vectorization_mode="vector_entry_point")`` against envpool's ``Pendulum-v1`` (gymnasium API,
    synchronous: ``batch_size == num_envs``, default ``num_threads``) and against the pure-Rust
    ``EnvBatch`` stepped with no Python at all (``rust/morphenv-core/examples/batch_throughput.rs``,
@@ -44,7 +44,7 @@ import morphenv
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SIZES = (1, 16, 256, 1024)
 THREAD_SIZES = (256, 1024)
-TORQUE = "morphenv/Torque-v1"
+TORQUE = "morphenv/Torque-v2"
 
 
 # -- contenders ------------------------------------------------------------------------------
@@ -369,7 +369,7 @@ def main() -> int:
         return "unmeasured" if ok is None else ("met" if ok else "NOT met")
 
     r = ratio(single[0], single[1])
-    out.append(f"- Torque-v1 at least as fast as CartPole-v1: {verdict(r[0] >= 1)} ({r[0]:.2f}x)")
+    out.append(f"- Torque-v2 at least as fast as CartPole-v1: {verdict(r[0] >= 1)} ({r[0]:.2f}x)")
     n256 = next(rates for n, _, rates in rows if n == 256)
     if "envpool" in n256:
         r = ratio(n256["morph"], n256["envpool"])

@@ -7,8 +7,8 @@ A Rust core integrates the 6-DOF dynamics of the paper's morphing vehicle (Che e
 >>> traj = morphenv.simulate(scenario="paper", case=1, controller="mmfac")
 >>> traj.indices            # {"ase": ..., "atae": ..., "tec": ...}
 
-Importing the package registers the Gymnasium ids ``morphenv/Torque-v1``,
-``morphenv/GainTuning-v1`` and ``morphenv/Residual-v1`` (see :mod:`morphenv.envs`).
+Importing the package registers the Gymnasium ids ``morphenv/Torque-v2``,
+``morphenv/GainTuning-v2`` and ``morphenv/Residual-v2`` (see :mod:`morphenv.envs`).
 """
 
 from morphenv import control, envs, errors, suites

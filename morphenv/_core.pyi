@@ -50,6 +50,7 @@ __all__ = [
     "OBS_DIM",
     "OBS_CLIP",
     "OBS_SCALES",
+    "GAIN_TUNING_SPANS",
     "MAX_NUM_ENVS",
     "TERMINATION_NAMES",
     "FAILURE_TERMINATIONS",
@@ -236,6 +237,8 @@ OBS_DIM: int
 OBS_CLIP: float
 #: What the observation divides by: error (rad), rate (rad/s), ref_rate (rad/s), morph_rate (1/s).
 OBS_SCALES: dict[str, float]
+#: GainTuning's action per channel, in order: (MMFAC gain, span); value a sets gain = base * span**a.
+GAIN_TUNING_SPANS: list[tuple[str, float]]
 #: Most sub-envs of an EnvBatch.
 MAX_NUM_ENVS: int
 #: Termination reasons, indexed by EnvBatch.termination_codes(): "none" (the run reached its end)

@@ -1,4 +1,4 @@
-"""The paper's controllers as policies of ``morphenv/Torque-v1``, flying from its observations alone.
+"""The paper's controllers as policies of ``morphenv/Torque-v2``, flying from its observations alone.
 
 :class:`MmfacPolicy` (the paper's method) and :class:`PdMfacPolicy` (its baseline) have
 stable-baselines3's ``predict(observation, state=None, episode_start=None, deterministic=False)``
@@ -7,7 +7,7 @@ learned agents alike:
 
 >>> import gymnasium as gym, morphenv
 >>> from morphenv.baselines import MmfacPolicy
->>> env = gym.make("morphenv/Torque-v1", scenario="paper", case=1).unwrapped
+>>> env = gym.make("morphenv/Torque-v2", scenario="paper", case=1).unwrapped
 >>> policy = MmfacPolicy()
 >>> obs, _ = env.reset(seed=0)
 >>> action, _ = policy.predict(obs, episode_start=True)
@@ -75,7 +75,7 @@ REFERENCE_RATE_SCALE: float = _core.OBS_SCALES["ref_rate"]
 class _ControllerPolicy:
     """Common machinery: batching, episode starts, the observation and action conventions."""
 
-    env_id = "morphenv/Torque-v1"
+    env_id = "morphenv/Torque-v2"
     name = ""
 
     def __init__(self, gains: Any = None) -> None:
@@ -148,7 +148,7 @@ class _ControllerPolicy:
 
 
 class MmfacPolicy(_ControllerPolicy):
-    """MMFAC (the paper's method, Table 3 gains) flying ``Torque-v1`` from its observations.
+    """MMFAC (the paper's method, Table 3 gains) flying ``Torque-v2`` from its observations.
 
     Reproduces ``morphenv.simulate(case, "mmfac")`` on ``scenario="paper"`` up to float32
     observation rounding (see the module docs)."""
@@ -169,7 +169,7 @@ class MmfacPolicy(_ControllerPolicy):
 
 
 class PdMfacPolicy(_ControllerPolicy):
-    """PD-MFAC (the paper's baseline, Table 5 gains) flying ``Torque-v1`` from its observations.
+    """PD-MFAC (the paper's baseline, Table 5 gains) flying ``Torque-v2`` from its observations.
 
     The angle increment PD-MFAC needs is reconstructed from the observation (see the module docs);
     agrees with ``morphenv.simulate(case, "pd-mfac")`` to ~1e-3 on the paper's indices."""

@@ -513,7 +513,7 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         ),
     )
     p.add_argument(
-        "--env", default="morphenv/GainTuning-v1", choices=tuple(ENV_IDS), metavar="ID", help=f"env id: {', '.join(ENV_IDS)} (default morphenv/GainTuning-v1)"
+        "--env", default="morphenv/GainTuning-v2", choices=tuple(ENV_IDS), metavar="ID", help=f"env id: {', '.join(ENV_IDS)} (default morphenv/GainTuning-v2)"
     )
     p.add_argument("--algo", default="ppo", choices=("ppo", "sac", "td3"), help="algorithm (default ppo)")
     p.add_argument("--timesteps", type=int, default=100_000, metavar="N", help="total env steps over all envs (default 100000)")

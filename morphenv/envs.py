@@ -1,21 +1,22 @@
 """Gymnasium environments: the morphing vehicle flown by an agent.
 
 Three ids are registered on ``import morphenv`` (Gymnasium 1.x has no plugin entry points, so
-``gym.make("morphenv:morphenv/Torque-v1")`` imports the package for you):
+``gym.make("morphenv:morphenv/Torque-v2")`` imports the package for you):
 
 =========================== ================================================================
 id                          the action
 =========================== ================================================================
-``morphenv/Torque-v1``      the three torque commands (the rudder MFAC loop realises them)
-``morphenv/GainTuning-v1``  MMFAC's gains per channel, every ``decision_interval`` steps
-``morphenv/Residual-v1``    a bounded torque added to MMFAC's command (residual RL)
+``morphenv/Torque-v2``      the three torque commands (the rudder MFAC loop realises them)
+``morphenv/GainTuning-v2``  MMFAC's gains per channel, every ``decision_interval`` steps
+``morphenv/Residual-v2``    a bounded torque added to MMFAC's command (residual RL)
 =========================== ================================================================
 
 Every id has a ``vector_entry_point``: ``gym.make_vec(id, num_envs=N,
 vectorization_mode="vector_entry_point")`` gives :class:`morphenv.vector.MorphVectorEnv`, all N
 sub-environments stepped in one Rust call. Each class's docstring is its full specification.
-The ``-v0`` ids are gone (their triplets were pitch first): Gymnasium names ``-v1`` when asked
-for one; ``CHANGELOG.md`` says what changed.
+The ``-v0`` and ``-v1`` ids are gone (v1 rewarded the raw index terms, unbounded; v0's
+triplets were pitch first): asked for one, the error names ``-v2``; each class's version history
+and ``CHANGELOG.md`` say what changed.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from morphenv import gains as gains_module
 from morphenv.errors import ParameterError, UnknownArgumentError
 from morphenv.schema import defaults, describe, fields
 
-__all__ = ["ENV_IDS", "GainTuningEnv", "MorphEnv", "ResidualEnv", "TorqueEnv", "core_config", "env_info", "resolve_env_id"]
+__all__ = ["ACTION_DIMS", "ENV_IDS", "GainTuningEnv", "MorphEnv", "ResidualEnv", "TorqueEnv", "core_config", "env_info", "resolve_env_id"]
 
 OBS_NAMES: tuple[str, ...] = tuple(_core.OBS_NAMES)
 OBS_DIM: int = _core.OBS_DIM
@@ -42,10 +43,13 @@ RANDOMIZATION_DEFAULTS: dict[str, float] = defaults("randomization")
 
 #: Registered ids and their Rust kind.
 ENV_IDS: dict[str, str] = {
-    "morphenv/Torque-v1": "torque",
-    "morphenv/GainTuning-v1": "gain_tuning",
-    "morphenv/Residual-v1": "residual",
+    "morphenv/Torque-v2": "torque",
+    "morphenv/GainTuning-v2": "gain_tuning",
+    "morphenv/Residual-v2": "residual",
 }
+
+#: Action values per registered id (from the core).
+ACTION_DIMS: dict[str, int] = {env_id: _core.env_info({"kind": kind})["act_dim"] for env_id, kind in ENV_IDS.items()}
 
 _D = defaults("env config")
 #: Keyword arguments every env takes, and the ones only some kinds take (the core's env config
@@ -115,17 +119,17 @@ def env_info(kind: str, **kwargs: Any) -> dict[str, Any]:
 
 
 def resolve_env_id(env_id: str) -> str:
-    """``"morphenv/Torque-v1"`` (or ``"morphenv:morphenv/Torque-v1"``, or ``"Torque-v1"``) as the
-    registered id; :class:`~morphenv.errors.ParameterError` for anything else, naming ``-v1``
-    for a ``-v0`` id."""
+    """``"morphenv/Torque-v2"`` (or ``"morphenv:morphenv/Torque-v2"``, or ``"Torque-v2"``) as the
+    registered id; :class:`~morphenv.errors.ParameterError` for anything else, naming ``-v2``
+    for a ``-v0`` or ``-v1`` id."""
     if not isinstance(env_id, str):
         raise ParameterError(f"env id must be a string, got {env_id!r}", name="env_id")
     name = env_id.split(":", 1)[1] if env_id.startswith("morphenv:") else env_id
     if name not in ENV_IDS and f"morphenv/{name}" in ENV_IDS:
         name = f"morphenv/{name}"
     if name not in ENV_IDS:
-        newer = name.replace("-v0", "-v1")
-        hint = f" ({env_id!r} was removed in 0.2: use {newer!r}, see CHANGELOG.md)" if newer in ENV_IDS or f"morphenv/{newer}" in ENV_IDS else ""
+        newer = name.replace("-v0", "-v2").replace("-v1", "-v2")
+        hint = f" ({env_id!r} was removed: use {newer!r}, see CHANGELOG.md)" if newer in ENV_IDS or f"morphenv/{newer}" in ENV_IDS else ""
         raise ParameterError(f"unknown env id {env_id!r}: valid ids are {', '.join(ENV_IDS)}{hint}", name="env_id", valid=", ".join(ENV_IDS))
     return name
 
@@ -151,11 +155,18 @@ _SPEC = """
 
     ## Reward
 
-    Per control step ``i``: ``r_i = -(w_ase * e_i + w_tec * d_i)``, ``e_i`` the squared attitude
-    error (rad^2) and ``d_i`` the summed absolute deflections (rad): the very terms of the paper's
-    ASE and TEC, so an episode of ``N`` control steps that does not diverge returns
-    ``-(w_ase N ASE + w_tec N TEC)``. A divergence also costs ``w_divergence`` per control step
-    left, so crashing never pays. The weights are ``reward_weights``:
+    Made for learning, apart from the paper's indices (exact in ``info`` at the episode's end and
+    in ``env.unwrapped.indices``). Every control step that does not crash earns
+
+    ``r = 1 - w_t (1 - exp(-E / s_t)) - w_e (1 - exp(-D / s_e))``, in ``[0, 1]``,
+
+    ``E`` the summed absolute attitude error (rad; ATAE's term before its time weighting) and
+    ``D`` the summed absolute rudder deflection (rad; TEC's term): linear while the errors are
+    small against the scales, saturating however far the vehicle strays. An env step earns the
+    mean of its control steps'. A step in which the run diverges earns ``-crash`` instead: as
+    every other step earns at least 0, crashing from any state is worse than every way of
+    flying on. With the defaults the paper's MMFAC earns about 0.9 a step. The weights
+    (``w_t + w_e <= 1``) and scales are ``reward_weights``:
 
 {reward}
 
@@ -206,6 +217,9 @@ _SPEC = """
 
     ## Version history
 
+    - v2: the bounded reward above (v1's was ``-(w_ase e^2 + w_tec D)`` per step plus
+      ``w_div`` per step left at a divergence: unbounded, and past 1 rad of error a crash paid);
+      GainTuning's action moves five gains per channel over wider spans, ``mu`` among them.
     - v1: every triplet (observation, GainTuning action) in body-axis order roll, yaw, pitch;
       ``episode_steps`` (the episode's own length) apart from ``max_episode_steps`` (Gymnasium's
       time limit); ``gains=``; ``sensor_angle_std``/``sensor_rate_std``; ``StateError``.
@@ -347,7 +361,7 @@ class TorqueEnv(MorphEnv):
         self._setup({k: v for k, v in locals().items() if k not in ("self", "__class__")})
 
 
-TorqueEnv.__doc__ = """``morphenv/Torque-v1``: the agent commands the three torques.
+TorqueEnv.__doc__ = """``morphenv/Torque-v2``: the agent commands the three torques.
 
     ## Action space
 
@@ -356,6 +370,14 @@ TorqueEnv.__doc__ = """``morphenv/Torque-v1``: the agent commands the three torq
     paper's rudder MFAC loop turns them into rudder deflections; with ``actuator="ideal"`` they act
     directly as moments and the rudders stay at 0. One env step is one 0.01 s control step.
     """ + _spec(KIND_KWARGS["torque"])
+
+
+def _spans_table() -> str:
+    """GainTuning's action table, from the core's spans (``morphenv._core.GAIN_TUNING_SPANS``)."""
+    rows = ["    | value | gain | span | range |", "    |---|---|---|---|"]
+    for i, (gain, span) in enumerate(_core.GAIN_TUNING_SPANS):
+        rows.append(f"    | {i} | ``{gain}`` | {span:g} | ``p / {span:g}`` to ``p * {span:g}`` |")
+    return "\n".join(rows)
 
 
 class GainTuningEnv(MorphEnv):
@@ -384,18 +406,28 @@ class GainTuningEnv(MorphEnv):
         self._setup({k: v for k, v in locals().items() if k not in ("self", "__class__")})
 
 
-GainTuningEnv.__doc__ = """``morphenv/GainTuning-v1``: the agent tunes MMFAC's gains while MMFAC flies.
+GainTuningEnv.__doc__ = (
+    """``morphenv/GainTuning-v2``: the agent tunes MMFAC's gains while MMFAC flies.
 
     ## Action space
 
-    ``Box(-1, 1, (12,), float32)``: per channel in body-axis order roll, yaw, pitch, four values
-    ``a = (a_rho1, a_rho2, a_lambda, a_eta)`` mapped around the base gains ``p`` (``gains``, by
-    default the paper's Table 3): ``rho1 = p * 4^a``, ``rho2 = min(p * 1.1^a, 1)``,
-    ``lambda = p * 10^a``, ``eta = min(p * 4^a, 1)``. Every action scales the base gains, never the
-    previous action's, and a reset restores them; the all-zero action is exactly the base gains.
-    The gains are applied, then MMFAC and the rudder loop fly ``decision_interval`` control steps:
-    one env step, whose reward sums those steps'. An episode of the default 36 s is 360 env steps.
-    """ + _spec(KIND_KWARGS["gain_tuning"])
+    ``Box(-1, 1, (15,), float32)``: per channel in body-axis order roll, yaw, pitch, five values
+    ``a``, one per MMFAC gain, each mapped log-scaled around the base gains ``p`` (``gains``, by
+    default the paper's Table 3; a gains file or preset such as ``"tuned-mmfac-v0"`` centres the
+    action on it, so an agent learns a schedule around the best fixed gains): ``gain = p *
+    span^a``, then at most 1 for ``rho1``, ``rho2`` and ``eta``:
+
+{spans}
+
+    The spans cover what the tuners find from the paper's gains (``tuned-mmfac-v0``: ``rho2``
+    0.11 from 0.9, ``mu`` 16 and 0.02 from 1, roll ``lam`` 2e-11 from 1e-8). Every action scales
+    the base gains, never the previous action's, and a reset restores them; the all-zero action
+    is exactly the base gains. The gains are applied, then MMFAC and the rudder loop fly
+    ``decision_interval`` control steps: one env step, whose reward is those steps' mean. An
+    episode of the default 36 s is 360 env steps.
+    """.replace("{spans}", _spans_table())
+    + _spec(KIND_KWARGS["gain_tuning"])
+)
 
 
 class ResidualEnv(MorphEnv):
@@ -424,7 +456,7 @@ class ResidualEnv(MorphEnv):
         self._setup({k: v for k, v in locals().items() if k not in ("self", "__class__")})
 
 
-ResidualEnv.__doc__ = """``morphenv/Residual-v1``: the agent adds a bounded torque to MMFAC's command.
+ResidualEnv.__doc__ = """``morphenv/Residual-v2``: the agent adds a bounded torque to MMFAC's command.
 
     ## Action space
 

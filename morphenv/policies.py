@@ -3,9 +3,9 @@ registry of loaders.
 
 >>> from morphenv.policies import load_policy
 >>> load_policy("mmfac")                                  # doctest: +SKIP
-LoadedPolicy('MMFAC', env_id='morphenv/Torque-v1')
+LoadedPolicy('MMFAC', env_id='morphenv/Torque-v2')
 >>> load_policy("runs/ppo")                               # doctest: +SKIP
-LoadedPolicy('PPO', env_id='morphenv/GainTuning-v1')
+LoadedPolicy('PPO', env_id='morphenv/GainTuning-v2')
 
 A :class:`LoadedPolicy` is an object with SB3's ``predict(obs, state, episode_start,
 deterministic)``, the env id it flies and the training env kwargs that came with it. A policy is
@@ -28,7 +28,7 @@ A new kind of policy is one :func:`register_loader` call; ``morphenv score --pol
     from morphenv.policies import LoadedPolicy, register_loader
 
     def load_lqr(spec, *, env_id, device):
-        return LoadedPolicy(MyLqrPolicy.load(spec), "morphenv/Torque-v1", "LQR", source=str(spec))
+        return LoadedPolicy(MyLqrPolicy.load(spec), "morphenv/Torque-v2", "LQR", source=str(spec))
 
     register_loader("lqr", lambda spec: str(spec).endswith(".lqr"), load_lqr,
                     description="an LQR design (.lqr)")
@@ -131,8 +131,8 @@ def load_policy(policy: Any, env_id: str | None = None, device: str = "cpu") -> 
     or directory, ...; else an object with ``predict``) into a :class:`LoadedPolicy`.
 
     For an SB3 model the env id comes from ``env_id`` if given, else from the ``config.json``
-    that ``morphenv train`` wrote beside the model, else from the action space (12 values:
-    GainTuning-v1, 3: Torque-v1; a Residual-v1 model without its config needs ``env_id``); the
+    that ``morphenv train`` wrote beside the model, else from the action space (15 values:
+    GainTuning-v2, 3: Torque-v2; a Residual-v2 model without its config needs ``env_id``); the
     algorithm comes from the config, else from the zip's policy class.
     """
     if isinstance(policy, LoadedPolicy):
@@ -163,9 +163,9 @@ def _baseline_name(spec: Any) -> str | None:
 
 def _load_baseline(spec: str, *, env_id: str | None, device: str) -> LoadedPolicy:
     name = spec.lower().replace("_", "-")
-    if env_id not in (None, "morphenv/Torque-v1"):
-        raise ParameterError(f"the {name} baseline flies morphenv/Torque-v1, not {env_id}")
-    return LoadedPolicy(make_baseline(name), "morphenv/Torque-v1", LABELS[name], source=name, algo=name)
+    if env_id not in (None, "morphenv/Torque-v2"):
+        raise ParameterError(f"the {name} baseline flies morphenv/Torque-v2, not {env_id}")
+    return LoadedPolicy(make_baseline(name), "morphenv/Torque-v2", LABELS[name], source=name, algo=name)
 
 
 def _is_gains(spec: Any) -> bool:
@@ -176,14 +176,18 @@ def _load_gains(spec: Any, *, env_id: str | None, device: str) -> LoadedPolicy:
     """A gains file or preset: its controller (MMFAC when it names none) flying its gains."""
     gain_set = gains_module.resolve(spec)
     controller = gain_set.controller or "mmfac"
-    if env_id not in (None, "morphenv/Torque-v1"):
-        raise ParameterError(f"a gains file flies morphenv/Torque-v1 (as {controller}), not {env_id}", name="env_id")
+    if env_id not in (None, "morphenv/Torque-v2"):
+        raise ParameterError(f"a gains file flies morphenv/Torque-v2 (as {controller}), not {env_id}", name="env_id")
     label = f"{LABELS[controller]} ({Path(str(spec)).stem if str(spec).endswith('.json') else spec} gains)"
-    return LoadedPolicy(make_baseline(controller, gain_set), "morphenv/Torque-v1", label, source=str(spec), algo=controller)
+    return LoadedPolicy(make_baseline(controller, gain_set), "morphenv/Torque-v2", label, source=str(spec), algo=controller)
 
 
 def _env_id_for_action_dim(dim: int) -> str | None:
-    return {12: "morphenv/GainTuning-v1", 3: "morphenv/Torque-v1"}.get(int(dim))
+    from morphenv.envs import ACTION_DIMS
+
+    # Torque first: it and Residual share a dimension, and Residual models carry their config.
+    by_dim = {d: env_id for env_id, d in reversed(ACTION_DIMS.items())}
+    return by_dim.get(int(dim))
 
 
 def _model_files(path: Path) -> tuple[Path, Path | None]:

@@ -57,7 +57,7 @@ def format_report(result: Mapping[str, Any]) -> str:
     lines = [
         f"morphenv score --policy {result['source']}: {result['policy']} on {result['env_id']}"
         + (f", env kwargs {json.dumps(result['env_kwargs'], sort_keys=True)}" if result["env_kwargs"] else ""),
-        "Baselines fly morphenv/Torque-v1 on the same scenarios. Vehicle: paper-surrogate (docs/vehicle.md), a calibrated surrogate, not the paper's data.",
+        "Baselines fly morphenv/Torque-v2 on the same scenarios. Vehicle: paper-surrogate (docs/vehicle.md), a calibrated surrogate, not the paper's data.",
         "",
     ]
     held = result["held_out"]

@@ -20,8 +20,8 @@ set                 episodes
                     episode ``i`` reset with seed :data:`HELD_OUT_SEED` + ``i`` = 10 000 + i
 =================== =====================================================================
 
-each through the policy's env (``Torque-v1``, ``GainTuning-v1`` or ``Residual-v1``), and MMFAC and
-PD-MFAC through ``Torque-v1`` on the very same scenarios (a sub-env's scenario depends only on its
+each through the policy's env (``Torque-v2``, ``GainTuning-v2`` or ``Residual-v2``), and MMFAC and
+PD-MFAC through ``Torque-v2`` on the very same scenarios (a sub-env's scenario depends only on its
 seed and episode length, not on the env kind). Every episode is the default 36 s; of the policy's
 training env kwargs only those that change the vehicle, the sensors or the action's meaning
 (:data:`CARRIED_KWARGS`) carry over, so every policy meets the same benchmark. Each set is flown as one
@@ -151,7 +151,7 @@ def eval_kwargs(env_id: str, train_kwargs: Mapping[str, Any] | None = None, over
 
 
 def _torque_kwargs(env_id: str, kwargs: Mapping[str, Any]) -> dict[str, Any]:
-    """Torque-v1 kwargs flying the same scenarios as ``kwargs`` of ``env_id``: the common keys,
+    """Torque-v2 kwargs flying the same scenarios as ``kwargs`` of ``env_id``: the common keys,
     with the episode length in control steps (a GainTuning step is ``decision_interval`` of them)."""
     kind = ENV_IDS[env_id]
     out = {k: v for k, v in kwargs.items() if k not in ("decision_interval", "residual_limit")}
@@ -226,7 +226,7 @@ def evaluate(
 
     runs = [("policy", loaded.policy, loaded.env_id, [(s["kwargs"], s["seeds"]) for s in sets])]
     for b in baselines:
-        runs.append((b, make_baseline(b), "morphenv/Torque-v1", [(_torque_kwargs(loaded.env_id, s["kwargs"]), s["seeds"]) for s in sets]))
+        runs.append((b, make_baseline(b), "morphenv/Torque-v2", [(_torque_kwargs(loaded.env_id, s["kwargs"]), s["seeds"]) for s in sets]))
     for name, pol, run_env, groups in runs:
         # One batch per set: a paper case's score does not depend on the size of the random set
         # (a neural policy's float rounding can depend on its batch size, at the 1e-10 level).

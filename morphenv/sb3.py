@@ -2,7 +2,7 @@
 
 >>> from stable_baselines3 import PPO
 >>> from morphenv.sb3 import MorphVecEnv
->>> venv = MorphVecEnv("morphenv/GainTuning-v1", n_envs=8, seed=0)
+>>> venv = MorphVecEnv("morphenv/GainTuning-v2", n_envs=8, seed=0)
 >>> model = PPO("MlpPolicy", venv, seed=0).learn(100_000)      # doctest: +SKIP
 
 All ``n_envs`` sub-environments live in one :class:`morphenv._core.EnvBatch` (autoreset
@@ -37,7 +37,7 @@ class MorphVecEnv(VecEnv):
     """``n_envs`` copies of a morphenv env as one stable-baselines3 ``VecEnv``, stepped in Rust.
 
     Args:
-        env_id: ``"morphenv/Torque-v1"``, ``"morphenv/GainTuning-v1"`` or ``"morphenv/Residual-v1"``.
+        env_id: ``"morphenv/Torque-v2"``, ``"morphenv/GainTuning-v2"`` or ``"morphenv/Residual-v2"``.
         n_envs: number of sub-environments.
         seed: if given, the first :meth:`reset` seeds sub-env ``i`` with ``seed + i`` (as
             :meth:`seed` does); otherwise the first reset draws a random base seed.
@@ -70,7 +70,7 @@ class MorphVecEnv(VecEnv):
       returns ``None``: use a single env to render) and ``get_episode_seed``.
     """
 
-    def __init__(self, env_id: str = "morphenv/Torque-v1", n_envs: int = 1, seed: int | None = None, threads: int = 0, **env_kwargs: Any) -> None:
+    def __init__(self, env_id: str = "morphenv/Torque-v2", n_envs: int = 1, seed: int | None = None, threads: int = 0, **env_kwargs: Any) -> None:
         self.env_id = resolve_env_id(env_id)
         self.kind = ENV_IDS[self.env_id]
         render_mode = env_kwargs.pop("render_mode", None)

@@ -89,7 +89,7 @@ def simulate(scenario: str = "paper", case: int | None = None, controller: str =
         scenario: ``"paper"``: the paper's five phases A-E (36 s, morphing State I to II and back,
             attitude steps), its initial state (Table 2) and the ``paper-surrogate`` vehicle.
             ``"random"``: exactly the random scenario the envs draw when reset with ``seed``
-            (``gym.make("morphenv/Torque-v1", scenario="random").reset(seed=seed)``: initial
+            (``gym.make("morphenv/Torque-v2", scenario="random").reset(seed=seed)``: initial
             state, morphing, reference, disturbance and sensor-noise stream, default
             randomization ranges), ``steps`` long.
         case: ``1`` (no disturbance, the default) or ``2`` (the paper's eq. 43 disturbance

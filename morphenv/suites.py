@@ -20,7 +20,7 @@ suite             split   scenarios
 ================= ======= ===========================================================================
 
 A random scenario is the one an env draws when reset with the scenario's seed
-(``gym.make("morphenv/Torque-v1", scenario="random").reset(seed=s)``, default randomization
+(``gym.make("morphenv/Torque-v2", scenario="random").reset(seed=s)``, default randomization
 ranges, the paper's 36 s), which ``morphenv.simulate(scenario="random", seed=s)`` flies exactly.
 
 **The seed ranges are disjoint** (:data:`SEED_RANGES`): training reset seeds lie in

@@ -1,7 +1,7 @@
 """``morphenv train``: stable-baselines3 on :class:`morphenv.sb3.MorphVecEnv`, reproducibly.
 
 >>> from morphenv.train import train
->>> config = train("morphenv/GainTuning-v1", algo="ppo", timesteps=200_000, n_envs=8, seed=0, out="runs/ppo")  # doctest: +SKIP
+>>> config = train("morphenv/GainTuning-v2", algo="ppo", timesteps=200_000, n_envs=8, seed=0, out="runs/ppo")  # doctest: +SKIP
 
 writes into ``out``:
 
@@ -228,7 +228,7 @@ def _callbacks(*, out: Path, env_id: str, env_kwargs: Mapping[str, Any], eval_fr
 
 
 def train(
-    env_id: str = "morphenv/GainTuning-v1",
+    env_id: str = "morphenv/GainTuning-v2",
     algo: str = "ppo",
     timesteps: int = 100_000,
     n_envs: int = 8,

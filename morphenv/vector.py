@@ -166,15 +166,15 @@ class MorphVectorEnv(VectorEnv):
 
 
 def make_torque(num_envs: int = 1, **kwargs: Any) -> MorphVectorEnv:
-    """Vector entry point of ``morphenv/Torque-v1``."""
+    """Vector entry point of ``morphenv/Torque-v2``."""
     return MorphVectorEnv(TorqueEnv, num_envs=num_envs, **kwargs)
 
 
 def make_gain_tuning(num_envs: int = 1, **kwargs: Any) -> MorphVectorEnv:
-    """Vector entry point of ``morphenv/GainTuning-v1``."""
+    """Vector entry point of ``morphenv/GainTuning-v2``."""
     return MorphVectorEnv(GainTuningEnv, num_envs=num_envs, **kwargs)
 
 
 def make_residual(num_envs: int = 1, **kwargs: Any) -> MorphVectorEnv:
-    """Vector entry point of ``morphenv/Residual-v1``."""
+    """Vector entry point of ``morphenv/Residual-v2``."""
     return MorphVectorEnv(ResidualEnv, num_envs=num_envs, **kwargs)

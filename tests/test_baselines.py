@@ -1,4 +1,4 @@
-"""The baseline policies (MMFAC, PD-MFAC flying Torque-v1 from its observations) and the policy
+"""The baseline policies (MMFAC, PD-MFAC flying Torque-v2 from its observations) and the policy
 scoring harness (morphenv.rollout, morphenv.statistics, morphenv.report, `morphenv score`). None
 of this needs SB3."""
 
@@ -14,17 +14,20 @@ import pytest
 import morphenv
 from morphenv.baselines import MmfacPolicy, PdMfacPolicy, make_baseline
 from morphenv.cli import main
+from morphenv.envs import ACTION_DIMS
 from morphenv.errors import ParameterError
 from morphenv.report import format_report
 from morphenv.rollout import HELD_OUT_SEED, evaluate, rollout
 from morphenv.statistics import summarize
 
+GAIN_TUNING_DIM = ACTION_DIMS["morphenv/GainTuning-v2"]
+
 INDICES = ("ase", "atae", "tec")
 
 
 def fly_paper(policy, case):
-    """One paper-scenario episode of Torque-v1 flown by `policy`; the end-of-episode info."""
-    env = gym.make("morphenv/Torque-v1", scenario="paper", case=case).unwrapped
+    """One paper-scenario episode of Torque-v2 flown by `policy`; the end-of-episode info."""
+    env = gym.make("morphenv/Torque-v2", scenario="paper", case=case).unwrapped
     obs, _ = env.reset(seed=0)
     start = True
     while True:
@@ -62,17 +65,17 @@ def test_pd_mfac_policy_reproduces_simulate_to_rounding_amplification(case):
 
 
 def test_mmfac_policy_equals_rust_mmfac_on_random_scenarios():
-    """On randomised scenarios: MmfacPolicy through Torque-v1 vs the all-zero GainTuning action
+    """On randomised scenarios: MmfacPolicy through Torque-v2 vs the all-zero GainTuning action
     (MMFAC with the paper's gains, inside Rust), same seeds: same scenarios, same flight up to
     float32 observation rounding (measured 3e-7)."""
     seeds = [HELD_OUT_SEED + i for i in range(6)]
-    (ours,) = rollout(MmfacPolicy(), "morphenv/Torque-v1", [({"max_episode_steps": 3600}, seeds)])
+    (ours,) = rollout(MmfacPolicy(), "morphenv/Torque-v2", [({"max_episode_steps": 3600}, seeds)])
 
     class Zero:
         def predict(self, obs, state=None, episode_start=None, deterministic=False):
-            return np.zeros((len(obs), 12), dtype=np.float32), None
+            return np.zeros((len(obs), GAIN_TUNING_DIM), dtype=np.float32), None
 
-    (rust,) = rollout(Zero(), "morphenv/GainTuning-v1", [({}, seeds)])
+    (rust,) = rollout(Zero(), "morphenv/GainTuning-v2", [({}, seeds)])
     for a, b in zip(ours, rust, strict=True):
         assert a["seed"] == b["seed"] and a["termination"] == b["termination"] == "none"
         assert a["length"] == 3600 and b["length"] == 360
@@ -81,7 +84,7 @@ def test_mmfac_policy_equals_rust_mmfac_on_random_scenarios():
 
 
 def test_predict_batches_and_episode_start():
-    env = gym.make("morphenv/Torque-v1", scenario="paper").unwrapped
+    env = gym.make("morphenv/Torque-v2", scenario="paper").unwrapped
     obs, _ = env.reset(seed=0)
     for cls in (MmfacPolicy, PdMfacPolicy):
         p = cls()
@@ -117,7 +120,7 @@ def test_summarize_counts_failures_and_the_worst_decile():
 
 def test_evaluate_baseline_structure_and_report():
     result = evaluate("mmfac", episodes=3)
-    assert result["env_id"] == "morphenv/Torque-v1" and result["controllers"] == ["pd-mfac", "mmfac", "policy"]
+    assert result["env_id"] == "morphenv/Torque-v2" and result["controllers"] == ["pd-mfac", "mmfac", "policy"]
     names = [s["name"] for s in result["sets"]]
     assert names == ["paper case 1", "paper case 2", "held-out random"]
     assert result["sets"][2]["seeds"] == [HELD_OUT_SEED, HELD_OUT_SEED + 1, HELD_OUT_SEED + 2]
@@ -150,7 +153,7 @@ def test_cli_score_json_without_sb3_imports():
         (["eval", "--policy", "mmfac", "--case", "1"], "--case applies to the paper reproduction"),
         (["eval", "--episodes", "3"], "--episodes applies only with --policy"),
         (["score", "--policy", "/no/such/model.zip"], "no such policy file"),
-        (["score", "--policy", "mmfac", "--env", "morphenv/GainTuning-v1"], "flies morphenv/Torque-v1"),
+        (["score", "--policy", "mmfac", "--env", "morphenv/GainTuning-v2"], "flies morphenv/Torque-v2"),
         (["score", "--policy", "mmfac", "--env-kwargs", "{bad"], "not valid JSON"),
         (["score", "--policy", "mmfac", "--env-kwargs", '{"case": 2}'], "set by the evaluation sets"),
         (["score", "--policy", "mmfac", "--env-kwargs", '{"bogus": 2}'], "bogus"),

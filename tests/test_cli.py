@@ -211,7 +211,7 @@ def test_score_is_a_subcommand_with_its_options(capsys):
 def test_score_text_report(capsys):
     assert main(["score", "--policy", "mmfac", "--episodes", "2"]) == 0
     captured = capsys.readouterr()
-    assert captured.out.startswith("morphenv score --policy mmfac: MMFAC on morphenv/Torque-v1")
+    assert captured.out.startswith("morphenv score --policy mmfac: MMFAC on morphenv/Torque-v2")
     assert "held-out random (2)" in captured.out and "MMFAC *" in captured.out
     assert captured.err == ""
 
@@ -258,12 +258,12 @@ def test_a_registered_loader_makes_score_accept_its_policies(registry, tmp_path,
 
     def load(spec, *, env_id, device):
         calls.append((spec, env_id, device))
-        return policies.LoadedPolicy(MmfacPolicy(), "morphenv/Torque-v1", "MMFAC from a file", source=spec, algo="gains")
+        return policies.LoadedPolicy(MmfacPolicy(), "morphenv/Torque-v2", "MMFAC from a file", source=spec, algo="gains")
 
     loader = policies.register_loader("gains-stand-in", lambda s: isinstance(s, str) and s.endswith(".gains"), load, description="a .gains file")
     assert registry["gains-stand-in"] is loader
-    data, _ = score_json(capsys, "--policy", str(spec), "--episodes", "2", "--env", "Torque-v1", "--device", "meta")
-    assert calls == [(str(spec), "morphenv/Torque-v1", "meta")]
+    data, _ = score_json(capsys, "--policy", str(spec), "--episodes", "2", "--env", "Torque-v2", "--device", "meta")
+    assert calls == [(str(spec), "morphenv/Torque-v2", "meta")]
     assert (data["policy"], data["source"], data["algo"]) == ("MMFAC from a file", str(spec), "gains")
     for s in data["sets"]:
         assert s["scores"]["policy"]["records"] == s["scores"]["mmfac"]["records"]
@@ -380,7 +380,7 @@ def test_score_a_gains_file_on_a_suite(tmp_path, test_head):
 class _Wrapped:
     """MMFAC behind an object no loader claims: it flies its env (the SB3 path), not evaluate_gains."""
 
-    env_id = "morphenv/Torque-v1"
+    env_id = "morphenv/Torque-v2"
     label = "wrapped MMFAC"
 
     def __init__(self):

@@ -13,7 +13,7 @@ from gymnasium.vector import AutoresetMode
 import morphenv
 from morphenv.errors import ParameterError, StateError
 
-IDS = ["morphenv/Torque-v1", "morphenv/GainTuning-v1", "morphenv/Residual-v1"]
+IDS = ["morphenv/Torque-v2", "morphenv/GainTuning-v2", "morphenv/Residual-v2"]
 
 
 def single(env_id, **kwargs):
@@ -48,7 +48,7 @@ def test_gymnasium_checker_passes_without_warnings(env_id):
 
 
 def test_module_prefixed_id_imports_the_package():
-    env = gym.make("morphenv:morphenv/Torque-v1")
+    env = gym.make("morphenv:morphenv/Torque-v2")
     assert isinstance(env.unwrapped, morphenv.envs.TorqueEnv)
 
 
@@ -63,13 +63,13 @@ def test_same_seed_same_rollout_bitwise_different_seed_differs(env_id):
 
 
 def test_paper_scenario_is_the_paper_for_every_seed():
-    a = rollout(gym.make("morphenv/Residual-v1", scenario="paper", case=2).unwrapped, 1, 40, np.zeros((40, 3)))
-    b = rollout(gym.make("morphenv/Residual-v1", scenario="paper", case=2).unwrapped, 2, 40, np.zeros((40, 3)))
+    a = rollout(gym.make("morphenv/Residual-v2", scenario="paper", case=2).unwrapped, 1, 40, np.zeros((40, 3)))
+    b = rollout(gym.make("morphenv/Residual-v2", scenario="paper", case=2).unwrapped, 2, 40, np.zeros((40, 3)))
     np.testing.assert_array_equal(a, b)
 
 
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
-@pytest.mark.parametrize("env_id", ["morphenv/Torque-v1", "morphenv/GainTuning-v1"])
+@pytest.mark.parametrize("env_id", ["morphenv/Torque-v2", "morphenv/GainTuning-v2"])
 def test_vector_sub_env_i_is_the_single_env_seeded_s_plus_i(env_id, mode):
     n, seed, steps, T = 5, 100, 90, 25
     vec = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", autoreset_mode=mode, max_episode_steps=T)
@@ -125,7 +125,7 @@ def test_vector_result_does_not_depend_on_thread_count():
 
 
 def test_vector_infos_report_ended_episodes():
-    vec = gym.make_vec("morphenv/Torque-v1", num_envs=3, vectorization_mode="vector_entry_point", max_episode_steps=10)
+    vec = gym.make_vec("morphenv/Torque-v2", num_envs=3, vectorization_mode="vector_entry_point", max_episode_steps=10)
     vec.reset(seed=0)
     for _ in range(9):
         *_, info = vec.step(np.zeros((3, 3)))
@@ -155,13 +155,13 @@ def test_pickle_round_trips_mid_episode_and_continues_identically(env_id):
 
 
 def test_async_vector_env_over_gym_make_works():
-    vec = gym.make_vec("morphenv/Torque-v1", num_envs=2, vectorization_mode="async", max_episode_steps=20)
+    vec = gym.make_vec("morphenv/Torque-v2", num_envs=2, vectorization_mode="async", max_episode_steps=20)
     try:
         obs, _ = vec.reset(seed=0)
         for _ in range(25):
             obs, *_ = vec.step(vec.action_space.sample())
         assert obs.shape == (2, 18) and np.isfinite(obs).all()
-        single_env = single("morphenv/Torque-v1", max_episode_steps=20)
+        single_env = single("morphenv/Torque-v2", max_episode_steps=20)
         np.testing.assert_array_equal(vec.reset(seed=7)[0][1], single_env.reset(seed=8)[0])
     finally:
         vec.close()
@@ -169,7 +169,7 @@ def test_async_vector_env_over_gym_make_works():
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_non_finite_action_raises_and_leaves_the_env_untouched(bad):
-    a, b = gym.make("morphenv/Torque-v1").unwrapped, gym.make("morphenv/Torque-v1").unwrapped
+    a, b = gym.make("morphenv/Torque-v2").unwrapped, gym.make("morphenv/Torque-v2").unwrapped
     a.reset(seed=1), b.reset(seed=1)
     a.step([0.1, 0.2, 0.3]), b.step([0.1, 0.2, 0.3])
     with pytest.raises(ValueError, match=r"^action\[1\] = -?(NaN|inf) is not finite"):
@@ -195,7 +195,7 @@ def test_vector_env_refuses_a_nan_anywhere_and_changes_nothing():
 
 
 def test_out_of_range_finite_actions_are_clipped():
-    a, b = gym.make("morphenv/Torque-v1").unwrapped, gym.make("morphenv/Torque-v1").unwrapped
+    a, b = gym.make("morphenv/Torque-v2").unwrapped, gym.make("morphenv/Torque-v2").unwrapped
     a.reset(seed=2), b.reset(seed=2)
     np.testing.assert_array_equal(a.step([5.0, -7.0, 1.0])[0], b.step([1.0, -1.0, 1.0])[0])
 
@@ -225,7 +225,7 @@ def test_bad_kwargs_raise_value_error_at_make(kwargs, named):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # gym.make warns about an unknown render_mode first
         with pytest.raises(ValueError, match=named) as info:
-            single("morphenv/Torque-v1", **kwargs) if "max_episode_steps" in kwargs else gym.make("morphenv/Torque-v1", **kwargs)
+            single("morphenv/Torque-v2", **kwargs) if "max_episode_steps" in kwargs else gym.make("morphenv/Torque-v2", **kwargs)
     assert isinstance(info.value, ParameterError)
 
 
@@ -236,9 +236,9 @@ def test_unknown_keywords_are_type_errors_in_every_way_of_making_an_env():
     from morphenv.vector import MorphVectorEnv
 
     with pytest.raises(TypeError, match="warp"):
-        gym.make("morphenv/Torque-v1", warp=1)
+        gym.make("morphenv/Torque-v2", warp=1)
     with pytest.raises(UnknownArgumentError, match="warp"):
-        gym.make_vec("morphenv/Torque-v1", num_envs=2, vectorization_mode="vector_entry_point", warp=1)
+        gym.make_vec("morphenv/Torque-v2", num_envs=2, vectorization_mode="vector_entry_point", warp=1)
     with pytest.raises(TypeError, match="warp"):
         MorphVectorEnv(morphenv.envs.TorqueEnv, num_envs=2, warp=1)
     assert issubclass(UnknownArgumentError, ParameterError) and issubclass(UnknownArgumentError, TypeError)
@@ -246,15 +246,15 @@ def test_unknown_keywords_are_type_errors_in_every_way_of_making_an_env():
 
 def test_kind_specific_kwargs_are_checked():
     with pytest.raises(TypeError, match="decision_interval"):
-        gym.make("morphenv/Torque-v1", decision_interval=5)
+        gym.make("morphenv/Torque-v2", decision_interval=5)
     with pytest.raises(ValueError, match="decision_interval"):
-        gym.make("morphenv/GainTuning-v1", decision_interval=0)
+        gym.make("morphenv/GainTuning-v2", decision_interval=0)
     with pytest.raises(ValueError, match="residual_limit"):
-        gym.make("morphenv/Residual-v1", residual_limit=-1.0)
+        gym.make("morphenv/Residual-v2", residual_limit=-1.0)
 
 
 def test_truncation_is_observable_and_reports_indices():
-    env = gym.make("morphenv/Torque-v1", episode_steps=50)
+    env = gym.make("morphenv/Torque-v2", episode_steps=50)
     obs, _ = env.reset(seed=0)
     assert obs[17] == 1.0
     for k in range(50):
@@ -293,7 +293,7 @@ def time_limited_rollouts(env_id, limit, seed=3):
     return out
 
 
-@pytest.mark.parametrize("env_id", ["morphenv/Torque-v1", "morphenv/GainTuning-v1"])
+@pytest.mark.parametrize("env_id", ["morphenv/Torque-v2", "morphenv/GainTuning-v2"])
 def test_max_episode_steps_means_gymnasiums_time_limit_in_every_way_of_making_an_env(env_id):
     """Regression: make_vec(max_episode_steps=200) set the env's own length in vector_entry_point
     mode but only added Gymnasium's TimeLimit in sync mode, so time_left differed (0.50 vs 0.97
@@ -312,7 +312,7 @@ def test_max_episode_steps_means_gymnasiums_time_limit_in_every_way_of_making_an
 
 
 def test_divergence_terminates_with_a_reason_and_never_nan():
-    env = gym.make("morphenv/Torque-v1", scenario="paper", actuator="ideal").unwrapped
+    env = gym.make("morphenv/Torque-v2", scenario="paper", actuator="ideal").unwrapped
     obs, _ = env.reset(seed=0)
     for _ in range(3600):
         obs, r, term, trunc, info = env.step(np.array([0.0, 1.0, 0.0]))
@@ -323,9 +323,9 @@ def test_divergence_terminates_with_a_reason_and_never_nan():
     assert term and info["termination"] != "none"
 
 
-def test_zero_residual_on_the_paper_scenario_is_mmfac_and_the_return_maps_to_the_indices():
+def test_zero_residual_on_the_paper_scenario_is_mmfac():
     for case in (1, 2):
-        env = gym.make("morphenv/Residual-v1", scenario="paper", case=case).unwrapped
+        env = gym.make("morphenv/Residual-v2", scenario="paper", case=case).unwrapped
         env.reset(seed=0)
         ret, n = 0.0, 0
         while True:
@@ -336,16 +336,16 @@ def test_zero_residual_on_the_paper_scenario_is_mmfac_and_the_return_maps_to_the
         ref = morphenv.simulate(case=case, controller="mmfac").indices
         for k in ("ase", "atae", "tec"):
             assert info[k] == pytest.approx(ref[k], rel=1e-12)
-        assert ret == pytest.approx(-(1000 * n * ref["ase"] + 0.1 * n * ref["tec"]), rel=1e-9)
+        assert n == 3600 and 0 < ret <= n  # the reward's formula: tests/test_reward.py
 
 
 def test_rgb_array_render():
-    env = gym.make("morphenv/GainTuning-v1", render_mode="rgb_array", max_episode_steps=20)
+    env = gym.make("morphenv/GainTuning-v2", render_mode="rgb_array", max_episode_steps=20)
     env.reset(seed=0)
     for _ in range(5):
         env.step(env.action_space.sample())
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3 and frame.std() > 0
-    plain = gym.make("morphenv/Torque-v1")
+    plain = gym.make("morphenv/Torque-v2")
     plain.reset(seed=0)
     assert plain.render() is None

@@ -10,8 +10,11 @@ import pytest
 import morphenv
 from morphenv import gains
 from morphenv.baselines import MmfacPolicy, PdMfacPolicy
+from morphenv.envs import ACTION_DIMS
 from morphenv.errors import ParameterError
 from morphenv.gains import GainSet
+
+GAIN_TUNING_DIM = ACTION_DIMS["morphenv/GainTuning-v2"]
 
 TUNED = {"mmfac": {"roll": {"rho1": 0.012}, "pitch": {"eta": 0.02}}, "rudder": {"yaw": {"rho": 0.6}}}
 
@@ -103,7 +106,7 @@ def fly(env, action, steps=None):
 def test_gain_tuning_and_residual_at_zero_fly_their_base_gains(case):
     """The base of GainTuning's a = 0 and of Residual's controller is the env's gains=."""
     ref = morphenv.simulate(case=case, gains=TUNED).indices
-    for env_id, dim in [("morphenv/GainTuning-v1", 12), ("morphenv/Residual-v1", 3)]:
+    for env_id, dim in [("morphenv/GainTuning-v2", GAIN_TUNING_DIM), ("morphenv/Residual-v2", 3)]:
         env = gym.make(env_id, scenario="paper", case=case, gains=TUNED).unwrapped
         _, info = fly(env, np.zeros(dim))
         assert {k: info[k] for k in ref} == ref, env_id
@@ -112,8 +115,8 @@ def test_gain_tuning_and_residual_at_zero_fly_their_base_gains(case):
 def test_gain_tuning_does_not_compound_across_steps_or_resets():
     """Every action scales the base gains by name: the same action twice is the same gains, and
     an episode after a reset is the episode before it."""
-    env = gym.make("morphenv/GainTuning-v1", scenario="paper", case=1).unwrapped
-    a = np.full(12, 0.5)
+    env = gym.make("morphenv/GainTuning-v2", scenario="paper", case=1).unwrapped
+    a = np.full(GAIN_TUNING_DIM, 0.5)
     first = fly(env, a)
     second = fly(env, a)
     assert first == second
@@ -123,7 +126,7 @@ def test_gain_tuning_does_not_compound_across_steps_or_resets():
 
 def test_mmfac_policy_flies_a_gains_file_like_simulate():
     # The policy flies the attitude loop's gains; the env's rudder loop flies the file's rudder gains.
-    env = gym.make("morphenv/Torque-v1", scenario="paper", case=1, gains=TUNED).unwrapped
+    env = gym.make("morphenv/Torque-v2", scenario="paper", case=1, gains=TUNED).unwrapped
     policy = MmfacPolicy(gains=TUNED)
     obs, _ = env.reset(seed=0)
     start = True
@@ -144,7 +147,7 @@ def test_score_takes_a_gains_file(tmp_path):
 
     path = GainSet.from_overrides(TUNED, controller="mmfac").save(tmp_path / "tuned.json")
     loaded = load_policy(str(path))
-    assert loaded.env_id == "morphenv/Torque-v1" and "tuned" in loaded.label
+    assert loaded.env_id == "morphenv/Torque-v2" and "tuned" in loaded.label
     assert loaded.policy.gains == gains.load(path)
 
 

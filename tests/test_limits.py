@@ -36,7 +36,7 @@ def test_a_core_batch_of_too_many_envs_is_a_parameter_error_naming_the_bound():
 
 def test_make_vec_with_too_many_envs_is_a_parameter_error_naming_the_bound():
     with pytest.raises(morphenv.ParameterError, match=rf"\[1, {_core.MAX_NUM_ENVS}\]"):
-        gym.make_vec("morphenv/Torque-v1", num_envs=2**40, vectorization_mode="vector_entry_point")
+        gym.make_vec("morphenv/Torque-v2", num_envs=2**40, vectorization_mode="vector_entry_point")
 
 
 def test_an_episode_longer_than_the_bound_is_a_parameter_error_naming_it():
@@ -47,7 +47,7 @@ def test_an_episode_longer_than_the_bound_is_a_parameter_error_naming_it():
 def test_a_torque_env_spun_by_full_torque_terminates_at_the_body_rate_limit_not_later():
     # Full torque on every channel once spun the vehicle past 180 deg/s from step 81 on, and only
     # the sideslip limit ended it, at step 324; on the roll channel alone it ran to the time limit.
-    env = gym.make("morphenv/Torque-v1", scenario="paper", case=1)
+    env = gym.make("morphenv/Torque-v2", scenario="paper", case=1)
     env.reset(seed=0)
     # `step` is read after the loop: the step that ended the episode.
     for step in range(1, 3601):  # noqa: B007

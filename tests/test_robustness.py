@@ -24,9 +24,12 @@ pytest.importorskip("matplotlib")
 
 from morphenv.cli import main  # noqa: E402
 from morphenv.confidence import mcnemar, success_lower_bound  # noqa: E402
+from morphenv.envs import ACTION_DIMS  # noqa: E402
 from morphenv.errors import ParameterError  # noqa: E402
 from morphenv.robustness import dispersions as disp  # noqa: E402
 from morphenv.robustness import parse_grid, resolve_policy, robustness  # noqa: E402
+
+GAIN_TUNING_DIM = ACTION_DIMS["morphenv/GainTuning-v2"]
 
 TESTS = pathlib.Path(__file__).parent
 # A short paper case with lag, noise and measurement delay dispersed (fast, and varied enough to fail some runs).
@@ -435,7 +438,7 @@ def test_a_policy_flown_through_its_env_agrees_with_the_same_controller_in_rust(
     from morphenv.baselines import MmfacPolicy
 
     model = MmfacPolicy()
-    assert model.env_id == "morphenv/Torque-v1"
+    assert model.env_id == "morphenv/Torque-v2"
     summary = study(tmp_path / "o", policies=["mmfac", model], dispersions=VEHICLE_SPEC)
     assert set(summary["policies"]) == {"mmfac", "MmfacPolicy"}
     by = {(r["policy"], int(r["run"])): r for r in rows(tmp_path / "o" / "runs.csv")}
@@ -452,7 +455,7 @@ def test_a_policy_flown_through_its_env_agrees_with_the_same_controller_in_rust(
         np.testing.assert_array_equal(env["times"], rust["times"])
         np.testing.assert_allclose(env["errors"], rust["errors"], rtol=1e-5, atol=1e-7)
     described = json.loads((tmp_path / "o" / "study.json").read_text())["policies"][1]
-    assert (described["controller"], described["env_id"]) == ("env", "morphenv/Torque-v1")
+    assert (described["controller"], described["env_id"]) == ("env", "morphenv/Torque-v2")
 
 
 def test_a_policy_flown_through_its_env_refuses_what_its_env_does_not_take(tmp_path):
@@ -476,10 +479,10 @@ def test_cli_a_missing_model_is_a_policy_error(tmp_path, capsys):
 class _BaseGains:
     """GainTuning's all-zero action: MMFAC with the base gains, so MMFAC in Rust, every env step."""
 
-    env_id = "morphenv/GainTuning-v1"
+    env_id = "morphenv/GainTuning-v2"
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
-        return np.zeros((len(obs), 12), dtype=np.float32), None
+        return np.zeros((len(obs), GAIN_TUNING_DIM), dtype=np.float32), None
 
 
 def test_a_gain_tuning_policy_is_seen_at_its_env_steps(tmp_path):
@@ -498,7 +501,7 @@ def test_a_gain_tuning_policy_is_seen_at_its_env_steps(tmp_path):
         np.testing.assert_allclose(env["errors"], rust["errors"], rtol=1e-6, atol=1e-9)
 
     def tuning(interval):
-        return LoadedPolicy(_BaseGains(), "morphenv/GainTuning-v1", f"every {interval}", env_kwargs={"decision_interval": interval, "scenario": "random"})
+        return LoadedPolicy(_BaseGains(), "morphenv/GainTuning-v2", f"every {interval}", env_kwargs={"decision_interval": interval, "scenario": "random"})
 
     with pytest.raises(ParameterError, match="must divide 10") as refused:
         study(tmp_path / "d", policies=[tuning(4)], dispersions=VEHICLE_SPEC)

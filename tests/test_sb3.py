@@ -17,9 +17,14 @@ from stable_baselines3.common.monitor import Monitor  # noqa: E402
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E402
 
 import morphenv  # noqa: E402
-from morphenv.envs import ENV_IDS  # noqa: E402
+from morphenv.envs import (
+    ACTION_DIMS,  # noqa: E402
+    ENV_IDS,  # noqa: E402
+)
 from morphenv.errors import ParameterError, StateError  # noqa: E402
 from morphenv.sb3 import MorphVecEnv  # noqa: E402
+
+GAIN_TUNING_DIM = ACTION_DIMS["morphenv/GainTuning-v2"]
 
 IDS = list(ENV_IDS)
 
@@ -73,8 +78,8 @@ def test_vecenv_terminal_obs(kind, kwargs, steps):
     n, seed = 3, 11
     rng = np.random.default_rng(0)
     actions = _actions(kind, n, steps, rng)
-    venv = MorphVecEnv("morphenv/Torque-v1", n_envs=n, seed=seed, **kwargs)
-    envs = [single("morphenv/Torque-v1", **kwargs) for _ in range(n)]
+    venv = MorphVecEnv("morphenv/Torque-v2", n_envs=n, seed=seed, **kwargs)
+    envs = [single("morphenv/Torque-v2", **kwargs) for _ in range(n)]
     obs_b = venv.reset()
     ref = [env.reset(seed=seed + i)[0] for i, env in enumerate(envs)]
     np.testing.assert_array_equal(obs_b, np.stack(ref))
@@ -118,7 +123,7 @@ def test_vecenv_terminal_obs(kind, kwargs, steps):
 
 def test_terminal_observation_survives_the_next_step():
     """Each step's infos are new objects: a stored terminal observation is not overwritten."""
-    venv = MorphVecEnv("morphenv/Torque-v1", n_envs=2, seed=0, max_episode_steps=2)
+    venv = MorphVecEnv("morphenv/Torque-v2", n_envs=2, seed=0, max_episode_steps=2)
     venv.reset()
     zero = np.zeros((2, 3), dtype=np.float32)
     venv.step(zero)
@@ -164,11 +169,11 @@ def test_seeded_sub_env_i_is_the_single_env_seeded_s_plus_i(env_id):
 
 def test_seeds_apply_once_and_unseeded_resets_continue_the_stream():
     kwargs = dict(max_episode_steps=5)
-    venv = MorphVecEnv("morphenv/Torque-v1", n_envs=2, seed=7, **kwargs)
+    venv = MorphVecEnv("morphenv/Torque-v2", n_envs=2, seed=7, **kwargs)
     first = venv.reset()
     assert venv._seeds == [None, None]  # used once, as DummyVecEnv does
     second = venv.reset()  # continues each sub-env's episode stream
-    env = single("morphenv/Torque-v1", **kwargs)
+    env = single("morphenv/Torque-v2", **kwargs)
     np.testing.assert_array_equal(first[1], env.reset(seed=8)[0])
     np.testing.assert_array_equal(second[1], env.reset()[0])
     assert venv.reset_infos[1] == {"episode_seed": env.unwrapped._core.episode_seed}
@@ -177,18 +182,18 @@ def test_seeds_apply_once_and_unseeded_resets_continue_the_stream():
 
 
 def test_unseeded_vec_envs_differ():
-    a = MorphVecEnv("morphenv/Torque-v1", n_envs=2).reset()
-    b = MorphVecEnv("morphenv/Torque-v1", n_envs=2).reset()
+    a = MorphVecEnv("morphenv/Torque-v2", n_envs=2).reset()
+    b = MorphVecEnv("morphenv/Torque-v2", n_envs=2).reset()
     assert not np.array_equal(a, b)
     assert not np.array_equal(a[0], a[1])
 
 
 def test_attributes_methods_and_wrappers():
-    venv = MorphVecEnv("morphenv/GainTuning-v1", n_envs=3, seed=0, max_episode_steps=4)
+    venv = MorphVecEnv("morphenv/GainTuning-v2", n_envs=3, seed=0, max_episode_steps=4)
     assert venv.render_mode is None
     assert venv.get_attr("render_mode") == [None, None, None]
-    assert venv.get_attr("env_id", indices=[0, 2]) == ["morphenv/GainTuning-v1"] * 2
-    assert venv.get_attr("spec")[0].id == "morphenv/GainTuning-v1"
+    assert venv.get_attr("env_id", indices=[0, 2]) == ["morphenv/GainTuning-v2"] * 2
+    assert venv.get_attr("spec")[0].id == "morphenv/GainTuning-v2"
     assert venv.get_attr("max_episode_steps") == [4, 4, 4]
     assert venv.has_attr("action_names") and not venv.has_attr("no_such_thing")
     with pytest.raises(AttributeError, match="no_such_thing"):
@@ -206,10 +211,10 @@ def test_attributes_methods_and_wrappers():
     # SB3's own wrappers stack on it
     wrapped = VecNormalize(venv)
     wrapped.reset()
-    obs, _, _, _ = wrapped.step(np.zeros((3, 12), dtype=np.float32))
+    obs, _, _, _ = wrapped.step(np.zeros((3, GAIN_TUNING_DIM), dtype=np.float32))
     assert obs.shape == (3, 18)
     with pytest.warns(UserWarning, match="Monitor"):
-        monitored = VecMonitor(MorphVecEnv("morphenv/Torque-v1", n_envs=2, seed=0, max_episode_steps=3))
+        monitored = VecMonitor(MorphVecEnv("morphenv/Torque-v2", n_envs=2, seed=0, max_episode_steps=3))
     monitored.reset()
     for _ in range(3):
         _, rewards, dones, infos = monitored.step(np.zeros((2, 3), dtype=np.float32))
@@ -217,7 +222,7 @@ def test_attributes_methods_and_wrappers():
 
 
 def test_evaluate_policy_uses_the_episode_infos_without_a_warning():
-    venv = MorphVecEnv("morphenv/Torque-v1", n_envs=2, seed=0, max_episode_steps=15)
+    venv = MorphVecEnv("morphenv/Torque-v2", n_envs=2, seed=0, max_episode_steps=15)
 
     class Zero:
         def predict(self, obs, state=None, episode_start=None, deterministic=False):
@@ -227,28 +232,28 @@ def test_evaluate_policy_uses_the_episode_infos_without_a_warning():
         warnings.simplefilter("error")
         rewards, lengths = evaluate_policy(Zero(), venv, n_eval_episodes=4, return_episode_rewards=True)
     assert lengths == [15] * 4
-    assert all(r < 0 for r in rewards)
+    assert all(0 < r <= 15 for r in rewards)  # every step that does not crash earns [0, 1]
 
 
 def test_ppo_logs_episode_returns_from_the_infos():
-    venv = MorphVecEnv("morphenv/Torque-v1", n_envs=2, seed=0, max_episode_steps=10)
+    venv = MorphVecEnv("morphenv/Torque-v2", n_envs=2, seed=0, max_episode_steps=10)
     model = PPO("MlpPolicy", venv, n_steps=16, batch_size=32, n_epochs=1, policy_kwargs={"net_arch": [8]}, seed=0, device="cpu")
     model.learn(64)
     assert len(model.ep_info_buffer) >= 4
-    assert all(e["l"] == 10 and e["r"] < 0 for e in model.ep_info_buffer)
+    assert all(e["l"] == 10 and 0 < e["r"] <= 10 for e in model.ep_info_buffer)
 
 
 def test_bad_input():
     with pytest.raises(ParameterError, match="unknown env id"):
         MorphVecEnv("morphenv/Nope-v0")
     with pytest.raises(ValueError, match="unknown keyword argument 'bogus'"):
-        MorphVecEnv("morphenv/Torque-v1", bogus=1)
+        MorphVecEnv("morphenv/Torque-v2", bogus=1)
     with pytest.raises(ValueError, match=re.escape("n_envs = 0 is out of range")):
-        MorphVecEnv("morphenv/Torque-v1", n_envs=0)
+        MorphVecEnv("morphenv/Torque-v2", n_envs=0)
     with pytest.raises(ValueError, match="does not render"):
-        MorphVecEnv("morphenv/Torque-v1", render_mode="rgb_array")
-    venv = MorphVecEnv("morphenv:morphenv/Torque-v1", n_envs=2, seed=0)
-    assert venv.env_id == "morphenv/Torque-v1"
+        MorphVecEnv("morphenv/Torque-v2", render_mode="rgb_array")
+    venv = MorphVecEnv("morphenv:morphenv/Torque-v2", n_envs=2, seed=0)
+    assert venv.env_id == "morphenv/Torque-v2"
     with pytest.raises(StateError, match="reset"):
         venv.step(np.zeros((2, 3)))
     obs = venv.reset()
@@ -259,7 +264,7 @@ def test_bad_input():
     with pytest.raises(ParameterError, match=re.escape("actions: must have shape (2, 3), got (2, 4)")):
         venv.step(np.zeros((2, 4)))
     after, _, _, _ = venv.step(np.zeros((2, 3)))  # the refused steps changed nothing
-    ref = MorphVecEnv("morphenv/Torque-v1", n_envs=2, seed=0)
+    ref = MorphVecEnv("morphenv/Torque-v2", n_envs=2, seed=0)
     np.testing.assert_array_equal(ref.reset(), obs)
     np.testing.assert_array_equal(ref.step(np.zeros((2, 3)))[0], after)
 
@@ -276,14 +281,14 @@ def test_import_morphenv_does_not_import_sb3():
 def test_infos_carry_the_termination_every_step_and_the_reset_info_after_an_autoreset():
     """As DummyVecEnv over the single env: the single env's step info (``termination`` on every
     step) in ``infos``, the autoreset's info (``episode_seed``) in ``reset_infos``."""
-    venv = MorphVecEnv("morphenv/Torque-v1", n_envs=2, seed=0, episode_steps=3)
+    venv = MorphVecEnv("morphenv/Torque-v2", n_envs=2, seed=0, episode_steps=3)
     venv.reset()
     first = list(venv.reset_infos)
     for _ in range(3):
         _, _, dones, infos = venv.step(np.zeros((2, 3)))
         assert all(info["termination"] == "none" for info in infos), infos
     assert dones.all()
-    single = gym.make("morphenv/Torque-v1", episode_steps=3)
+    single = gym.make("morphenv/Torque-v2", episode_steps=3)
     for i in range(2):
         _, info = single.reset(seed=i)
         assert first[i]["episode_seed"] == int(info["episode_seed"])

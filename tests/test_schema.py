@@ -81,7 +81,7 @@ def test_parameter_errors_carry_the_name_and_the_valid_range():
         morphenv.simulate(rudder_limit=2.0)
     assert (info.value.name, info.value.valid) == ("rudder_limit", "(0, 1]")
     with pytest.raises(ParameterError, match=re.escape("randomization.speed_min")) as info:
-        gym.make("morphenv/Torque-v1", randomization={"speed_min": -1.0})
+        gym.make("morphenv/Torque-v2", randomization={"speed_min": -1.0})
     assert info.value.name == "randomization.speed_min"
 
 
@@ -89,7 +89,7 @@ def test_parameter_errors_carry_the_name_and_the_valid_range():
 def test_one_rule_for_wrong_types(value):
     """bool is never a number, a string never a number, a float never an integer."""
     with pytest.raises(ParameterError, match="delay_steps"):
-        gym.make("morphenv/Torque-v1", delay_steps=value)
+        gym.make("morphenv/Torque-v2", delay_steps=value)
     with pytest.raises(ParameterError, match="delay_steps"):
         morphenv.simulate(delay_steps=value)
 
@@ -113,7 +113,8 @@ def test_names_are_in_body_axis_order_everywhere():
         assert [n for n in obs if n.startswith(prefix + "_") and n.count("_") == prefix.count("_") + 1] == [f"{prefix}_{c}" for c in order], prefix
     assert TorqueEnv().action_names == [f"torque_{c}" for c in order]
     assert ResidualEnv().action_names == [f"residual_{c}" for c in order]
-    assert [n.split("_")[0] for n in GainTuningEnv().action_names[::4]] == order
+    per_channel = len(_core.GAIN_TUNING_SPANS)
+    assert [n.split("_")[0] for n in GainTuningEnv().action_names[::per_channel]] == order
     columns = list(morphenv.COLUMNS)
     for group in (["gamma", "psi", "phi"], ["gamma_ref", "psi_ref", "phi_ref"], ["delta_x", "delta_y", "delta_z"], ["M_cmd_x", "M_cmd_y", "M_cmd_z"]):
         idx = [columns.index(c) for c in group]

@@ -79,16 +79,16 @@ def test_unknown_suite_and_test_suite_guard():
 
 
 def test_random_simulate_is_the_env_reset_scenario():
-    """simulate(scenario="random", seed=s) flies what Torque-v1 reset with s draws: MMFAC through
+    """simulate(scenario="random", seed=s) flies what Torque-v2 reset with s draws: MMFAC through
     the env (from float32 observations) and in Rust agree to float32 rounding."""
     seeds = [2_000_000_000 + i for i in range(4)]
-    (records,) = rollout(MmfacPolicy(), "morphenv/Torque-v1", [({"scenario": "random"}, seeds)])
+    (records,) = rollout(MmfacPolicy(), "morphenv/Torque-v2", [({"scenario": "random"}, seeds)])
     for rec, seed in zip(records, seeds, strict=True):
         ref = morphenv.simulate(scenario="random", seed=seed).indices
         assert rec["termination"] == "none"
         for k in ("ase", "atae", "tec"):
             assert rec[k] == pytest.approx(ref[k], rel=1e-5)
-    env = gym.make("morphenv/Torque-v1", scenario="random")
+    env = gym.make("morphenv/Torque-v2", scenario="random")
     obs, _ = env.reset(seed=seeds[0])
     traj = morphenv.simulate(scenario="random", seed=seeds[0], steps=1)
     # the first observation's error is the scenario's reference at step 1 minus its initial attitude

@@ -1,4 +1,4 @@
-"""Smoke tests of `morphenv train` (PPO on GainTuning-v1, SAC on Torque-v1, tiny nets, a few
+"""Smoke tests of `morphenv train` (PPO on GainTuning-v2, SAC on Torque-v2, tiny nets, a few
 thousand steps on CPU) and of `morphenv score --policy` on what it wrote. Skipped without SB3."""
 
 import csv
@@ -53,7 +53,7 @@ def test_train_ppo_gain_tuning_then_eval(tmp_path, capsys):
     out = tmp_path / "ppo"
     argv = train_argv(
         out,
-        "morphenv/GainTuning-v1",
+        "morphenv/GainTuning-v2",
         "ppo",
         2048,
         4,
@@ -73,8 +73,8 @@ def test_train_ppo_gain_tuning_then_eval(tmp_path, capsys):
 
     config = json.loads((out / "config.json").read_text())
     assert config["status"] == "finished" and config["num_timesteps"] == 2048
-    assert config["command"].startswith("morphenv train --env morphenv/GainTuning-v1")
-    assert (config["algo"], config["env_id"], config["seed"], config["n_envs"], config["timesteps"]) == ("ppo", "morphenv/GainTuning-v1", 3, 4, 2048)
+    assert config["command"].startswith("morphenv train --env morphenv/GainTuning-v2")
+    assert (config["algo"], config["env_id"], config["seed"], config["n_envs"], config["timesteps"]) == ("ppo", "morphenv/GainTuning-v2", 3, 4, 2048)
     assert config["env_kwargs"] == {"max_episode_steps": 20}
     assert config["algo_kwargs"]["n_steps"] == 64
     assert {"stable-baselines3", "torch", "gymnasium", "numpy", "morphenv"} <= set(config["versions"])
@@ -93,17 +93,17 @@ def test_train_ppo_gain_tuning_then_eval(tmp_path, capsys):
     assert "--overwrite" in capsys.readouterr().err
 
     data = score_json(capsys, "--policy", str(out / "model.zip"), "--episodes", "2")
-    assert data["env_id"] == "morphenv/GainTuning-v1" and data["policy"] == "PPO" and data["algo"] == "ppo"
+    assert data["env_id"] == "morphenv/GainTuning-v2" and data["policy"] == "PPO" and data["algo"] == "ppo"
     assert data["env_kwargs"] == {}  # max_episode_steps is not carried: the benchmark is 36 s episodes
     assert [s["key"] for s in data["sets"]] == ["paper_case1", "paper_case2", "random"]
     for s in data["sets"]:
         assert set(s["scores"]) == {"policy", "mmfac", "pd-mfac"}
         # the (barely trained) gain tuner stays close to MMFAC, whose gains its zero action means
         assert s["scores"]["policy"]["ase"] < 2 * s["scores"]["mmfac"]["ase"]
-    # without its config.json, the algorithm and env come from the zip (PPO, 12 actions: GainTuning)
+    # without its config.json, the algorithm and env come from the zip (PPO, 15 actions: GainTuning)
     shutil.copy(out / "model.zip", tmp_path / "bare.zip")
     bare = score_json(capsys, "--policy", str(tmp_path / "bare.zip"), "--episodes", "0")
-    assert (bare["algo"], bare["env_id"]) == ("ppo", "morphenv/GainTuning-v1")
+    assert (bare["algo"], bare["env_id"]) == ("ppo", "morphenv/GainTuning-v2")
     # a train directory works as well as its model.zip
     assert (
         score_json(capsys, "--policy", str(out), "--episodes", "0")["sets"][0]["scores"]["policy"]["records"] == data["sets"][0]["scores"]["policy"]["records"]
@@ -115,7 +115,7 @@ def test_train_sac_torque_then_eval(tmp_path, capsys):
     out = tmp_path / "sac"
     argv = train_argv(
         out,
-        "morphenv/Torque-v1",
+        "morphenv/Torque-v2",
         "sac",
         1500,
         2,
@@ -134,7 +134,7 @@ def test_train_sac_torque_then_eval(tmp_path, capsys):
 
     assert _zip_algo(out / "model.zip") == "sac"
     data = score_json(capsys, "--policy", str(out / "model.zip"), "--episodes", "2")
-    assert data["env_id"] == "morphenv/Torque-v1" and data["policy"] == "SAC"
+    assert data["env_id"] == "morphenv/Torque-v2" and data["policy"] == "SAC"
     random = data["sets"][2]["scores"]
     assert len(random["policy"]["records"]) == 2 and random["mmfac"]["failures"] == 0
     assert 0 <= random["policy"]["failure_rate"] <= 1
@@ -149,7 +149,7 @@ def test_same_seed_same_model(tmp_path):
     for name in ("a", "b"):
         argv = train_argv(
             tmp_path / name,
-            "morphenv/Torque-v1",
+            "morphenv/Torque-v2",
             "ppo",
             256,
             2,
@@ -172,7 +172,7 @@ def test_plain_progress_line_and_library_api(tmp_path, capsys):
     from morphenv.train import train
 
     config = train(
-        "morphenv/Torque-v1",
+        "morphenv/Torque-v2",
         algo="td3",
         timesteps=300,
         n_envs=2,
@@ -252,7 +252,7 @@ def test_ppo_bar_counts_whole_rollouts_and_shows_the_update_and_evaluation(tmp_p
     monkeypatch.setattr(PPO, "train", update)
     monkeypatch.setattr(morphenv.rollout, "rollout", evaluation)
     config = train(
-        "morphenv/Torque-v1",
+        "morphenv/Torque-v2",
         algo="ppo",
         timesteps=300,
         n_envs=2,
@@ -290,7 +290,7 @@ def test_ppo_progress_line_counts_whole_rollouts_and_names_the_update(tmp_path, 
 
     monkeypatch.setattr(PPO, "train", update)
     config = train(
-        "morphenv/Torque-v1",
+        "morphenv/Torque-v2",
         algo="ppo",
         timesteps=200,
         n_envs=3,
@@ -319,7 +319,7 @@ def test_off_policy_bar_counts_whole_train_freq_rounds(tmp_path, recording_bar, 
 
     # 333 steps asked, rounds of train_freq x 2 envs: SB3 stops at the next whole round
     config = train(
-        "morphenv/Torque-v1",
+        "morphenv/Torque-v2",
         algo=algo,
         timesteps=333,
         n_envs=2,
@@ -345,7 +345,7 @@ def test_planned_timesteps_is_unknown_when_train_freq_counts_episodes():
     from morphenv.sb3 import MorphVecEnv
     from morphenv.train import planned_timesteps
 
-    venv = MorphVecEnv("morphenv/Torque-v1", n_envs=2, seed=0)
+    venv = MorphVecEnv("morphenv/Torque-v2", n_envs=2, seed=0)
     assert planned_timesteps(SAC("MlpPolicy", venv, **tiny(train_freq=(3, "step"))), 1) == 6
     assert planned_timesteps(SAC("MlpPolicy", venv, **tiny(train_freq=(1, "episode"))), 100) is None
     venv.close()

@@ -8,6 +8,7 @@ import pytest
 
 import morphenv
 from morphenv import suites
+from morphenv.envs import ACTION_DIMS
 from morphenv.errors import ParameterError
 from morphenv.evaluation import evaluate_runs
 from morphenv.rollout import rollout
@@ -63,15 +64,15 @@ def test_evaluate_runs_is_simulate_bit_for_bit():
 
 
 def test_the_env_flies_the_same_dispersed_scenario():
-    """GainTuning-v1 at action 0 is MMFAC in Rust: with the same dispersion it equals simulate."""
+    """GainTuning-v2 at action 0 is MMFAC in Rust: with the same dispersion it equals simulate."""
 
     class Zero:
         def predict(self, obs, state=None, episode_start=None, deterministic=False):
-            return np.zeros((len(obs), 12), dtype=np.float32), None
+            return np.zeros((len(obs), ACTION_DIMS["morphenv/GainTuning-v2"]), dtype=np.float32), None
 
     dispersed = {k: v for k, v in DISPERSED.items() if k not in ("rudder_lag", "sensor_noise")}
     seeds = [2_000_000_005, 2_000_000_006]
-    ((a, b),) = rollout(Zero(), "morphenv/GainTuning-v1", [({"scenario": "random", **dispersed}, seeds)])
+    ((a, b),) = rollout(Zero(), "morphenv/GainTuning-v2", [({"scenario": "random", **dispersed}, seeds)])
     for rec, seed in zip((a, b), seeds, strict=True):
         ref = morphenv.simulate(scenario="random", seed=seed, **dispersed).indices
         for k in ("ase", "atae", "tec"):

@@ -30,9 +30,9 @@ def actions(t):
 def run(mode, autoreset):
     kwargs = {"episode_steps": 300, "scenario": "paper"}
     if mode == "sync":
-        env = gym.make_vec("morphenv/Torque-v1", num_envs=N, vectorization_mode="sync", vector_kwargs={"autoreset_mode": autoreset}, **kwargs)
+        env = gym.make_vec("morphenv/Torque-v2", num_envs=N, vectorization_mode="sync", vector_kwargs={"autoreset_mode": autoreset}, **kwargs)
     else:
-        env = gym.make_vec("morphenv/Torque-v1", num_envs=N, vectorization_mode="vector_entry_point", autoreset_mode=autoreset, **kwargs)
+        env = gym.make_vec("morphenv/Torque-v2", num_envs=N, vectorization_mode="vector_entry_point", autoreset_mode=autoreset, **kwargs)
     out = [env.reset(seed=11)]
     for t in range(STEPS):
         out.append(env.step(actions(t)))

@@ -1,7 +1,7 @@
 //! Throughput of the pure-Rust batch step ([`EnvBatch::step`]), no Python: the baseline that
 //! `benchmarks/bench_envs.py` holds the Python vector env against.
 //!
-//! The batch is the one `gym.make_vec("morphenv/Torque-v1", num_envs=N,
+//! The batch is the one `gym.make_vec("morphenv/Torque-v2", num_envs=N,
 //! vectorization_mode="vector_entry_point")` builds: default [`EnvConfig`] (Torque kind, random
 //! scenario, rudder MFAC actuation, 3600-step episodes), NextStep autoreset, reset with seed 0,
 //! then stepped with a preallocated all-zero action, so it runs through episode ends and

@@ -1,5 +1,5 @@
 //! Reinforcement-learning environments over the closed loop of [`crate::sim`]: the Rust side of
-//! `morphenv/Torque-v1`, `morphenv/GainTuning-v1` and `morphenv/Residual-v1`.
+//! `morphenv/Torque-v2`, `morphenv/GainTuning-v2` and `morphenv/Residual-v2`.
 //!
 //! An [`Env`] owns one [`Simulation`] and follows the Gymnasium protocol: [`Env::reset`] starts an
 //! episode and returns its first observation, [`Env::step`] applies an action and reports the
@@ -14,7 +14,7 @@
 //! |---|---|---|---|
 //! | [`EnvKind::Torque`] | 3 | torque commands in body-axis order `(roll x, yaw y, pitch z)`, times the torque limit (MMFAC's `u_max`, 200 N m) | 1 control step |
 //! | [`EnvKind::Residual`] | 3 | torque added to MMFAC's command, same order, times [`EnvConfig::residual_limit`]; the sum is clipped to the torque limit | 1 control step |
-//! | [`EnvKind::GainTuning`] | 12 | per channel, in the order roll, yaw, pitch: `[rho1, rho2, log10 lambda, eta]` around the base gains [`EnvConfig::gains`] ([`gain_tuning_gains`]) | [`EnvConfig::decision_interval`] control steps of MMFAC with those gains |
+//! | [`EnvKind::GainTuning`] | 15 | per channel, in the order roll, yaw, pitch: `[rho1, rho2, lam, eta, mu]`, log-scaled around the base gains [`EnvConfig::gains`] ([`GAIN_TUNING_SPANS`]) | [`EnvConfig::decision_interval`] control steps of MMFAC with those gains |
 //!
 //! With [`Actuation::RudderMfac`] (the default) the torque command goes through the paper's rudder
 //! MFAC loop; with [`Actuation::Ideal`] it acts directly as a moment and the rudders stay at 0.
@@ -41,15 +41,24 @@
 //! as a last line of defence.
 //!
 //! # Reward
-//! Per control step `i`: `r_i = -(w_ase e_i + w_tec d_i)` with `e_i` the squared attitude error
-//! (rad^2) and `d_i` the summed absolute deflection (rad) of that step, exactly the terms of the
-//! paper's indices ([`crate::indices`]). So, for an episode of `N` control steps that does not
-//! diverge, the return is `-(w_ase N ASE + w_tec N TEC)`. GainTuning sums `r_i` over its inner steps.
+//! The reward is for learning; the paper's indices stay exact, apart from it, in
+//! [`Env::indices`] (and the `info` of the Python envs). Every control step `i` that does not
+//! crash earns
 //!
-//! A divergence additionally costs `w_div` per control step left in the episode (reported in the
-//! reward of the step that diverged), so that ending an episode early never pays better than
-//! flying on at a per-step cost of `w_div`; without it, a negative per-step reward would teach
-//! agents to crash. Set `w_div = 0` for the bare index mapping.
+//! `r_i = 1 - w_t (1 - exp(-E_i / s_t)) - w_e (1 - exp(-D_i / s_e))`
+//!
+//! with `E_i` the summed absolute attitude error (rad, the term of the paper's ATAE before its
+//! time weighting) and `D_i` the summed absolute deflection (rad, TEC's term); the weights
+//! `w_t + w_e <= 1` and scales are [`RewardWeights`]. So `r_i` is in `[0, 1]`: 1 for perfect
+//! tracking at no effort, linear in the errors while they are small against the scales, and
+//! saturating (never below 0) however far the vehicle strays, so one bad step cannot dwarf the
+//! rest of an episode. An env step's reward is the mean of its control steps' (a GainTuning
+//! step runs `decision_interval` of them).
+//!
+//! A step in which the run diverges earns `-crash` (in `(0, 1]`) instead, whatever else happened
+//! in it. As every step that does not crash earns at least 0, crashing from any state is worse
+//! than every way of flying on from it: a crash never pays, and the per-step reward stays in
+//! `[-1, 1]`.
 //!
 //! # Episodes
 //! - terminated: the run diverged ([`Termination`], reason via [`Termination::as_str`]);
@@ -155,16 +164,19 @@ impl EnvKind {
             EnvKind::GainTuning => &[
                 "roll_rho1",
                 "roll_rho2",
-                "roll_log10_lambda",
+                "roll_lam",
                 "roll_eta",
+                "roll_mu",
                 "yaw_rho1",
                 "yaw_rho2",
-                "yaw_log10_lambda",
+                "yaw_lam",
                 "yaw_eta",
+                "yaw_mu",
                 "pitch_rho1",
                 "pitch_rho2",
-                "pitch_log10_lambda",
+                "pitch_lam",
                 "pitch_eta",
+                "pitch_mu",
             ],
         }
     }
@@ -208,18 +220,48 @@ impl Named for EnvKind {
 }
 
 crate::config_struct! {
-    /// Reward weights (see the module docs).
+    /// The reward's weights and scales (see the module docs). The weights must sum to at most 1
+    /// ([`RewardWeights::validate`]), so that a step that does not crash never earns less than 0.
     #[derive(Debug, Clone, Copy, PartialEq)]
     pub struct RewardWeights: "reward_weights" {
-        /// `w_ase`: cost per rad^2 of squared attitude error per control step. 1000 makes the
-        /// paper's MMFAC (ASE ~1e-3) cost about 1 per control step.
-        ase: f64 = 1000.0; "1/rad^2"; Valid::at_least(0.0),
-        /// `w_tec`: cost per rad of summed absolute deflection per control step. At 0.1 the
-        /// paper's TEC of ~0.17 costs ~0.017 per step: tracking dominates.
-        tec: f64 = 0.1; "1/rad"; Valid::at_least(0.0),
-        /// `w_div`: cost per control step left in the episode when it diverges (the cost of a
-        /// 1 rad^2 squared error on every remaining step), so that crashing never pays.
-        divergence: f64 = 1000.0; "1"; Valid::at_least(0.0),
+        /// `w_t`: weight of the tracking cost. Tracking dominates: at the paper's MMFAC
+        /// (`E` ~0.01 rad) it costs ~0.09 per step, the effort ~0.016.
+        tracking: f64 = 0.9; "1"; Valid::closed(0.0, 1.0),
+        /// `s_t`: summed absolute attitude error at which the tracking cost reaches `1 - 1/e` of
+        /// its weight; below ~0.03 rad the cost is within 15 % of linear (ATAE's shape).
+        tracking_scale: f64 = 0.1; "rad"; Valid::positive(),
+        /// `w_e`: weight of the effort (deflection) cost.
+        effort: f64 = 0.1; "1"; Valid::closed(0.0, 1.0),
+        /// `s_e`: summed absolute deflection at which the effort cost reaches `1 - 1/e` of its
+        /// weight (the three rudders' limits sum to 1.57 rad).
+        effort_scale: f64 = 1.0; "rad"; Valid::positive(),
+        /// The reward of a step in which the run diverges is `-crash`: below the 0 that every
+        /// other step earns at least, so crashing never pays.
+        crash: f64 = 1.0; "1"; Valid::left_open(0.0, 1.0),
+    }
+}
+
+impl RewardWeights {
+    /// Checks the rule between fields: `tracking + effort <= 1`.
+    pub fn validate(&self) -> Result<()> {
+        let sum = self.tracking + self.effort;
+        if sum > 1.0 {
+            return Err(Error::invalid(
+                "reward_weights",
+                format!("tracking + effort = {} + {} = {sum}", self.tracking, self.effort),
+                "tracking + effort <= 1, so that no step that does not crash earns less than 0",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The reward of a control step that does not crash: summed absolute attitude error
+    /// `abs_error` and summed absolute deflection `abs_deflection`, rad.
+    #[inline]
+    pub fn step_reward(&self, abs_error: f64, abs_deflection: f64) -> f64 {
+        let tracking = -(-abs_error / self.tracking_scale).exp_m1();
+        let effort = -(-abs_deflection / self.effort_scale).exp_m1();
+        1.0 - self.tracking * tracking - self.effort * effort
     }
 }
 
@@ -302,6 +344,7 @@ impl EnvConfig {
             }
         }
         self.gains.validate().map_err(|e| e.within("gains"))?;
+        self.reward_weights.validate()?;
         self.episode_control_steps()?;
         // Noise, delay and the length are checked again by the scenario they go into.
         self.apply(Scenario::default()).validate()
@@ -384,24 +427,36 @@ pub struct StepResult {
     pub termination: Termination,
 }
 
-/// MMFAC gains for one GainTuning action `a = [rho1, rho2, log10 lambda, eta]` (each in
-/// `[-1, 1]`, clipped) around `base`:
+/// GainTuning's action, per channel: which MMFAC gain each value moves and over what factor.
+/// Value `a` in `[-1, 1]` sets the gain to `base * span^a`, log-scaled around the base gains
+/// [`EnvConfig::gains`] (the paper's, or a gains file's, so that an agent can learn a schedule
+/// around the best fixed gains), and then into the gain's valid range (`rho1`, `rho2` and `eta`
+/// at most 1). The spans cover what the tuners find from the paper's gains (`tuned-mmfac-v0`:
+/// `rho2` 0.11 from 0.9, `mu` 16 and 0.02 from 1, roll `lam` 2e-11 from 1e-8):
 ///
-/// | gain | value | range at the paper's gains |
-/// |---|---|---|
-/// | `rho1` | `base * 4^a0` | roll 0.002-0.032, yaw 0.0025-0.04, pitch 0.0025-0.04 |
-/// | `rho2` | `min(base * 1.1^a1, 1)` | roll and yaw 0.82-0.99, pitch 0.73-0.88 |
-/// | `lambda` | `base * 10^a2` | one decade either side |
-/// | `eta` | `min(base * 4^a3, 1)` | roll and yaw 0.0125-0.2, pitch 0.0025-0.04 |
-///
-/// `a = 0` gives exactly `base`; the other gains are kept.
-pub fn gain_tuning_gains(base: &MmfacGains, a: [f64; 4]) -> MmfacGains {
-    let a = a.map(|v| v.clamp(-1.0, 1.0));
+/// | value | gain | span | range at the paper's gains (roll, yaw, pitch) |
+/// |---|---|---|---|
+/// | 0 | `rho1` | 10 | 8e-4-0.08, 1e-3-0.1, 1e-3-0.1 |
+/// | 1 | `rho2` | 10 | 0.09-1, 0.09-1, 0.08-1 |
+/// | 2 | `lam` | 1000 | 1e-11-1e-5, 1.2e-13-1.2e-7, 8e-14-8e-8 |
+/// | 3 | `eta` | 10 | 0.005-0.5, 0.005-0.5, 0.001-0.1 |
+/// | 4 | `mu` | 100 | 0.01-100 on every channel |
+pub const GAIN_TUNING_SPANS: [(&str, f64); 5] = [("rho1", 10.0), ("rho2", 10.0), ("lam", 1000.0), ("eta", 10.0), ("mu", 100.0)];
+
+/// MMFAC gains for one GainTuning action (one channel's values, in the order of
+/// [`GAIN_TUNING_SPANS`], each clipped to `[-1, 1]`) around `base`. `a = 0` gives exactly
+/// `base`; the other gains are kept.
+pub fn gain_tuning_gains(base: &MmfacGains, a: [f64; 5]) -> MmfacGains {
+    let [rho1, rho2, lam, eta, mu] = std::array::from_fn(|i| {
+        let (_, span) = GAIN_TUNING_SPANS[i];
+        span.powf(a[i].clamp(-1.0, 1.0))
+    });
     MmfacGains {
-        rho1: base.rho1 * 4f64.powf(a[0]),
-        rho2: (base.rho2 * 1.1f64.powf(a[1])).min(1.0),
-        lam: base.lam * 10f64.powf(a[2]),
-        eta: (base.eta * 4f64.powf(a[3])).min(1.0),
+        rho1: (base.rho1 * rho1).min(1.0),
+        rho2: (base.rho2 * rho2).min(1.0),
+        lam: base.lam * lam,
+        eta: (base.eta * eta).min(1.0),
+        mu: base.mu * mu,
         ..*base
     }
 }
@@ -543,7 +598,7 @@ impl Env {
         }
         self.check_action(action)?;
         let a = |i: usize| action[i].clamp(-1.0, 1.0);
-        let mut reward = match self.config.kind {
+        let reward = match self.config.kind {
             EnvKind::Torque => {
                 let limit = self.torque_limit.to_array();
                 let u = [0, 1, 2].map(|c| a(c) * limit[c]);
@@ -556,27 +611,29 @@ impl Env {
             EnvKind::GainTuning => {
                 // Always scaled from the base gains, so actions never compound.
                 let mut gains = *self.sim.base_gains();
+                let per_channel = GAIN_TUNING_SPANS.len();
                 for (i, c) in Channel::ALL.into_iter().enumerate() {
-                    gains.mmfac[c] = gain_tuning_gains(&gains.mmfac[c], std::array::from_fn(|j| a(4 * i + j)));
+                    gains.mmfac[c] = gain_tuning_gains(&gains.mmfac[c], std::array::from_fn(|j| a(per_channel * i + j)));
                 }
                 self.sim.set_gains(gains)?;
-                let mut reward = 0.0;
+                let mut sum = 0.0;
+                let mut steps = 0;
                 for _ in 0..self.config.decision_interval {
-                    reward += self.control_step(TorqueInput::Controller);
+                    sum += self.control_step(TorqueInput::Controller);
+                    steps += 1;
                     if self.sim.is_done() {
                         break;
                     }
                 }
-                reward
+                sum / steps as f64
             }
         };
         self.env_steps += 1;
         let termination = self.sim.termination();
         let terminated = termination.is_failure();
         let truncated = !terminated && self.steps_left() == 0;
-        if terminated {
-            reward -= self.config.reward_weights.divergence * self.steps_left() as f64;
-        }
+        // A crash earns -crash whatever else happened in the step (module docs: never pays).
+        let reward = if terminated { -self.config.reward_weights.crash } else { reward };
         self.needs_reset = terminated || truncated;
         self.episode_return += reward;
         Ok(StepResult {
@@ -587,13 +644,15 @@ impl Env {
         })
     }
 
-    /// One control step; returns its reward.
+    /// One control step; returns its reward as a step that does not crash (the caller
+    /// replaces it when the run diverged).
     fn control_step(&mut self, input: TorqueInput) -> f64 {
         let row = self.sim.step(input).expect("running and the input is finite");
         self.last_torque = row.torque_command;
-        let (squared_error, _, deflection) = row.contributions;
-        let w = &self.config.reward_weights;
-        -(w.ase * squared_error + w.tec * deflection)
+        let (_, weighted_abs_error, abs_deflection) = row.contributions;
+        // The index's time weight is the step's number, which `step` has just counted.
+        let abs_error = weighted_abs_error / self.sim.step_index() as f64;
+        self.config.reward_weights.step_reward(abs_error, abs_deflection)
     }
 
     /// Control steps left before the episode is truncated: at the end of its scenario, or
@@ -663,7 +722,7 @@ impl Env {
         self.config.kind
     }
 
-    /// Action values per step: 3, or 12 for [`EnvKind::GainTuning`].
+    /// Action values per step: 3, or 15 for [`EnvKind::GainTuning`].
     pub fn act_dim(&self) -> usize {
         self.config.kind.act_dim()
     }

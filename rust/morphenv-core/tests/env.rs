@@ -4,11 +4,13 @@
 use morphenv_core::Error;
 use morphenv_core::batch::{AutoReset, EnvBatch};
 use morphenv_core::control::Channel;
-use morphenv_core::env::{Env, EnvConfig, EnvKind, OBS_CLIP, OBS_DIM, OBS_NAMES, ScenarioKind, gain_tuning_gains};
+use morphenv_core::env::{
+    Env, EnvConfig, EnvKind, GAIN_TUNING_SPANS, OBS_CLIP, OBS_DIM, OBS_NAMES, RewardWeights, ScenarioKind, gain_tuning_gains,
+};
 use morphenv_core::gains::{GainSet, MmfacGains, validate_gain_fields};
 use morphenv_core::randomize::Randomization;
-use morphenv_core::scenario::Scenario;
-use morphenv_core::sim::{Actuation, AttitudeLaw, ControllerConfig, Simulation};
+use morphenv_core::scenario::{Scenario, attitude_error};
+use morphenv_core::sim::{Actuation, AttitudeLaw, ControllerConfig, Simulation, TorqueInput};
 
 const KINDS: [EnvKind; 3] = [EnvKind::Torque, EnvKind::GainTuning, EnvKind::Residual];
 
@@ -335,6 +337,22 @@ fn paper_config(kind: EnvKind, case: u32) -> EnvConfig {
     }
 }
 
+/// The reward of each control step of the paper's MMFAC run, from its rows and the documented formula.
+fn paper_step_rewards(case: u32) -> Vec<f64> {
+    let mut sim = Simulation::new(Scenario::paper(case).unwrap(), ControllerConfig::paper(AttitudeLaw::Mmfac), 0).unwrap();
+    let w = RewardWeights::default();
+    let mut rewards = Vec::new();
+    while !sim.is_done() {
+        let row = sim.step(TorqueInput::Controller).unwrap();
+        let abs_error: f64 = attitude_error(&row.state, row.reference).iter().map(|e| e.abs()).sum();
+        let abs_deflection: f64 = row.deflection.iter().map(|d| d.abs()).sum();
+        let r =
+            1.0 - w.tracking * (1.0 - (-abs_error / w.tracking_scale).exp()) - w.effort * (1.0 - (-abs_deflection / w.effort_scale).exp());
+        rewards.push(r);
+    }
+    rewards
+}
+
 #[test]
 fn zero_gain_tuning_and_zero_residual_reproduce_paper_mmfac() {
     for case in [1, 2] {
@@ -364,9 +382,12 @@ fn zero_gain_tuning_and_zero_residual_reproduce_paper_mmfac() {
                 assert_eq!(env.indices(), reference.indices, "case {case} {kind:?}");
                 assert_eq!(env.step_index(), 3600);
                 assert_eq!(steps, if kind == EnvKind::GainTuning { 360 } else { 3600 });
-                let i = reference.indices;
-                let expected = -(1000.0 * 3600.0 * i.ase + 0.1 * 3600.0 * i.tec);
-                assert!((ret - expected).abs() <= 1e-9 * expected.abs(), "return {ret} vs {expected}");
+                let per_env_step = if kind == EnvKind::GainTuning { 10 } else { 1 };
+                let expected: f64 = paper_step_rewards(case)
+                    .chunks(per_env_step)
+                    .map(|c| c.iter().sum::<f64>() / c.len() as f64)
+                    .sum();
+                assert!((ret - expected).abs() <= 1e-12 * expected.abs(), "return {ret} vs {expected}");
                 assert_eq!(ret, env.episode_return());
             }
         }
@@ -377,14 +398,19 @@ fn zero_gain_tuning_and_zero_residual_reproduce_paper_mmfac() {
 fn gain_tuning_mapping() {
     for c in Channel::ALL {
         let p = MmfacGains::paper(c);
-        assert_eq!(gain_tuning_gains(&p, [0.0; 4]), p);
-        for a in [[1.0; 4], [-1.0; 4], [5.0; 4]] {
+        assert_eq!(gain_tuning_gains(&p, [0.0; 5]), p);
+        for a in [[1.0; 5], [-1.0; 5], [5.0; 5]] {
             let q = gain_tuning_gains(&p, a);
             validate_gain_fields(&q).unwrap();
-            assert!(q.rho2 <= 1.0 && q.eta <= 1.0);
+            assert!(q.rho1 <= 1.0 && q.rho2 <= 1.0 && q.eta <= 1.0);
         }
-        let q = gain_tuning_gains(&p, [1.0, 0.0, -1.0, 0.0]);
-        assert_eq!((q.rho1, q.lam, q.rho2, q.eta), (p.rho1 * 4.0, p.lam / 10.0, p.rho2, p.eta));
+        let q = gain_tuning_gains(&p, [1.0, -1.0, -1.0, 0.0, 1.0]);
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-15 * b.abs();
+        assert!(
+            close(q.rho1, p.rho1 * 10.0) && close(q.rho2, p.rho2 / 10.0) && close(q.lam, p.lam / 1000.0),
+            "{q:?}"
+        );
+        assert_eq!((q.eta, q.mu), (p.eta, p.mu * 100.0));
     }
 }
 
@@ -401,7 +427,12 @@ fn first_observation_of_the_paper_scenario() {
     assert_eq!(&obs[3..17], &[0.0; 14]);
     assert_eq!(obs[17], 1.0);
     assert_eq!(env.act_dim(), 3);
-    assert_eq!(EnvKind::GainTuning.act_dim(), 12);
+    assert_eq!(EnvKind::GainTuning.act_dim(), 15);
+    let names = EnvKind::GainTuning.action_names();
+    for (i, (gain, _)) in GAIN_TUNING_SPANS.iter().enumerate() {
+        assert_eq!(names[i], format!("roll_{gain}"));
+        assert_eq!(names[10 + i], format!("pitch_{gain}"));
+    }
 }
 
 #[test]

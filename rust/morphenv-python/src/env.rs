@@ -536,6 +536,7 @@ pub fn add_constants(m: &Bound<'_, PyModule>) -> PyResult<()> {
         d.set_item("morph_rate", MORPH_RATE_SCALE)?;
         d
     })?;
+    m.add("GAIN_TUNING_SPANS", morphenv_core::env::GAIN_TUNING_SPANS.to_vec())?;
     m.add("MAX_NUM_ENVS", morphenv_core::batch::MAX_NUM_ENVS)?;
     m.add("TERMINATION_NAMES", TERMINATIONS.iter().map(|t| t.as_str()).collect::<Vec<_>>())?;
     let failures = TERMINATIONS.iter().filter(|t| t.is_failure()).map(|t| t.as_str());
