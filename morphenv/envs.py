@@ -165,7 +165,7 @@ _SPEC = """
     small against the scales, saturating however far the vehicle strays. An env step earns the
     mean of its control steps'. A step in which the run diverges earns ``-crash`` instead: as
     every other step earns at least 0, crashing from any state is worse than every way of
-    flying on. With the defaults the paper's MMFAC earns about 0.9 a step. The weights
+    flying on. With the defaults the paper's MMFAC earns about 0.86 a step. The weights
     (``w_t + w_e <= 1``) and scales are ``reward_weights``:
 
 {reward}

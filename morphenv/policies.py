@@ -272,7 +272,23 @@ def _wrap_object(policy: Any, env_id: str | None) -> LoadedPolicy:
     return LoadedPolicy(policy, env_id, getattr(policy, "label", None) or type(policy).__name__, source=repr(policy))
 
 
+def _constant_action():
+    from morphenv import constant_action
+
+    return constant_action
+
+
+def _constant_action_file(spec: Any) -> bool:
+    return _constant_action()._is_constant_action_file(spec)
+
+
 # Registered oldest first: the search runs newest first, so a baseline name wins over a path.
 register_loader("sb3", lambda spec: isinstance(spec, (str, Path)), _load_sb3, description="an SB3 model .zip or a `morphenv train --out` directory")
 register_loader("baseline", lambda spec: _baseline_name(spec) is not None, _load_baseline, description=f"{' or '.join(BASELINES)} (a baseline)")
 register_loader("gains", _is_gains, _load_gains, description=f"a gains file (.json) or preset ({', '.join(gains_module.PRESETS)})")
+register_loader(
+    "constant-action",
+    _constant_action_file,
+    lambda spec, **kw: _constant_action().load(spec, **kw),
+    description="a constant-action file (.json with constant_action, from morphenv.constant_action.search)",
+)

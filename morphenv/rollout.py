@@ -68,7 +68,7 @@ VALIDATION_SEED = 20_000
 #: Seed of the paper-scenario episodes (noise-free unless ``sensor_noise`` is set).
 PAPER_SEED = 0
 #: Env kwargs a policy's training config passes on to its evaluation (the rest define the episodes).
-CARRIED_KWARGS = ("actuator", "decision_interval", "residual_limit", "sensor_noise", "delay_steps", "reward_weights")
+CARRIED_KWARGS = ("actuator", "decision_interval", "residual_limit", "sensor_noise", "delay_steps", "reward_weights", "gains")
 
 _KIND_ONLY = {"actuator": "torque", "decision_interval": "gain_tuning", "residual_limit": "residual"}
 

@@ -57,7 +57,8 @@ MIN_CI_EPISODES = 10
 INDICES = ("ase", "atae", "tec")
 #: Env kwargs that give a policy's actions their meaning: they carry over from its training config
 #: (and may be set with ``env_kwargs``); the rest would change the scenarios the suite defines.
-ACTION_KWARGS = ("actuator", "decision_interval", "residual_limit", "reward_weights")
+#: ``gains`` is the centre of GainTuning's action and the MMFAC under Residual.
+ACTION_KWARGS = ("actuator", "decision_interval", "residual_limit", "reward_weights", "gains")
 
 _FORMATS = {"ase": ".6f", "atae": ".3f", "tec": ".4f"}
 _HEADINGS = {"ase": "ASE (rad^2)", "atae": "ATAE (rad)", "tec": "TEC (rad)"}

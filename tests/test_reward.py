@@ -146,7 +146,7 @@ def test_reward_is_the_documented_formula_of_the_recorded_run():
     env.reset(seed=0)
     means = [env.step(np.zeros(15))[1] for _ in range(5)]
     np.testing.assert_allclose(means, expected[:50].reshape(5, 10).mean(axis=1), rtol=1e-12)
-    # The paper's MMFAC earns about 0.9 a step (the docstring's figure).
+    # The paper's MMFAC earns about 0.86 a step (the docstring's figure).
     assert 0.8 < np.mean(expected) < 0.95
 
 

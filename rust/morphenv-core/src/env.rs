@@ -224,14 +224,16 @@ crate::config_struct! {
     /// ([`RewardWeights::validate`]), so that a step that does not crash never earns less than 0.
     #[derive(Debug, Clone, Copy, PartialEq)]
     pub struct RewardWeights: "reward_weights" {
-        /// `w_t`: weight of the tracking cost. Tracking dominates: at the paper's MMFAC
-        /// (`E` ~0.01 rad) it costs ~0.09 per step, the effort ~0.016.
-        tracking: f64 = 0.9; "1"; Valid::closed(0.0, 1.0),
+        /// `w_t`: weight of the tracking cost. With `w_e` it sets the trade-off between error and
+        /// effort: 0.35 and 0.65 is where the best fixed gains keep TEC within the paper's +5 %
+        /// (a CMA-ES over GainTuning's constant action around `tuned-mmfac-v0`, scored on
+        /// `val-v0`: `w_e` 0.5 gave TEC +8.6 %, 0.7 gave +2.5 %, ATAE -37 % and -31 %).
+        tracking: f64 = 0.35; "1"; Valid::closed(0.0, 1.0),
         /// `s_t`: summed absolute attitude error at which the tracking cost reaches `1 - 1/e` of
         /// its weight; below ~0.03 rad the cost is within 15 % of linear (ATAE's shape).
         tracking_scale: f64 = 0.1; "rad"; Valid::positive(),
         /// `w_e`: weight of the effort (deflection) cost.
-        effort: f64 = 0.1; "1"; Valid::closed(0.0, 1.0),
+        effort: f64 = 0.65; "1"; Valid::closed(0.0, 1.0),
         /// `s_e`: summed absolute deflection at which the effort cost reaches `1 - 1/e` of its
         /// weight (the three rudders' limits sum to 1.57 rad).
         effort_scale: f64 = 1.0; "rad"; Valid::positive(),
