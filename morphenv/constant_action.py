@@ -108,7 +108,15 @@ def search(
         "constant_action": [float(v) for v in optimizer.mean],
         "env_id": env_id,
         "env_kwargs": env_kwargs,
-        "search": {"optimizer": "cmaes", "seed": int(seed), "generations": int(generations), "population": int(population), "scenarios": int(scenarios), "sigma": float(sigma), "seconds": round(time.time() - t0, 2)},
+        "search": {
+            "optimizer": "cmaes",
+            "seed": int(seed),
+            "generations": int(generations),
+            "population": int(population),
+            "scenarios": int(scenarios),
+            "sigma": float(sigma),
+            "seconds": round(time.time() - t0, 2),
+        },
         "history": history,
     }
     if out is not None:
@@ -138,4 +146,6 @@ def load(spec: Any, *, env_id: str | None = None, device: str = "cpu") -> Any:
     if env_id is not None and resolve_env_id(env_id) != own:
         raise ParameterError(f"a constant action for {own} cannot fly {env_id}", name="env_id")
     label = f"constant action ({Path(str(spec)).stem})" if not isinstance(spec, Mapping) else "constant action"
-    return LoadedPolicy(ConstantAction(data["constant_action"], own, label), own, label, env_kwargs=data.get("env_kwargs") or {}, source=str(spec), algo="constant")
+    return LoadedPolicy(
+        ConstantAction(data["constant_action"], own, label), own, label, env_kwargs=data.get("env_kwargs") or {}, source=str(spec), algo="constant"
+    )
