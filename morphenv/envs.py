@@ -253,7 +253,9 @@ class MorphEnv(gym.Env[np.ndarray, np.ndarray]):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self._core.act_dim,), dtype=np.float32)
         self._seeded = False
         self._actions: list[np.ndarray] = []
-        self._history: list[dict[str, Any]] = []
+        from morphenv.rendering import RenderHistory
+
+        self._history = RenderHistory()
 
     # -- Gymnasium API ---------------------------------------------------------------------
 
