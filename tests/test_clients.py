@@ -222,12 +222,12 @@ def _find(env: Any, kind: type) -> Any:
 def test_record_video_writes_an_mp4(tmp_path):
     pytest.importorskip("moviepy")
     env = gym.make(IDS[0], render_mode="rgb_array", episode_steps=30)
-    env = gym.wrappers.RecordVideo(env, video_folder=str(tmp_path), episode_trigger=lambda episode: True, disable_logger=True)
+    env = gym.wrappers.RecordVideo(env, video_folder=str(tmp_path / "videos"), episode_trigger=lambda episode: True, disable_logger=True)
     env.reset(seed=0)
     done = False
     while not done:
         _, _, terminated, truncated, _ = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
         done = terminated or truncated
     env.close()
-    videos = list(tmp_path.glob("*.mp4"))
+    videos = list((tmp_path / "videos").glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 0
