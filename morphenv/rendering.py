@@ -129,7 +129,7 @@ def render_history(history: RenderHistory | Iterable[Mapping[str, Any]], title: 
         view = frame[y0 : y0 + plot_h, left : left + plot_w]
         _text(frame, left, y0 - header + 2, label, _INK)
         lo, hi = _limits([s[0] for s in series])
-        y_ticks = _ticks(lo, hi, max(2, plot_h // 28))
+        y_ticks = _ticks(lo, hi, max(2, plot_h // 24))
         for value in y_ticks:
             row = _to_pixels(value, hi, lo, plot_h)
             view[int(round(row)), :] = _GRID
@@ -177,11 +177,14 @@ def _limits(series: list[np.ndarray]) -> tuple[float, float]:
 
 
 def _ticks(lo: float, hi: float, most: int) -> np.ndarray:
-    """At most ``most`` round values (1, 2, 2.5 or 5 times a power of ten apart) inside [lo, hi]."""
-    raw = (hi - lo) / most
-    power = 10.0 ** np.floor(np.log10(raw))
-    step = next(m * power for m in (1.0, 2.0, 2.5, 5.0, 10.0) if m * power >= raw)
-    return np.arange(np.ceil(lo / step), np.floor(hi / step) + 1) * step
+    """The most round values (1, 2, 2.5 or 5 times a power of ten apart) inside [lo, hi], at
+    most ``most`` of them; counted exactly, as an estimate from the span alone can leave one."""
+    power = 10.0 ** np.floor(np.log10((hi - lo) / most))
+    for step in (m * power for m in (1.0, 2.0, 2.5, 5.0, 10.0, 20.0)):
+        ticks = np.arange(np.ceil(lo / step), np.floor(hi / step) + 1) * step
+        if len(ticks) <= most:
+            return ticks
+    return ticks
 
 
 def _label(value: float, ticks: np.ndarray) -> str:
