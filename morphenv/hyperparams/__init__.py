@@ -1,0 +1,193 @@
+"""Shipped hyperparameters, in the RL Zoo's style: one YAML file per algorithm
+(``ppo.yml``, ``sac.yml``, ``td3.yml`` beside this module), keyed by env id, each entry the
+keyword arguments of the SB3 algorithm plus a few keys of ``morphenv train`` itself:
+
+=================== ===========================================================================
+key                 meaning
+=================== ===========================================================================
+``n_envs``          sub-environments (default 8); ``--n-envs`` overrides it
+``n_timesteps``     the training budget (default 100 000); ``--timesteps`` overrides it
+``normalize``       ``true`` / ``false``, or a mapping of SB3 ``VecNormalize`` kwargs
+                    (``norm_obs``, ``norm_reward``, ``clip_obs``, ``clip_reward``, ``gamma``,
+                    ``epsilon``): the env is wrapped in ``VecNormalize`` and its statistics saved
+                    beside the model (``vecnormalize.pkl``)
+``policy``          only ``MlpPolicy``
+``action_noise``    SAC/TD3: Gaussian exploration noise, std as a fraction of the action range
+``policy_kwargs``   a mapping (not the Zoo's Python string: nothing here is ``eval``-ed);
+                    ``activation_fn`` by name (``relu``, ``tanh``, ``elu``, ``leaky_relu``)
+anything else       a keyword argument of the algorithm's constructor (checked against it)
+=================== ===========================================================================
+
+>>> from morphenv.hyperparams import entry
+>>> entry("ppo", "morphenv/Torque-v1")            # doctest: +SKIP
+{'n_envs': 8, 'normalize': True, 'n_steps': 1024, ...}
+
+Bad input (an unknown algorithm, env id or key, a YAML that does not parse) is a
+:class:`~morphenv.errors.ParameterError` naming it, with the file and line for a file's content.
+Needs PyYAML (the ``sb3`` extra).
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from morphenv.errors import ParameterError
+
+__all__ = ["ALGOS", "HYPERPARAMS_DIR", "MORPHENV_KEYS", "NORMALIZE_KEYS", "entry", "load_file", "shipped_file", "split"]
+
+#: Where the shipped files live.
+HYPERPARAMS_DIR = Path(__file__).parent
+#: The algorithms with a shipped file, and their SB3 class names.
+ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3"}
+#: Keys ``morphenv train`` reads itself (the rest go to the algorithm).
+MORPHENV_KEYS = ("n_envs", "n_timesteps", "normalize", "policy", "action_noise")
+#: ``VecNormalize`` keyword arguments a ``normalize`` mapping may set.
+NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
+#: ``policy_kwargs.activation_fn`` names and their torch modules.
+ACTIVATIONS = {"relu": "ReLU", "tanh": "Tanh", "elu": "ELU", "leaky_relu": "LeakyReLU"}
+
+
+def shipped_file(algo: str) -> Path:
+    """The shipped YAML of ``algo``."""
+    _check_algo(algo)
+    return HYPERPARAMS_DIR / f"{algo}.yml"
+
+
+def _check_algo(algo: Any) -> None:
+    if algo not in ALGOS:
+        raise ParameterError(f"unknown algo {algo!r}: valid choices are {', '.join(ALGOS)}", name="algo", valid=", ".join(ALGOS))
+
+
+def _yaml():
+    try:
+        import yaml
+    except ImportError:
+        raise ParameterError("reading hyperparameter files needs PyYAML: pip install 'morphenv[sb3]'", name="hyperparams") from None
+    return yaml
+
+
+def _lines(node: Any, out: dict[tuple[str, ...], int], path: tuple[str, ...] = ()) -> None:
+    """The 1-based line of every mapping key, by its key path (for errors that name a line)."""
+    if getattr(node, "tag", "").endswith(":map"):
+        for key, value in node.value:
+            here = (*path, str(key.value))
+            out[here] = key.start_mark.line + 1
+            _lines(value, out, here)
+
+
+def load_file(path: str | Path) -> tuple[dict[str, Any], dict[tuple[str, ...], int]]:
+    """``(content, lines)`` of a hyperparameter YAML: its top-level mapping (env id -> entry) and
+    the line of each key path; ParameterError naming the file (and line) when it cannot be read,
+    does not parse, or is not a mapping of mappings."""
+    yaml = _yaml()
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ParameterError(f"hyperparameter file {str(path)!r} cannot be read: {exc.strerror or exc}", name="hyperparams") from None
+    try:
+        content = yaml.safe_load(text)
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+        where = f"{path}:{mark.line + 1}" if mark is not None else str(path)
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise ParameterError(f"hyperparameter file {where}: not valid YAML: {problem}", name="hyperparams") from None
+    lines: dict[tuple[str, ...], int] = {}
+    _lines(node, lines)
+    if content is None:
+        content = {}
+    if not isinstance(content, dict):
+        raise ParameterError(f"hyperparameter file {path}: expected a mapping of env ids to entries, got {type(content).__name__}", name="hyperparams")
+    for env_id, value in content.items():
+        if not isinstance(value, dict):
+            raise ParameterError(
+                f"hyperparameter file {path}:{lines.get((str(env_id),), '?')}: the entry of {env_id!r} must be a mapping, got {type(value).__name__}",
+                name="hyperparams",
+            )
+    return content, lines
+
+
+def _algo_params(algo: str) -> set[str] | None:
+    """The constructor's keyword arguments (None when SB3 is not installed: then unchecked here,
+    the constructor refuses them)."""
+    try:
+        import stable_baselines3 as sb3
+    except ImportError:
+        return None
+    params = inspect.signature(getattr(sb3, ALGOS[algo]).__init__).parameters
+    return {p for p in params if p not in ("self", "policy", "env")}
+
+
+def check_entry(algo: str, env_id: str, entry_: Mapping[str, Any], where: str, lines: Mapping[tuple[str, ...], int] | None = None) -> None:
+    """Refuses a key the algorithm does not take (or a malformed ``normalize`` / ``policy``),
+    naming it, with its file and line when ``lines`` has them."""
+    lines = lines or {}
+
+    def refuse(key: tuple[str, ...], message: str, valid: str | None = None) -> None:
+        line = lines.get((env_id, *key))
+        raise ParameterError(f"{where}{f':{line}' if line else ''}: {env_id} ({algo}): {message}", name=".".join(key), valid=valid)
+
+    params = _algo_params(algo)
+    for key in entry_:
+        if key in MORPHENV_KEYS or params is None or key in params:
+            continue
+        refuse((key,), f"unknown hyperparameter {key!r}: valid keys are {', '.join(MORPHENV_KEYS)} and {ALGOS[algo]}'s keyword arguments")
+    if entry_.get("policy", "MlpPolicy") != "MlpPolicy":
+        refuse(("policy",), f"policy {entry_['policy']!r}: only MlpPolicy", "MlpPolicy")
+    normalize = entry_.get("normalize", False)
+    if isinstance(normalize, dict):
+        for key in normalize:
+            if key not in NORMALIZE_KEYS:
+                refuse(("normalize", str(key)), f"unknown VecNormalize key {key!r}: valid keys are {', '.join(NORMALIZE_KEYS)}", ", ".join(NORMALIZE_KEYS))
+    elif not isinstance(normalize, bool):
+        refuse(("normalize",), f"normalize must be true, false or a mapping of VecNormalize kwargs, got {normalize!r}")
+    if "action_noise" in entry_ and algo == "ppo":
+        refuse(("action_noise",), "action_noise applies to sac and td3, not ppo")
+    policy_kwargs = entry_.get("policy_kwargs", {})
+    if not isinstance(policy_kwargs, dict):
+        refuse(("policy_kwargs",), f"policy_kwargs must be a mapping, got {policy_kwargs!r}")
+    activation = policy_kwargs.get("activation_fn")
+    if activation is not None and activation not in ACTIVATIONS:
+        refuse(("policy_kwargs", "activation_fn"), f"unknown activation_fn {activation!r}: valid names are {', '.join(ACTIVATIONS)}", ", ".join(ACTIVATIONS))
+
+
+def entry(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
+    """The entry of ``env_id`` in ``path`` (default: the shipped file of ``algo``), checked;
+    ``{}`` when the file has none for that env."""
+    from morphenv.envs import ENV_IDS
+
+    _check_algo(algo)
+    path = Path(path) if path is not None else shipped_file(algo)
+    content, lines = load_file(path)
+    for key in content:
+        if key not in ENV_IDS:
+            raise ParameterError(
+                f"hyperparameter file {path}:{lines.get((str(key),), '?')}: unknown env id {key!r}: valid ids are {', '.join(ENV_IDS)}",
+                name="env_id",
+                valid=", ".join(ENV_IDS),
+            )
+    found = dict(content.get(env_id) or {})
+    check_entry(algo, env_id, found, str(path), lines)
+    return found
+
+
+def split(hyperparams: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``(morphenv keys, algorithm kwargs)`` of a merged entry, ``activation_fn`` still a name."""
+    own = {k: v for k, v in hyperparams.items() if k in MORPHENV_KEYS}
+    return own, {k: v for k, v in hyperparams.items() if k not in MORPHENV_KEYS}
+
+
+def with_torch_objects(algo_kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    """``algo_kwargs`` with ``policy_kwargs.activation_fn`` as the torch module it names."""
+    out = dict(algo_kwargs)
+    policy_kwargs = dict(out.get("policy_kwargs") or {})
+    if isinstance(policy_kwargs.get("activation_fn"), str):
+        import torch
+
+        policy_kwargs["activation_fn"] = getattr(torch.nn, ACTIVATIONS[policy_kwargs["activation_fn"]])
+        out["policy_kwargs"] = policy_kwargs
+    return out

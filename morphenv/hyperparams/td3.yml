@@ -1,0 +1,58 @@
+# TD3 hyperparameters of `morphenv train`, in the RL Zoo's style: one entry per env id, each the
+# keyword arguments of stable_baselines3.TD3 plus morphenv's own keys (n_envs, n_timesteps,
+# normalize, action_noise: Gaussian, std as a fraction of the action range;
+# morphenv/hyperparams/__init__.py documents them). `--algo-kwargs` overrides keys,
+# `--hyperparams FILE` reads another file of this form.
+#
+# PLACEHOLDERS, not tuned: the documented Optuna study (issue 12) replaces them; each entry says
+# where its values came from.
+
+morphenv/Torque-v1:
+  # placeholder: SB3's TD3 defaults (buffer 1e6, batch 256, lr 1e-3) with morphenv train's
+  # former default noise (0.1), 4 envs and a 10 000-step warm-up; not tuned here.
+  n_envs: 4
+  n_timesteps: 300000
+  normalize: false
+  action_noise: 0.1
+  learning_starts: 10000
+  buffer_size: 1000000
+  batch_size: 256
+  learning_rate: 0.001
+  gamma: 0.99
+  tau: 0.005
+  train_freq: 1
+  gradient_steps: 1
+  policy_kwargs: {net_arch: [400, 300]}
+
+morphenv/GainTuning-v1:
+  # placeholder: as Torque-v1 with a 2 000-decision warm-up (GainTuning episodes are 360
+  # decisions); not tuned here.
+  n_envs: 4
+  n_timesteps: 100000
+  normalize: false
+  action_noise: 0.1
+  learning_starts: 2000
+  buffer_size: 1000000
+  batch_size: 256
+  learning_rate: 0.001
+  gamma: 0.99
+  tau: 0.005
+  train_freq: 1
+  gradient_steps: 1
+  policy_kwargs: {net_arch: [400, 300]}
+
+morphenv/Residual-v1:
+  # placeholder: as Torque-v1 (the same control rate and observation); not tuned here.
+  n_envs: 4
+  n_timesteps: 300000
+  normalize: false
+  action_noise: 0.1
+  learning_starts: 10000
+  buffer_size: 1000000
+  batch_size: 256
+  learning_rate: 0.001
+  gamma: 0.99
+  tau: 0.005
+  train_freq: 1
+  gradient_steps: 1
+  policy_kwargs: {net_arch: [400, 300]}
