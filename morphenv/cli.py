@@ -459,7 +459,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     config, code = _guarded(
         "train",
         args.out,
-        f"the model so far is {Path(args.out) / 'interrupted_model.zip'}",
+        f"the model so far is {Path(args.out) / 'interrupted_model.zip'}; --resume continues from the last checkpoint",
         lambda: train(
             args.env,
             algo=args.algo,
@@ -469,8 +469,11 @@ def cmd_train(args: argparse.Namespace) -> int:
             out=args.out,
             env_kwargs=env_kwargs,
             algo_kwargs=algo_kwargs,
+            hyperparams=args.hyperparams,
             eval_freq=args.eval_freq,
             eval_episodes=args.eval_episodes,
+            checkpoint_freq=args.checkpoint_freq,
+            resume=args.resume,
             device=args.device,
             torch_threads=args.torch_threads,
             progress=not args.no_progress,
@@ -501,6 +504,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 def add_train_parser(subparsers) -> argparse.ArgumentParser:
     from morphenv.envs import ENV_IDS
+    from morphenv.train import DEFAULT_ENV_ID
 
     p = subparsers.add_parser(
         "train",
@@ -509,21 +513,29 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
             "Trains a stable-baselines3 agent on MorphVecEnv (all envs stepped together in Rust), evaluating "
             "ASE, ATAE and TEC periodically, and writes DIR/model.zip and DIR/config.json (the exact command, "
             "config and versions to reproduce the run), progress.csv, evaluations.jsonl, best_model.zip and, "
-            "when tensorboard is installed, TensorBoard logs. Needs: pip install 'morphenv[sb3]'."
+            "when tensorboard is installed, TensorBoard logs. The hyperparameters are the shipped ones for the algorithm "
+            "and env (morphenv/hyperparams/ALGO.yml) unless --hyperparams names another file; --algo-kwargs overrides "
+            "their keys. Checkpoints every --checkpoint-freq steps let --resume continue a cut-off run. "
+            "Needs: pip install 'morphenv[sb3]'."
         ),
     )
-    p.add_argument(
-        "--env", default="morphenv/GainTuning-v1", choices=tuple(ENV_IDS), metavar="ID", help=f"env id: {', '.join(ENV_IDS)} (default morphenv/GainTuning-v1)"
-    )
+    p.add_argument("--env", default=DEFAULT_ENV_ID, choices=tuple(ENV_IDS), metavar="ID", help=f"env id: {', '.join(ENV_IDS)} (default {DEFAULT_ENV_ID})")
     p.add_argument("--algo", default="ppo", choices=("ppo", "sac", "td3"), help="algorithm (default ppo)")
-    p.add_argument("--timesteps", type=int, default=100_000, metavar="N", help="total env steps over all envs (default 100000)")
-    p.add_argument("--n-envs", type=int, default=8, metavar="K", help="parallel envs, one Rust batch (default 8)")
+    p.add_argument("--timesteps", type=int, metavar="N", help="total env steps over all envs (default: the hyperparameters' n_timesteps, else 100000)")
+    p.add_argument("--n-envs", type=int, metavar="K", help="parallel envs, one Rust batch (default: the hyperparameters' n_envs, else 8)")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of SB3 and the envs (sub-env i: S + i; default 0)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--eval-freq", type=int, metavar="F", help="evaluate every F env steps (default timesteps/10; 0: only at the end)")
     p.add_argument("--eval-episodes", type=int, default=5, metavar="E", help="random validation episodes per evaluation (seeds 20000+i; default 5)")
     p.add_argument("--env-kwargs", metavar="JSON", help="env keyword arguments, e.g. '{\"max_episode_steps\": 200}'")
-    p.add_argument("--algo-kwargs", metavar="JSON", help='SB3 algorithm keyword arguments, e.g. \'{"n_steps": 256, "policy_kwargs": {"net_arch": [64, 64]}}\'')
+    p.add_argument(
+        "--algo-kwargs",
+        metavar="JSON",
+        help='overrides of the hyperparameters\' keys, e.g. \'{"n_steps": 256, "policy_kwargs": {"net_arch": [64, 64]}, "normalize": false}\'',
+    )
+    p.add_argument("--hyperparams", metavar="FILE", help="a hyperparameter YAML keyed by env id (default: the shipped morphenv/hyperparams/ALGO.yml)")
+    p.add_argument("--checkpoint-freq", type=int, metavar="C", help="checkpoint every C env steps (default timesteps/10; 0: none)")
+    p.add_argument("--resume", action="store_true", help="continue the cut-off run in DIR from its last checkpoint (a finished run is left as it is)")
     p.add_argument("--device", default="cpu", help="torch device (default cpu; auto picks CUDA)")
     p.add_argument("--torch-threads", type=int, metavar="N", help="torch.set_num_threads (default: torch's choice)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar or progress line")

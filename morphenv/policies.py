@@ -16,7 +16,8 @@ named (on the command line, or in Python) as anything a loader of :data:`REGISTR
 ``gains``    a gains file (``.json``, see :mod:`morphenv.gains`) or a gains preset name: the
              controller the file names (MMFAC when it names none) flying those gains
 ``sb3``      an SB3 model ``.zip`` or the directory ``morphenv train`` wrote (its ``config.json``
-             gives the algorithm, env id and training env kwargs); needs stable-baselines3
+             gives the algorithm, env id and training env kwargs; a ``vecnormalize.pkl``
+             beside it normalises the observations as in training); needs stable-baselines3
 ============ ====================================================================================
 
 From Python it may also be an object with ``predict`` that no loader claims (its ``env_id``
@@ -254,7 +255,49 @@ def _load_sb3(spec: str | Path, *, env_id: str | None, device: str) -> LoadedPol
         env_id = _env_id_for_action_dim(model.action_space.shape[0])
     _check_spaces(model, env_id, model_path)
     train_kwargs = config.get("env_kwargs") or {}
+    stats = normalization_file(model_path)
+    if stats.is_file():
+        model = NormalizedObservations(model, _load_normalization(stats))
+    elif config.get("normalize"):
+        raise ParameterError(f"{model_path} was trained on normalised observations (config.json: normalize) but {stats} is missing")
     return LoadedPolicy(model, env_id, ALGOS[algo], env_kwargs=train_kwargs, source=str(model_path), algo=algo)
+
+
+def normalization_file(model_path: Path) -> Path:
+    """Where ``morphenv train`` keeps the ``VecNormalize`` statistics of a model:
+    ``vecnormalize.pkl`` beside ``model.zip``, ``<name>_vecnormalize.pkl`` beside ``<name>.zip``."""
+    model_path = Path(model_path)
+    stem = model_path.name.removesuffix(".zip")
+    return model_path.with_name("vecnormalize.pkl" if stem == "model" else f"{stem}_vecnormalize.pkl")
+
+
+def _load_normalization(path: Path) -> Any:
+    import pickle
+
+    try:
+        with open(path, "rb") as f:
+            stats = pickle.load(f)  # a VecNormalize without its venv (SB3 pickles it so)
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError) as exc:
+        raise ParameterError(f"cannot read the normalisation statistics {path}: {exc}") from None
+    if not hasattr(stats, "normalize_obs"):
+        raise ParameterError(f"{path} holds a {type(stats).__name__}, not SB3 VecNormalize statistics")
+    stats.training = False
+    return stats
+
+
+class NormalizedObservations:
+    """A model trained under ``VecNormalize``: ``predict`` normalises the observations with the
+    saved statistics (frozen) first, as the training env did; every other attribute is the model's."""
+
+    def __init__(self, model: Any, stats: Any) -> None:
+        self.model = model
+        self.stats = stats
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = False) -> Any:
+        return self.model.predict(self.stats.normalize_obs(observation), state=state, episode_start=episode_start, deterministic=deterministic)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.model, name)
 
 
 def _wrap_object(policy: Any, env_id: str | None) -> LoadedPolicy:

@@ -30,19 +30,23 @@ import contextlib
 import copy
 import json
 import math
+import os
+import pickle
 import platform
 import shlex
 import sys
 import time
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 from morphenv._checks import check_float, check_int
+from morphenv._files import write_atomic
+from morphenv.envs import ENV_IDS
 from morphenv.errors import MorphenvError, ParameterError
 
-__all__ = ["ALGOS", "MissingDependency", "planned_timesteps", "train"]
+__all__ = ["ALGOS", "DEFAULT_ENV_ID", "MissingDependency", "planned_timesteps", "train"]
 
 #: ``--algo`` names and their SB3 classes.
 ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3"}
@@ -104,13 +108,31 @@ def planned_timesteps(model: Any, timesteps: int) -> int | None:
     return -(-int(timesteps) // round_steps) * round_steps
 
 
-def _callbacks(*, out: Path, env_id: str, env_kwargs: Mapping[str, Any], eval_freq: int, eval_episodes: int, total: int, exact: bool, progress: str):
+def _callbacks(
+    *,
+    out: Path,
+    env_id: str,
+    env_kwargs: Mapping[str, Any],
+    eval_freq: int,
+    eval_episodes: int,
+    total: int,
+    exact: bool,
+    progress: str,
+    normalizer: Any = None,
+    checkpoint_freq: int = 0,
+    resumed: Mapping[str, Any] | None = None,
+    wall_s: Callable[[], float] = lambda: 0.0,
+):
     """The callbacks of a run: the evaluation (periodic when ``eval_freq`` > 0; it also runs the
-    final one) and, unless ``progress == "none"``, the progress display (``total`` steps, a
-    lower bound unless ``exact``)."""
+    final one), the checkpoints (every ``checkpoint_freq`` steps, 0: none), and, unless
+    ``progress == "none"``, the progress display (``total`` steps, a lower bound unless ``exact``).
+    ``normalizer``: the run's ``VecNormalize``, whose statistics the evaluated policy sees its
+    observations through; ``resumed``: the checkpoint's state, which the callbacks continue from;
+    ``wall_s``: the run's training wall clock so far (a checkpoint records it)."""
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
+    from morphenv.policies import NormalizedObservations, normalization_file
     from morphenv.rollout import VALIDATION_SEED, eval_kwargs, evaluation_sets, rollout
     from morphenv.statistics import summarize
 
@@ -126,6 +148,12 @@ def _callbacks(*, out: Path, env_id: str, env_kwargs: Mapping[str, Any], eval_fr
             self.best = -float("inf")
             self.seconds = 0.0  # time spent evaluating
             self.history: list[dict[str, Any]] = []
+            if resumed is not None:
+                self.next_eval, self.best, self.seconds = resumed["next_eval"], resumed["best"], resumed["eval_s"]
+                self.history = list(resumed["history"])
+
+        def state(self) -> dict[str, Any]:
+            return {"next_eval": self.next_eval, "best": self.best, "eval_s": self.seconds, "history": self.history}
 
         def _on_step(self) -> bool:
             if self.num_timesteps >= self.next_eval:
@@ -141,7 +169,8 @@ def _callbacks(*, out: Path, env_id: str, env_kwargs: Mapping[str, Any], eval_fr
         def evaluate(self) -> dict[str, Any]:
             t0 = time.time()
             # One batch per set, as morphenv score does (so the paper cases score identically there).
-            results = [rollout(self.model, env_id, [(s["kwargs"], s["seeds"])], deterministic=True)[0] for s in self.sets]
+            policy = self.model if normalizer is None else NormalizedObservations(self.model, normalizer)
+            results = [rollout(policy, env_id, [(s["kwargs"], s["seeds"])], deterministic=True)[0] for s in self.sets]
             entry: dict[str, Any] = {"timesteps": int(self.num_timesteps), "time": time.time()}
             for s, records in zip(self.sets, results, strict=True):
                 summary = summarize(records)
@@ -157,6 +186,8 @@ def _callbacks(*, out: Path, env_id: str, env_kwargs: Mapping[str, Any], eval_fr
             if eval_freq > 0 and score > self.best:
                 self.best = score
                 self.model.save(out / "best_model.zip")
+                if normalizer is not None:
+                    write_atomic(normalization_file(out / "best_model.zip"), pickle.dumps(normalizer))
                 entry["best"] = True
             with open(out / "evaluations.jsonl", "a") as f:
                 f.write(json.dumps(_finite(entry)) + "\n")
@@ -180,6 +211,7 @@ def _callbacks(*, out: Path, env_id: str, env_kwargs: Mapping[str, Any], eval_fr
             if self.on_policy:
                 self.round_steps = self.model.n_steps * self.model.n_envs
                 self.rounds = -(-total // self.round_steps)
+                self.rollouts = self.model.num_timesteps // self.round_steps  # a resumed run's earlier rollouts
             self.display.open(total, exact)
 
         def set_phase(self, phase: str) -> None:
@@ -219,26 +251,184 @@ def _callbacks(*, out: Path, env_id: str, env_kwargs: Mapping[str, Any], eval_fr
             self.set_phase("done")
             self.display.close()
 
+    class Checkpoints(BaseCallback):
+        """Every ``checkpoint_freq`` steps, between rounds of collection (after the update of the
+        round before, so a resumed run collects the very rounds the cut-off one would have and
+        ends on the same step count): a checkpoint (:func:`_write_checkpoint`)."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.next_at = checkpoint_freq if resumed is None else resumed["next_checkpoint"]
+
+        def _on_rollout_start(self) -> None:
+            steps = self.model.num_timesteps
+            if checkpoint_freq > 0 and steps >= self.next_at and steps < total:
+                while self.next_at <= steps:
+                    self.next_at += checkpoint_freq
+                _write_checkpoint(out, self.model, normalizer, {**evaluator.state(), "next_checkpoint": self.next_at, "wall_s": wall_s()})
+
+        def _on_step(self) -> bool:
+            return True
+
     shown = None
     if progress != "none":
         shown = Progress(_Bar() if progress == "bar" else _Line())
     evaluator = IndicesEvalCallback(shown)
-    callbacks: list[BaseCallback] = [evaluator] + ([shown] if shown is not None else [])
+    callbacks: list[BaseCallback] = [evaluator, Checkpoints()] + ([shown] if shown is not None else [])
     return callbacks, evaluator
 
 
+#: The env ``morphenv train`` trains on when none is named: the gain tuner.
+DEFAULT_ENV_ID = next(env_id for env_id, kind in ENV_IDS.items() if kind == "gain_tuning")
+#: Defaults where neither the arguments nor the hyperparameters say.
+DEFAULT_TIMESTEPS = 100_000
+DEFAULT_N_ENVS = 8
+#: The files of a checkpoint (inside ``out/checkpoints/step-N/``) and its pointer.
+CHECKPOINT_POINTER = "checkpoint.json"
+CHECKPOINT_DIR = "checkpoints"
+#: What a resumed run must share with the run it continues (``config.json``'s keys).
+RUN_KEYS = ("algo", "env_id", "env_kwargs", "algo_kwargs", "normalize", "timesteps", "n_envs", "seed", "eval_freq", "eval_episodes", "checkpoint_freq")
+
+
+def _hyperparams(algo: str, env_id: str, hyperparams: Any, overrides: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``(merged entry, provenance)``: the entry of ``(algo, env_id)`` in ``hyperparams`` (None:
+    the shipped file; a path: that YAML; a mapping: the entry itself), its keys overridden by
+    ``overrides`` (``--algo-kwargs``). Every key checked (ParameterError naming it)."""
+    from morphenv import hyperparams as hp
+
+    if isinstance(hyperparams, Mapping):
+        found, source = copy.deepcopy(dict(hyperparams)), "given"
+        hp.check_entry(algo, env_id, found, "hyperparams")
+    else:
+        path = hp.shipped_file(algo) if hyperparams is None else Path(hyperparams)
+        found, source = hp.entry(algo, env_id, path), ("shipped" if hyperparams is None else str(path))
+    for key in ("n_envs", "n_timesteps"):
+        if key in overrides:
+            flag = "n_envs (--n-envs)" if key == "n_envs" else "timesteps (--timesteps)"
+            raise ParameterError(f"algo_kwargs: {key!r} is set with {flag}, not in the algorithm kwargs", name=f"algo_kwargs.{key}")
+    hp.check_entry(algo, env_id, overrides, "algo_kwargs")
+    provenance = {"source": source, "file": f"morphenv/hyperparams/{algo}.yml" if source == "shipped" else None, "entry": copy.deepcopy(found)}
+    provenance["overrides"] = copy.deepcopy(dict(overrides))
+    return {**found, **copy.deepcopy(dict(overrides))}, provenance
+
+
+def _normalize_kwargs(value: Any, algo_kwargs: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The ``VecNormalize`` kwargs an entry's ``normalize`` asks for (None: no normalisation);
+    the discount of the reward normalisation is the algorithm's unless given."""
+    if value is False or value is None:
+        return None
+    kwargs = {} if value is True else dict(value)
+    kwargs.setdefault("gamma", algo_kwargs.get("gamma", 0.99))
+    return kwargs
+
+
+def _rng_state(model: Any) -> dict[str, Any]:
+    import random
+
+    import numpy as np
+    import torch
+
+    return {
+        "python": random.getstate(),
+        "numpy": np.random.get_state(),
+        "torch": torch.get_rng_state(),
+        "action_space": model.action_space.np_random.bit_generator.state,
+    }
+
+
+def _set_rng_state(model: Any, state: Mapping[str, Any]) -> None:
+    import random
+
+    import numpy as np
+    import torch
+
+    random.setstate(state["python"])
+    np.random.set_state(state["numpy"])
+    torch.set_rng_state(state["torch"])
+    model.action_space.np_random.bit_generator.state = state["action_space"]
+
+
+def _write_checkpoint(out: Path, model: Any, normalizer: Any, callbacks: Mapping[str, Any]) -> Path:
+    """A checkpoint of the run so far in ``out/checkpoints/step-N/``: the model, the replay buffer
+    (off-policy), the ``VecNormalize`` statistics, the RNG states, ``num_timesteps`` and the
+    callbacks' state. Written into a hidden folder, renamed into place once complete, and only
+    then named by ``out/checkpoint.json`` (atomically): a run killed at any point leaves the
+    previous checkpoint in force. Older checkpoints are deleted once the new one is."""
+    import io
+    import shutil
+    import tempfile
+
+    steps = int(model.num_timesteps)
+    root = out / CHECKPOINT_DIR
+    root.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=root, prefix=f".step-{steps}."))
+    buffer = io.BytesIO()
+    model.save(buffer)
+    write_atomic(tmp / "model.zip", buffer.getvalue())
+    if getattr(model, "replay_buffer", None) is not None:
+        write_atomic(tmp / "replay_buffer.pkl", pickle.dumps(model.replay_buffer, protocol=pickle.HIGHEST_PROTOCOL))
+    if normalizer is not None:
+        write_atomic(tmp / "vecnormalize.pkl", pickle.dumps(normalizer))
+    write_atomic(tmp / "state.pkl", pickle.dumps({"num_timesteps": steps, "rng": _rng_state(model), "callbacks": dict(callbacks)}))
+    final = root / f"step-{steps}"
+    if final.exists():
+        shutil.rmtree(final)
+    os.replace(tmp, final)
+    write_atomic(out / CHECKPOINT_POINTER, json.dumps({"dir": f"{CHECKPOINT_DIR}/{final.name}", "num_timesteps": steps}) + "\n")
+    for other in root.iterdir():
+        if other != final:
+            shutil.rmtree(other, ignore_errors=True)
+    return final
+
+
+def _read_checkpoint(out: Path) -> Path | None:
+    """The checkpoint ``out/checkpoint.json`` names, or None when there is none."""
+    pointer = out / CHECKPOINT_POINTER
+    if not pointer.is_file():
+        return None
+    try:
+        where = out / json.loads(pointer.read_text())["dir"]
+    except (OSError, ValueError, KeyError) as exc:
+        raise ParameterError(f"cannot read the checkpoint pointer {pointer}: {exc}") from None
+    if not (where / "state.pkl").is_file():
+        raise ParameterError(f"{pointer} names {where}, which holds no complete checkpoint")
+    return where
+
+
+def _clear_run(out: Path) -> None:
+    """Removes what an earlier run in ``out`` left (its evaluations, checkpoints, best model)."""
+    import shutil
+
+    from morphenv.policies import normalization_file
+
+    for stale in ("evaluations.jsonl", "best_model.zip", normalization_file(out / "best_model.zip").name, CHECKPOINT_POINTER, "vecnormalize.pkl"):
+        (out / stale).unlink(missing_ok=True)
+    shutil.rmtree(out / CHECKPOINT_DIR, ignore_errors=True)
+
+
+def _resume_seed(seed: int, n_envs: int, steps: int) -> int:
+    """The base reset seed of a resumed run's envs: derived from the checkpoint's step count, so
+    the continuation does not replay the first episodes' scenarios, and inside the training range."""
+    from morphenv.suites import SEED_RANGES
+
+    return (int(seed) + int(steps)) % (SEED_RANGES["train"].stop - int(n_envs) + 1)
+
+
 def train(
-    env_id: str = "morphenv/GainTuning-v1",
+    env_id: str = DEFAULT_ENV_ID,
     algo: str = "ppo",
-    timesteps: int = 100_000,
-    n_envs: int = 8,
+    timesteps: int | None = None,
+    n_envs: int | None = None,
     seed: int = 0,
     out: str | Path = "runs/morphenv",
     *,
     env_kwargs: Mapping[str, Any] | None = None,
     algo_kwargs: Mapping[str, Any] | None = None,
+    hyperparams: str | Path | Mapping[str, Any] | None = None,
     eval_freq: int | None = None,
     eval_episodes: int = 5,
+    checkpoint_freq: int | None = None,
+    resume: bool = False,
     device: str = "cpu",
     torch_threads: int | None = None,
     progress: bool | str = True,
@@ -246,24 +436,33 @@ def train(
     overwrite: bool = False,
     command: list[str] | None = None,
 ) -> dict[str, Any]:
-    """Trains ``algo`` on ``n_envs`` copies of ``env_id`` (one :class:`~morphenv.sb3.MorphVecEnv`)
-    and writes ``out/model.zip`` and ``out/config.json`` (see the module docs).
+    """Trains ``algo`` on ``n_envs`` copies of ``env_id`` (one :class:`~morphenv.sb3.MorphVecEnv`,
+    in SB3's ``VecNormalize`` when the hyperparameters ask for it) and writes ``out/model.zip`` and
+    ``out/config.json`` (see the module docs).
 
     Args:
         env_id: a registered morphenv id.
-        algo: ``"ppo"``, ``"sac"`` or ``"td3"`` (SB3 defaults, ``MlpPolicy``; TD3 gets Gaussian
-            action noise of std :data:`TD3_ACTION_NOISE` unless ``algo_kwargs`` sets ``action_noise``
-            to a number, the std, or ``None``).
-        timesteps: total environment steps (over all envs); SB3 rounds it up to whole rounds of
-            collection (:func:`planned_timesteps`, recorded as ``planned_timesteps``).
-        n_envs: sub-environments, stepped together in Rust.
+        algo: ``"ppo"``, ``"sac"`` or ``"td3"`` (``MlpPolicy``; TD3 gets Gaussian action noise of
+            std :data:`TD3_ACTION_NOISE` unless the hyperparameters set ``action_noise`` to a
+            number, the std, or ``None``).
+        timesteps: total environment steps (over all envs; default the entry's ``n_timesteps``,
+            else 100 000); SB3 rounds it up to whole rounds of collection
+            (:func:`planned_timesteps`, recorded as ``planned_timesteps``).
+        n_envs: sub-environments, stepped together in Rust (default the entry's, else 8).
         seed: seeds SB3 (torch, numpy) and the envs (sub-env ``i`` gets ``seed + i``).
         env_kwargs: keyword arguments of the env (:class:`morphenv.envs.MorphEnv`).
-        algo_kwargs: keyword arguments of the SB3 algorithm (JSON-able: e.g. ``{"n_steps": 256,
-            "policy_kwargs": {"net_arch": [64, 64]}}``).
+        algo_kwargs: overrides of the hyperparameters' keys (JSON-able: e.g. ``{"n_steps": 256,
+            "policy_kwargs": {"net_arch": [64, 64]}, "normalize": false}``).
+        hyperparams: None: the shipped entry of ``(algo, env_id)`` (:mod:`morphenv.hyperparams`);
+            a path: that YAML file's entry; a mapping: the entry itself (``{}``: SB3's defaults).
         eval_freq: evaluate every this many env steps (default ``timesteps // 10``; 0: only the
             final evaluation, which always runs).
         eval_episodes: validation episodes per evaluation (0: the paper cases only).
+        checkpoint_freq: write a checkpoint (model, replay buffer, normalisation, RNG states,
+            step count) every this many env steps, between rounds of collection (default
+            ``timesteps // 10``; 0: none).
+        resume: continue the run in ``out``: from its checkpoint if it has one (same settings,
+            else ParameterError), from the start if it has none; a finished run is returned as it is.
         device: torch device (``"cpu"`` default: SB3's MLPs run faster there; ``"auto"`` picks CUDA).
         torch_threads: ``torch.set_num_threads`` (default: torch's choice).
         progress: ``True``: a rich bar (tqdm.rich, as SB3's) if tqdm and rich are installed, else
@@ -279,28 +478,43 @@ def train(
 
     Raises:
         MissingDependency: stable-baselines3 or torch is not installed.
-        ParameterError: a bad argument (unknown env id, algorithm, kwargs, ...).
+        ParameterError: a bad argument (unknown env id, algorithm, hyperparameter, ...).
     """
     sb3 = _require_sb3()
     import numpy as np
     import torch
     from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.vec_env import VecNormalize
 
+    from morphenv import hyperparams as hp
+    from morphenv.policies import normalization_file
     from morphenv.rollout import HELD_OUT_SEED, VALIDATION_SEED
     from morphenv.sb3 import MorphVecEnv, resolve_env_id
     from morphenv.suites import SEED_RANGES
 
     env_id = resolve_env_id(env_id)
     if algo not in ALGOS:
-        raise ParameterError(f"unknown algo {algo!r}: valid choices are {', '.join(ALGOS)}")
+        raise ParameterError(f"unknown algo {algo!r}: valid choices are {', '.join(ALGOS)}", name="algo", valid=", ".join(ALGOS))
+    if not isinstance(algo_kwargs, (Mapping, type(None))):
+        raise ParameterError(f"algo_kwargs must be a mapping, got {type(algo_kwargs).__name__}", name="algo_kwargs")
+    merged, provenance = _hyperparams(algo, env_id, hyperparams, algo_kwargs or {})
+    own, algo_kwargs = hp.split(merged)
+    if timesteps is None:
+        timesteps = own.get("n_timesteps", DEFAULT_TIMESTEPS)
+        timesteps = int(timesteps) if isinstance(timesteps, float) and timesteps.is_integer() else timesteps  # YAML's 1e6
+    if n_envs is None:
+        n_envs = own.get("n_envs", DEFAULT_N_ENVS)
     if eval_freq is None and isinstance(timesteps, (int, np.integer)):
         eval_freq = max(int(timesteps) // 10, 1)
+    if checkpoint_freq is None and isinstance(timesteps, (int, np.integer)):
+        checkpoint_freq = max(int(timesteps) // 10, 1)
     for name, value, lo in (
         ("timesteps", timesteps, 1),
         ("n_envs", n_envs, 1),
         ("seed", seed, 0),
         ("eval_freq", eval_freq, 0),
         ("eval_episodes", eval_episodes, 0),
+        ("checkpoint_freq", checkpoint_freq, 0),
     ):
         check_int(name, value, lo)
     # Training's reset seeds stay in the training range, clear of the validation and test suites'
@@ -314,33 +528,60 @@ def train(
             valid=valid,
         )
     env_kwargs = dict(env_kwargs or {})
+    normalize = _normalize_kwargs(own.get("normalize", False), algo_kwargs)
     # A deep copy: SB3 writes into nested dicts such as policy_kwargs (use_sde), which would
     # leak into the caller's kwargs and config.json (and TD3's policy refuses use_sde).
-    algo_kwargs = copy.deepcopy(dict(algo_kwargs or {}))
+    algo_kwargs = copy.deepcopy(algo_kwargs)
+    recorded_kwargs = copy.deepcopy(algo_kwargs)
+    if algo == "td3" or "action_noise" in own:
+        sigma = own.get("action_noise", TD3_ACTION_NOISE)
+        if sigma is not None:
+            check_float("action_noise", sigma, 0.0)
+        recorded_kwargs["action_noise"] = sigma
     out = Path(out)
-    if (out / "model.zip").exists() and not overwrite:
-        raise ParameterError(f"{out / 'model.zip'} exists: choose another --out or pass --overwrite")
+    run = {
+        "algo": algo,
+        "env_id": env_id,
+        "env_kwargs": env_kwargs,
+        "algo_kwargs": recorded_kwargs,
+        "normalize": normalize,
+        "timesteps": int(timesteps),
+        "n_envs": int(n_envs),
+        "seed": int(seed),
+        "eval_freq": int(eval_freq),
+        "eval_episodes": int(eval_episodes),
+        "checkpoint_freq": int(checkpoint_freq),
+    }
+    config_path = out / "config.json"
+    previous = _previous_run(config_path) if resume else None
+    if previous is not None:
+        # JSON round trip: what config.json holds (tuples as lists)
+        mismatched = [k for k in RUN_KEYS if json.loads(json.dumps(run[k])) != previous.get(k)]
+        if mismatched:
+            k = mismatched[0]
+            raise ParameterError(
+                f"cannot resume {out}: its run has {k} = {json.dumps(previous.get(k))}, this one {json.dumps(run[k])} (choose another --out, or --overwrite)",
+                name=k,
+            )
+        if previous.get("status") == "finished" and (out / "model.zip").is_file():
+            return previous
+    checkpoint = _read_checkpoint(out) if previous is not None else None
+    if (out / "model.zip").exists() and not overwrite and previous is None:
+        raise ParameterError(f"{out / 'model.zip'} exists: choose another --out, pass --overwrite, or --resume a cut-off run")
 
     venv = MorphVecEnv(env_id, n_envs=int(n_envs), seed=int(seed), **env_kwargs)  # validates env_kwargs
     out.mkdir(parents=True, exist_ok=True)
-    if overwrite:
-        for stale in ("evaluations.jsonl", "best_model.zip"):
-            (out / stale).unlink(missing_ok=True)
+    if checkpoint is None:
+        _clear_run(out)
 
     if torch_threads is not None:
         torch.set_num_threads(int(torch_threads))
-    recorded_kwargs = copy.deepcopy(algo_kwargs)
-    if "action_noise" in algo_kwargs and algo == "ppo":
-        raise ParameterError("action_noise applies to sac and td3, not ppo")
-    if algo == "td3" or "action_noise" in algo_kwargs:
-        sigma = algo_kwargs.pop("action_noise", TD3_ACTION_NOISE)
-        if sigma is not None:
-            from stable_baselines3.common.noise import NormalActionNoise
+    if recorded_kwargs.get("action_noise") is not None:
+        from stable_baselines3.common.noise import NormalActionNoise
 
-            check_float("action_noise", sigma, 0.0)
-            act_dim = venv.action_space.shape[0]
-            algo_kwargs["action_noise"] = NormalActionNoise(np.zeros(act_dim), float(sigma) * np.ones(act_dim))
-        recorded_kwargs["action_noise"] = sigma
+        act_dim = venv.action_space.shape[0]
+        algo_kwargs["action_noise"] = NormalActionNoise(np.zeros(act_dim), float(recorded_kwargs["action_noise"]) * np.ones(act_dim))
+    algo_kwargs = hp.with_torch_objects(algo_kwargs)
 
     tensorboard = _has("tensorboard")
     formats = ["csv"] + (["tensorboard"] if tensorboard else []) + (["stdout"] if verbose else [])
@@ -349,18 +590,11 @@ def train(
 
     config: dict[str, Any] = {
         "command": shlex.join(command) if command else None,
-        "algo": algo,
-        "env_id": env_id,
-        "env_kwargs": env_kwargs,
-        "algo_kwargs": recorded_kwargs,
+        **run,
         "policy": "MlpPolicy",
-        "timesteps": int(timesteps),
-        "n_envs": int(n_envs),
-        "seed": int(seed),
+        "hyperparams": provenance,
         "device": device,
         "torch_threads": torch_threads,
-        "eval_freq": int(eval_freq),
-        "eval_episodes": int(eval_episodes),
         "validation_seed": VALIDATION_SEED,
         "held_out_seed": HELD_OUT_SEED,
         "versions": versions(),
@@ -368,14 +602,33 @@ def train(
         "status": "running",
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
-    config_path = out / "config.json"
-    config_path.write_text(json.dumps(config, indent=2) + "\n")
-
     Algo = getattr(sb3, ALGOS[algo])
-    try:
-        model = Algo("MlpPolicy", venv, seed=int(seed), device=device, verbose=verbose, **algo_kwargs)
-    except (TypeError, ValueError, AssertionError) as exc:
-        raise ParameterError(f"bad algo kwargs for {ALGOS[algo]}: {exc}") from None
+    resumed = None
+    if checkpoint is not None:
+        state = pickle.loads((checkpoint / "state.pkl").read_bytes())
+        resumed = state["callbacks"]
+        config["started"] = previous.get("started", config["started"])
+        config["resumed"] = [*previous.get("resumed", []), {"from_timesteps": state["num_timesteps"], "at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}]
+        env = VecNormalize.load(str(checkpoint / "vecnormalize.pkl"), venv) if normalize is not None else venv
+        model = Algo.load(str(checkpoint / "model.zip"), env=env, device=device)
+        if (checkpoint / "replay_buffer.pkl").is_file():
+            model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
+        _set_rng_state(model, state["rng"])
+        venv.seed(_resume_seed(int(seed), int(n_envs), state["num_timesteps"]))
+        model._last_obs = None  # the envs' episodes in flight were lost: learn() resets them
+        _keep_evaluations(out / "evaluations.jsonl", state["num_timesteps"])
+        if (out / "progress.csv").exists():  # SB3's CSV logger truncates its file
+            os.replace(out / "progress.csv", out / f"progress-before-step-{state['num_timesteps']}.csv")
+    else:
+        env = VecNormalize(venv, **normalize) if normalize is not None else venv
+        try:
+            model = Algo("MlpPolicy", env, seed=int(seed), device=device, verbose=verbose, **algo_kwargs)
+        except (TypeError, ValueError, AssertionError) as exc:
+            raise ParameterError(f"bad algo kwargs for {ALGOS[algo]}: {exc}") from None
+    write_atomic(config_path, json.dumps(_finite(config), indent=2) + "\n")
+    normalizer = env if normalize is not None else None
+    wall_before = float(resumed.get("wall_s", 0.0)) if resumed else 0.0  # the cut-off run's time up to its checkpoint
+    learning_since = time.time()
     model.set_logger(configure(str(out), formats))
     planned = planned_timesteps(model, int(timesteps))
     callbacks, evaluator = _callbacks(
@@ -387,20 +640,26 @@ def train(
         total=planned or int(timesteps),
         exact=planned is not None,
         progress=progress_mode,
+        normalizer=normalizer,
+        checkpoint_freq=int(checkpoint_freq),
+        resumed=resumed,
+        wall_s=lambda: wall_before + time.time() - learning_since,
     )
-    t0 = time.time()
     try:
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message="rich is experimental")  # tqdm.rich, under the bar
-            model.learn(total_timesteps=int(timesteps), callback=callbacks)  # Progress, not SB3's bar: its total is the budget asked
+            # Progress, not SB3's bar: its total is the budget asked
+            model.learn(total_timesteps=int(timesteps) - int(model.num_timesteps), callback=callbacks, reset_num_timesteps=checkpoint is None)
     except KeyboardInterrupt:
         model.save(out / "interrupted_model.zip")
         config.update(status="interrupted", planned_timesteps=planned, num_timesteps=int(model.num_timesteps), files={"model": "interrupted_model.zip"})
-        config_path.write_text(json.dumps(_finite(config), indent=2) + "\n")
+        write_atomic(config_path, json.dumps(_finite(config), indent=2) + "\n")
         raise
-    wall = time.time() - t0
+    wall = wall_before + time.time() - learning_since
     eval_s = evaluator.seconds  # evaluations inside learn()
     model.save(out / "model.zip")
+    if normalizer is not None:
+        write_atomic(normalization_file(out / "model.zip"), pickle.dumps(normalizer))
     done_at = evaluator.history[-1]["timesteps"] if evaluator.history else None
     final = evaluator.history[-1] if done_at == model.num_timesteps else evaluator.evaluate()
     venv.close()
@@ -416,13 +675,41 @@ def train(
         final_eval={k: v for k, v in final.items() if k not in ("time", "best")},
         files={
             "model": "model.zip",
+            "normalization": "vecnormalize.pkl" if normalizer is not None else None,
             "best_model": "best_model.zip" if (out / "best_model.zip").exists() else None,
             "log": "progress.csv",
             "evaluations": "evaluations.jsonl",
         },
     )
-    config_path.write_text(json.dumps(_finite(config), indent=2) + "\n")
+    write_atomic(config_path, json.dumps(_finite(config), indent=2) + "\n")
+    _remove_checkpoints(out)
     return config
+
+
+def _previous_run(config_path: Path) -> dict[str, Any] | None:
+    """The ``config.json`` of the run in ``out`` (None when there is none to resume)."""
+    if not config_path.is_file():
+        return None
+    try:
+        return json.loads(config_path.read_text())
+    except (OSError, ValueError):
+        return None  # written atomically, so unreadable means not ours: start afresh
+
+
+def _keep_evaluations(path: Path, steps: int) -> None:
+    """Drops the evaluations a cut-off run logged after its checkpoint (the resumed run redoes them)."""
+    if not path.is_file():
+        return
+    lines = [line for line in path.read_text().splitlines() if line.strip() and json.loads(line)["timesteps"] <= steps]
+    write_atomic(path, "".join(line + "\n" for line in lines))
+
+
+def _remove_checkpoints(out: Path) -> None:
+    """A finished run needs no checkpoint (a replay buffer can be hundreds of MB)."""
+    import shutil
+
+    (out / CHECKPOINT_POINTER).unlink(missing_ok=True)
+    shutil.rmtree(out / CHECKPOINT_DIR, ignore_errors=True)
 
 
 def _mean_return(episodes: Any) -> str:
