@@ -373,3 +373,211 @@ def test_train_without_sb3_says_how_to_install(tmp_path, capsys, monkeypatch):
 def test_train_bad_input(tmp_path, capsys, extra, message):
     assert main(["train", "--out", str(tmp_path / "x"), *extra]) == 2
     assert message in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------------------------
+# shipped hyperparameters
+
+needs_yaml = pytest.mark.skipif(importlib.util.find_spec("yaml") is None, reason="PyYAML is not installed")
+
+
+@needs_sb3
+@needs_yaml
+def test_every_shipped_hyperparameter_file_loads_and_names_registered_envs():
+    from morphenv import hyperparams as hp
+    from morphenv.envs import ENV_IDS
+    from morphenv.train import ALGOS
+
+    assert set(hp.ALGOS) == set(ALGOS)  # a file per algorithm train offers, and no other
+    assert {p.stem for p in hp.HYPERPARAMS_DIR.glob("*.yml")} == set(ALGOS)
+    for algo in ALGOS:
+        content, _ = hp.load_file(hp.shipped_file(algo))
+        assert set(content) == set(ENV_IDS), algo  # every key a registered env, every env an entry
+        for env_id in content:
+            entry = hp.entry(algo, env_id)  # every key checked against the algorithm's constructor
+            assert entry["n_envs"] >= 1 and "normalize" in entry
+    # each entry says where its values came from
+    for algo in ALGOS:
+        text = hp.shipped_file(algo).read_text()
+        assert text.count("# placeholder") == len(ENV_IDS)
+
+
+@needs_sb3
+@needs_yaml
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("morphenv/Nope-v9:\n  n_envs: 2\n", r"bad\.yml:1: unknown env id 'morphenv/Nope-v9'"),
+        ("{env}:\n  n_envs: 2\n  n_stepz: 64\n", r"bad\.yml:3: .*unknown hyperparameter 'n_stepz'"),
+        ("{env}:\n  normalize: {{norm_obz: true}}\n", r"bad\.yml:2: .*unknown VecNormalize key 'norm_obz'"),
+        ("{env}:\n  n_envs: [2\n", r"bad\.yml:3: not valid YAML"),
+        ("{env}:\n  policy_kwargs: {{activation_fn: swish}}\n", r"bad\.yml:2: .*unknown activation_fn 'swish'"),
+        ("- 1\n", r"bad\.yml: expected a mapping"),
+    ],
+)
+def test_bad_hyperparameter_file_is_refused_naming_file_and_line(tmp_path, text, message):
+    from morphenv import hyperparams as hp
+    from morphenv.errors import ParameterError
+
+    env_id = "morphenv/Torque-v1"
+    path = tmp_path / "bad.yml"
+    path.write_text(text.format(env=env_id))
+    with pytest.raises(ParameterError, match=message):
+        hp.entry("ppo", env_id, path)
+
+
+@needs_sb3
+@needs_yaml
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--algo-kwargs", '{"bogus_key": 1}'], "unknown hyperparameter 'bogus_key'"),
+        (["--algo-kwargs", '{"n_envs": 2}'], "--n-envs"),
+        (["--hyperparams", "{missing}"], "cannot be read"),
+        (["--hyperparams", "{bad}"], "bad.yml:2: not valid YAML"),
+    ],
+)
+def test_train_refuses_bad_hyperparameters(tmp_path, capsys, extra, message):
+    (tmp_path / "bad.yml").write_text("a: [b\n: c\n")
+    extra = [e.replace("{missing}", str(tmp_path / "missing.yml")).replace("{bad}", str(tmp_path / "bad.yml")) for e in extra]
+    assert main(["train", "--env", "morphenv/Torque-v1", "--out", str(tmp_path / "x"), *extra]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+def test_unknown_algorithm_is_refused_by_name():
+    from morphenv import hyperparams as hp
+    from morphenv.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="unknown algo 'dqn'"):
+        hp.shipped_file("dqn")
+
+
+@needs_sb3
+@needs_yaml
+def test_train_without_hyperparameter_flags_uses_the_shipped_entry_and_its_normalisation(tmp_path):
+    import numpy as np
+
+    from morphenv import hyperparams as hp
+    from morphenv.policies import NormalizedObservations, load_policy
+    from morphenv.train import train
+
+    env_id = "morphenv/Torque-v1"
+    shipped = hp.entry("ppo", env_id)
+    out = tmp_path / "ppo"
+    # the budget rounds up to one rollout of the shipped n_steps x n_envs
+    config = train(
+        env_id, algo="ppo", timesteps=1, out=out, env_kwargs={"max_episode_steps": 50}, eval_freq=0, eval_episodes=0, torch_threads=1, progress=False
+    )
+    assert config["n_envs"] == shipped["n_envs"] and config["num_timesteps"] == shipped["n_steps"] * shipped["n_envs"]
+    assert config["hyperparams"]["source"] == "shipped" and config["hyperparams"]["entry"] == shipped
+    assert {k: config["algo_kwargs"][k] for k in ("n_steps", "batch_size", "n_epochs")} == {k: shipped[k] for k in ("n_steps", "batch_size", "n_epochs")}
+    assert config["normalize"]["norm_obs"] is True and config["files"]["normalization"] == "vecnormalize.pkl"
+
+    # the statistics travel with the model: load_policy applies them, so score and robustness do
+    loaded = load_policy(out)
+    assert isinstance(loaded.policy, NormalizedObservations)
+    stats = loaded.policy.stats
+    assert stats.obs_rms.count > 1 and not stats.training
+    obs = np.random.default_rng(0).normal(size=(4, 18)).astype(np.float32)
+    raw = loaded.policy.model
+    np.testing.assert_array_equal(loaded.policy.predict(obs, deterministic=True)[0], raw.predict(stats.normalize_obs(obs), deterministic=True)[0])
+    assert not np.array_equal(stats.normalize_obs(obs), obs)
+
+    # a model trained on normalised observations is not flown without its statistics
+    (out / "vecnormalize.pkl").unlink()
+    from morphenv.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="vecnormalize.pkl is missing"):
+        load_policy(out)
+
+    # --algo-kwargs overrides a key (normalize off: no statistics written)
+    config = train(
+        env_id,
+        algo="ppo",
+        timesteps=1,
+        out=tmp_path / "plain",
+        env_kwargs={"max_episode_steps": 50},
+        algo_kwargs={"normalize": False, "n_steps": 32},
+        eval_freq=0,
+        eval_episodes=0,
+        torch_threads=1,
+        progress=False,
+    )
+    assert config["normalize"] is None and config["num_timesteps"] == 32 * shipped["n_envs"]
+    assert config["hyperparams"]["overrides"] == {"normalize": False, "n_steps": 32}
+    assert not (tmp_path / "plain" / "vecnormalize.pkl").exists()
+
+
+# --------------------------------------------------------------------------------------------
+# checkpoints and --resume
+
+
+@needs_sb3
+@needs_yaml
+@pytest.mark.parametrize(
+    "algo, algo_kwargs",
+    [
+        ("sac", {"buffer_size": 5000, "batch_size": 32, "learning_starts": 100, "normalize": True}),
+        ("ppo", {"n_steps": 64, "batch_size": 64, "n_epochs": 4}),
+    ],
+)
+def test_a_killed_run_resumes_from_its_checkpoint_and_finishes_all_steps(tmp_path, algo, algo_kwargs):
+    import os
+    import signal
+    import subprocess
+    import time
+
+    out = tmp_path / algo
+    argv = train_argv(
+        out,
+        "morphenv/Torque-v1",
+        algo,
+        8000,
+        2,
+        {"max_episode_steps": 100},
+        algo_kwargs,
+        "--checkpoint-freq",
+        "512",
+        "--eval-freq",
+        "1024",
+        "--eval-episodes",
+        "1",
+        "--no-progress",
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(p) for p in sys.path if p])}
+    proc = subprocess.Popen([sys.executable, "-m", "morphenv", *argv], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.time() + 120
+        while not (out / "checkpoint.json").exists():
+            assert proc.poll() is None, proc.stderr.read().decode()
+            assert time.time() < deadline, "no checkpoint within 120 s"
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    cut = json.loads((out / "checkpoint.json").read_text())["num_timesteps"]
+    assert json.loads((out / "config.json").read_text())["status"] == "running" and not (out / "model.zip").exists()
+    assert 512 <= cut < 8000
+
+    assert main([*argv, "--resume"]) == 0
+    config = json.loads((out / "config.json").read_text())
+    assert config["status"] == "finished" and config["num_timesteps"] == config["planned_timesteps"] >= 8000
+    assert [r["from_timesteps"] for r in config["resumed"]] >= [cut]  # (a later checkpoint may have landed before the kill)
+    assert not (out / "checkpoint.json").exists() and not (out / "checkpoints").exists()  # a finished run keeps none
+    steps = [json.loads(line)["timesteps"] for line in (out / "evaluations.jsonl").read_text().splitlines()]
+    assert steps == sorted(set(steps)) and steps[-1] == config["num_timesteps"]  # none lost, none twice
+    assert (out / "vecnormalize.pkl").exists() == bool(algo_kwargs.get("normalize", algo == "ppo"))
+    from morphenv.policies import load_policy
+
+    assert load_policy(out).env_id == "morphenv/Torque-v1"
+
+    # resuming a finished run changes nothing; resuming with other settings is refused
+    mtime = (out / "model.zip").stat().st_mtime_ns
+    assert main([*argv, "--resume"]) == 0 and (out / "model.zip").stat().st_mtime_ns == mtime
+    other = [*argv, "--resume"]
+    other[other.index("--timesteps") + 1] = "9000"
+    assert main(other) == 2
