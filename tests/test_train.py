@@ -10,6 +10,7 @@ import sys
 import pytest
 
 from morphenv.cli import main
+from morphenv.envs import ENV_IDS
 from morphenv.policies import _zip_algo
 
 needs_sb3 = pytest.mark.skipif(importlib.util.find_spec("stable_baselines3") is None, reason="stable-baselines3 is not installed")
@@ -379,13 +380,14 @@ def test_train_bad_input(tmp_path, capsys, extra, message):
 # shipped hyperparameters
 
 needs_yaml = pytest.mark.skipif(importlib.util.find_spec("yaml") is None, reason="PyYAML is not installed")
+#: The torque env's id, from the registry (the one place the tests below name it).
+TORQUE = next(env_id for env_id, kind in ENV_IDS.items() if kind == "torque")
 
 
 @needs_sb3
 @needs_yaml
 def test_every_shipped_hyperparameter_file_loads_and_names_registered_envs():
     from morphenv import hyperparams as hp
-    from morphenv.envs import ENV_IDS
     from morphenv.train import ALGOS
 
     assert set(hp.ALGOS) == set(ALGOS)  # a file per algorithm train offers, and no other
@@ -419,7 +421,7 @@ def test_bad_hyperparameter_file_is_refused_naming_file_and_line(tmp_path, text,
     from morphenv import hyperparams as hp
     from morphenv.errors import ParameterError
 
-    env_id = "morphenv/Torque-v1"
+    env_id = TORQUE
     path = tmp_path / "bad.yml"
     path.write_text(text.format(env=env_id))
     with pytest.raises(ParameterError, match=message):
@@ -440,7 +442,7 @@ def test_bad_hyperparameter_file_is_refused_naming_file_and_line(tmp_path, text,
 def test_train_refuses_bad_hyperparameters(tmp_path, capsys, extra, message):
     (tmp_path / "bad.yml").write_text("a: [b\n: c\n")
     extra = [e.replace("{missing}", str(tmp_path / "missing.yml")).replace("{bad}", str(tmp_path / "bad.yml")) for e in extra]
-    assert main(["train", "--env", "morphenv/Torque-v1", "--out", str(tmp_path / "x"), *extra]) == 2
+    assert main(["train", "--env", TORQUE, "--out", str(tmp_path / "x"), *extra]) == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
 
@@ -462,7 +464,7 @@ def test_train_without_hyperparameter_flags_uses_the_shipped_entry_and_its_norma
     from morphenv.policies import NormalizedObservations, load_policy
     from morphenv.train import train
 
-    env_id = "morphenv/Torque-v1"
+    env_id = TORQUE
     shipped = hp.entry("ppo", env_id)
     out = tmp_path / "ppo"
     # the budget rounds up to one rollout of the shipped n_steps x n_envs
@@ -516,13 +518,13 @@ def test_train_without_hyperparameter_flags_uses_the_shipped_entry_and_its_norma
 @needs_sb3
 @needs_yaml
 @pytest.mark.parametrize(
-    "algo, algo_kwargs",
+    "algo, algo_kwargs, timesteps",
     [
-        ("sac", {"buffer_size": 5000, "batch_size": 32, "learning_starts": 100, "normalize": True}),
-        ("ppo", {"n_steps": 64, "batch_size": 64, "n_epochs": 4}),
+        ("sac", {"buffer_size": 5000, "batch_size": 32, "learning_starts": 100, "normalize": True}, 3000),
+        ("ppo", {"n_steps": 64, "batch_size": 64, "n_epochs": 4}, 8000),
     ],
 )
-def test_a_killed_run_resumes_from_its_checkpoint_and_finishes_all_steps(tmp_path, algo, algo_kwargs):
+def test_a_killed_run_resumes_from_its_checkpoint_and_finishes_all_steps(tmp_path, algo, algo_kwargs, timesteps):
     import os
     import signal
     import subprocess
@@ -531,9 +533,9 @@ def test_a_killed_run_resumes_from_its_checkpoint_and_finishes_all_steps(tmp_pat
     out = tmp_path / algo
     argv = train_argv(
         out,
-        "morphenv/Torque-v1",
+        TORQUE,
         algo,
-        8000,
+        timesteps,
         2,
         {"max_episode_steps": 100},
         algo_kwargs,
@@ -561,11 +563,11 @@ def test_a_killed_run_resumes_from_its_checkpoint_and_finishes_all_steps(tmp_pat
             proc.wait()
     cut = json.loads((out / "checkpoint.json").read_text())["num_timesteps"]
     assert json.loads((out / "config.json").read_text())["status"] == "running" and not (out / "model.zip").exists()
-    assert 512 <= cut < 8000
+    assert 512 <= cut < timesteps
 
     assert main([*argv, "--resume"]) == 0
     config = json.loads((out / "config.json").read_text())
-    assert config["status"] == "finished" and config["num_timesteps"] == config["planned_timesteps"] >= 8000
+    assert config["status"] == "finished" and config["num_timesteps"] == config["planned_timesteps"] >= timesteps
     assert [r["from_timesteps"] for r in config["resumed"]] >= [cut]  # (a later checkpoint may have landed before the kill)
     assert not (out / "checkpoint.json").exists() and not (out / "checkpoints").exists()  # a finished run keeps none
     steps = [json.loads(line)["timesteps"] for line in (out / "evaluations.jsonl").read_text().splitlines()]
@@ -573,11 +575,11 @@ def test_a_killed_run_resumes_from_its_checkpoint_and_finishes_all_steps(tmp_pat
     assert (out / "vecnormalize.pkl").exists() == bool(algo_kwargs.get("normalize", algo == "ppo"))
     from morphenv.policies import load_policy
 
-    assert load_policy(out).env_id == "morphenv/Torque-v1"
+    assert load_policy(out).env_id == TORQUE
 
     # resuming a finished run changes nothing; resuming with other settings is refused
     mtime = (out / "model.zip").stat().st_mtime_ns
     assert main([*argv, "--resume"]) == 0 and (out / "model.zip").stat().st_mtime_ns == mtime
     other = [*argv, "--resume"]
-    other[other.index("--timesteps") + 1] = "9000"
+    other[other.index("--timesteps") + 1] = str(timesteps + 1000)
     assert main(other) == 2
