@@ -12,7 +12,21 @@ writes into ``out``:
   final evaluation and timing; written before training starts, completed at the end;
 - ``progress.csv`` (SB3's logger: ``rollout/ep_rew_mean``, losses, ``eval/*``), TensorBoard
   event files when ``tensorboard`` is installed, ``evaluations.jsonl`` (one line per periodic
-  evaluation) and ``best_model.zip`` (the model of the best periodic evaluation by mean return).
+  evaluation) and ``best_model.zip`` (the model of the best periodic evaluation by mean return);
+- ``vecnormalize.pkl`` (and ``best_model_vecnormalize.pkl``) when the hyperparameters ask for
+  ``normalize``: SB3's ``VecNormalize`` statistics, which :func:`morphenv.policies.load_policy`
+  applies to the observations (so ``morphenv score`` and ``robustness`` do);
+- while it runs, ``checkpoint.json`` naming ``checkpoints/step-N/`` (``model.zip``,
+  ``replay_buffer.pkl`` off-policy, ``vecnormalize.pkl``, ``state.pkl``: RNG states, step count,
+  the evaluator's state), removed once the run finishes. ``resume=True`` (``--resume``) continues
+  a cut-off run from it and ends on the same step count; not bit for bit the uninterrupted run:
+  the episodes in flight at the checkpoint are not saved, so the resumed envs start new ones
+  (reset seeds derived from the step count). A resumed run's earlier ``progress.csv`` is kept as
+  ``progress-before-step-N.csv``.
+
+The hyperparameters are the shipped entry of ``(algo, env_id)`` (:mod:`morphenv.hyperparams`,
+the RL Zoo's YAML format) unless ``hyperparams`` names another file; ``algo_kwargs`` overrides
+their keys; ``config.json`` records the entry, the overrides and where they came from.
 
 The periodic evaluation (every ``eval_freq`` environment steps, counted over all envs) flies the
 deterministic policy on the paper's two cases and ``eval_episodes`` randomised validation
