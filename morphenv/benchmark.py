@@ -2,7 +2,7 @@
 suite with ``morphenv score``'s code, and aggregates across seeds as the RL literature now expects.
 
 >>> from morphenv.benchmark import benchmark
->>> result = benchmark("morphenv/GainTuning-v1", "ppo", seeds=5, timesteps=200_000, out="runs/bench")  # doctest: +SKIP
+>>> result = benchmark("morphenv/GainTuning-v2", "ppo", seeds=5, timesteps=200_000, out="runs/bench")  # doctest: +SKIP
 
 **Seeds.** Seed ``k`` (0 ... K-1) trains in ``out/seed-k`` with ``morphenv train --seed k * n_envs``:
 train resets sub-env ``i`` with ``seed + i`` and each sub-env's later episodes follow from that

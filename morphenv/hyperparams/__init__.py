@@ -19,7 +19,7 @@ anything else       a keyword argument of the algorithm's constructor (checked a
 =================== ===========================================================================
 
 >>> from morphenv.hyperparams import entry
->>> entry("ppo", "morphenv/Torque-v1")            # doctest: +SKIP
+>>> entry("ppo", "morphenv/Torque-v2")            # doctest: +SKIP
 {'n_envs': 8, 'normalize': True, 'n_steps': 1024, ...}
 
 Bad input (an unknown algorithm, env id or key, a YAML that does not parse) is a

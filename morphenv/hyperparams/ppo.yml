@@ -6,7 +6,7 @@
 # PLACEHOLDERS, not tuned: the documented Optuna study (issue 12) replaces them; each entry says
 # where its values came from.
 
-morphenv/Torque-v1:
+morphenv/Torque-v2:
   # placeholder: SB3's PPO defaults but n_steps (1024 x 8 envs per rollout), observations
   # normalised (VecNormalize, as the RL Zoo does for continuous control); not tuned here.
   n_envs: 8
@@ -22,7 +22,7 @@ morphenv/Torque-v1:
   ent_coef: 0.0
   policy_kwargs: {net_arch: [64, 64]}
 
-morphenv/GainTuning-v1:
+morphenv/GainTuning-v2:
   # placeholder: the README's run (PPO defaults, 8 envs, 200 000 steps) with observations
   # normalised and shorter rollouts (GainTuning episodes are 360 decisions); not tuned here.
   n_envs: 8
@@ -38,8 +38,8 @@ morphenv/GainTuning-v1:
   ent_coef: 0.0
   policy_kwargs: {net_arch: [64, 64]}
 
-morphenv/Residual-v1:
-  # placeholder: as Torque-v1 (the same control rate and observation); not tuned here.
+morphenv/Residual-v2:
+  # placeholder: as Torque-v2 (the same control rate and observation); not tuned here.
   n_envs: 8
   n_timesteps: 1000000
   normalize: {norm_obs: true, norm_reward: false}

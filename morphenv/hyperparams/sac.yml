@@ -6,7 +6,7 @@
 # PLACEHOLDERS, not tuned: the documented Optuna study (issue 12) replaces them; each entry says
 # where its values came from.
 
-morphenv/Torque-v1:
+morphenv/Torque-v2:
   # placeholder: SB3's SAC defaults (buffer 1e6, batch 256, lr 3e-4, train_freq 1) with 4 envs
   # and a 10 000-step warm-up; not tuned here.
   n_envs: 4
@@ -22,7 +22,7 @@ morphenv/Torque-v1:
   gradient_steps: 1
   policy_kwargs: {net_arch: [256, 256]}
 
-morphenv/GainTuning-v1:
+morphenv/GainTuning-v2:
   # placeholder: SB3's SAC defaults with 4 envs and a 2 000-decision warm-up (GainTuning
   # episodes are 360 decisions); not tuned here.
   n_envs: 4
@@ -38,8 +38,8 @@ morphenv/GainTuning-v1:
   gradient_steps: 1
   policy_kwargs: {net_arch: [256, 256]}
 
-morphenv/Residual-v1:
-  # placeholder: as Torque-v1 (the same control rate and observation); not tuned here.
+morphenv/Residual-v2:
+  # placeholder: as Torque-v2 (the same control rate and observation); not tuned here.
   n_envs: 4
   n_timesteps: 300000
   normalize: false
