@@ -27,6 +27,10 @@ with ``method="percentile"``). The probability of improvement over B is rliable'
 ``probability_of_improvement`` with B's single deterministic run: the fraction of seeds whose
 ratio is below 1 (a tie counts half), with the same bootstrap CI.
 
+**The floor.** ``algo="constant"`` runs, per seed, a CMA-ES over one constant action in the same
+env with the same reward (:func:`morphenv.constant_action.search`, seeded ``k``) and scores it
+exactly like a trained policy.
+
 **Verdict per baseline B** (given from :data:`MIN_VERDICT_SEEDS` seeds on): "beats B" when the CIs of the IQM ratios of ASE and ATAE against B
 both lie entirely below 1, the IQM of the TEC ratio is at most 1 + :data:`TEC_MARGIN`, and the
 policy's failures per seed (mean over seeds) are no more than B's.
@@ -77,6 +81,10 @@ INDICES = ("ase", "atae", "tec")
 N_RESAMPLES = 50_000
 #: Fewest seeds a verdict is given on (the issue's acceptance: 5); fewer get the numbers only.
 MIN_VERDICT_SEEDS = 5
+#: ``--algo constant``: the best constant action (:mod:`morphenv.constant_action`), one CMA-ES
+#: search per seed, scored the same way: the floor a learned policy must reach.
+CONSTANT = "constant"
+CONSTANT_FILE = "constant_action.json"
 #: Resamples of the per-seed ``score_suites`` CIs, which the aggregate does not use.
 SCORE_RESAMPLES = 1_000
 
@@ -196,6 +204,39 @@ def _read_json(path: Path) -> dict[str, Any] | None:
         return json.loads(path.read_text())
     except (OSError, ValueError):
         return None
+
+
+# --------------------------------------------------------------------------------------------
+# the best constant action, as an algorithm
+
+
+def _constant_seed(env_id: str, *, seed: int, out: Path, env_kwargs: Mapping[str, Any] | None = None, **_: Any) -> dict[str, Any]:
+    """Seed ``seed``'s "training" for ``--algo constant``: :func:`morphenv.constant_action.search`
+    (its default budget) into ``out/constant_action.json``, with a ``config.json`` as train's;
+    a finished one is kept."""
+    from morphenv.constant_action import DEFAULTS, search
+
+    out.mkdir(parents=True, exist_ok=True)
+    done = _read_json(out / "config.json")
+    if done is not None and done.get("status") == "finished" and (out / CONSTANT_FILE).is_file():
+        return done
+    t0 = time.time()
+    found = search(env_id, env_kwargs, seed=int(seed), out=out / CONSTANT_FILE)
+    episodes = DEFAULTS["generations"] * DEFAULTS["population"] * DEFAULTS["scenarios"]
+    config = {
+        "algo": CONSTANT,
+        "env_id": env_id,
+        "env_kwargs": dict(env_kwargs or {}),
+        "seed": int(seed),
+        "search": found["search"],
+        "status": "finished",
+        "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "wall_s": round(time.time() - t0, 3),
+        "num_timesteps": episodes,  # episodes flown, not env steps
+        "steps_per_s": None,
+    }
+    write_atomic(out / "config.json", json.dumps(config, indent=2) + "\n")
+    return config
 
 
 # --------------------------------------------------------------------------------------------
@@ -377,7 +418,8 @@ def benchmark(
     from morphenv.train import DEFAULT_N_ENVS, train, versions
 
     env_id = resolve_env_id(env_id)
-    hp.shipped_file(algo)  # refuses an unknown algorithm before anything runs
+    if algo != CONSTANT:
+        hp.shipped_file(algo)  # refuses an unknown algorithm before anything runs
     check_int("seeds", seeds, 1)
     check_float("confidence", confidence, 0.5, 0.999999)
     check_int("n_resamples", n_resamples, 100)
@@ -385,6 +427,8 @@ def benchmark(
     check_float("tec_margin", tec_margin, 0.0)
     threads = check_int("threads", threads, 0)
     scored_suite = _resolve_suite(suite, scenarios)
+    if algo == CONSTANT:
+        n_envs = n_envs or 1  # no training envs: the search flies its own batches
     if n_envs is None:
         entry = dict(hyperparams) if isinstance(hyperparams, Mapping) else hp.entry(algo, env_id, hyperparams)
         n_envs = entry.get("n_envs", DEFAULT_N_ENVS)
@@ -399,7 +443,8 @@ def benchmark(
         seed_dir = out / f"seed-{k}"
         before = _read_json(seed_dir / "config.json")
         t0 = time.time()
-        config = train(
+        run = _constant_seed if algo == CONSTANT else train
+        config = run(
             env_id,
             algo=algo,
             timesteps=timesteps,
@@ -424,7 +469,8 @@ def benchmark(
         score = _read_json(score_path)
         t1 = time.time()
         if score is None or score.get("suite_fingerprint") != scored_suite.fingerprint() or score.get("trained_finished") != config.get("finished"):
-            result = score_suites(seed_dir, [scored_suite], baselines=BASELINES, device=device, threads=threads, n_resamples=SCORE_RESAMPLES)
+            policy = seed_dir / CONSTANT_FILE if algo == CONSTANT else seed_dir
+            result = score_suites(policy, [scored_suite], baselines=BASELINES, device=device, threads=threads, n_resamples=SCORE_RESAMPLES)
             score = {
                 "suite": scored_suite.name,
                 "suite_fingerprint": scored_suite.fingerprint(),

@@ -538,7 +538,7 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--checkpoint-freq", type=int, metavar="C", help="checkpoint every C env steps (default timesteps/10; 0: none)")
     p.add_argument("--resume", action="store_true", help="continue the cut-off run in DIR from its last checkpoint (a finished run is left as it is)")
     p.add_argument("--device", default="cpu", help="torch device (default cpu; auto picks CUDA)")
-    p.add_argument("--torch-threads", type=int, metavar="N", help="torch.set_num_threads (default: torch's choice)")
+    p.add_argument("--torch-threads", type=int, metavar="N", help="torch.set_num_threads (default 1: more threads fight the env's, measured 10x slower on 2 cores)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar or progress line")
     p.add_argument("--verbose", action="store_true", help="print SB3's log tables")
     p.add_argument("--overwrite", action="store_true", help="replace an existing DIR/model.zip")
@@ -611,7 +611,12 @@ def add_benchmark_parser(subparsers) -> argparse.ArgumentParser:
         ),
     )
     p.add_argument("--env", default=DEFAULT_ENV_ID, choices=tuple(ENV_IDS), metavar="ID", help=f"env id: {', '.join(ENV_IDS)} (default {DEFAULT_ENV_ID})")
-    p.add_argument("--algo", default="ppo", choices=("ppo", "sac", "td3"), help="algorithm (default ppo)")
+    p.add_argument(
+        "--algo",
+        default="ppo",
+        choices=("ppo", "sac", "td3", "constant"),
+        help="algorithm (default ppo); constant: the best constant action by CMA-ES, the floor of a learned policy",
+    )
     p.add_argument("--seeds", type=int, default=5, metavar="K", help="seeds 0..K-1 (default 5)")
     p.add_argument("--timesteps", type=int, metavar="N", help="env steps per seed (default: the hyperparameters' n_timesteps, else 100000)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (rerun with the same DIR to resume)")
@@ -625,11 +630,70 @@ def add_benchmark_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--algo-kwargs", metavar="JSON", help="overrides of the hyperparameters' keys")
     p.add_argument("--env-kwargs", metavar="JSON", help="training env keyword arguments")
     p.add_argument("--device", default="cpu", help="torch device (default cpu)")
-    p.add_argument("--torch-threads", type=int, metavar="N", help="torch.set_num_threads (default: torch's choice)")
+    p.add_argument("--torch-threads", type=int, metavar="N", help="torch.set_num_threads (default 1: more threads fight the env's, measured 10x slower on 2 cores)")
     p.add_argument("--threads", type=int, default=0, metavar="T", help="threads of the scoring (default 0: all cores)")
     p.add_argument("--n-resamples", type=int, default=50_000, metavar="B", help="bootstrap resamples of the across-seed CIs (default 50000)")
     p.add_argument("--no-progress", action="store_true", help="no training progress display")
     p.set_defaults(func=cmd_benchmark)
+    return p
+
+
+# --------------------------------------------------------------------------------------------
+# rl-study
+
+
+def cmd_rl_study(args: argparse.Namespace) -> int:
+    """``morphenv rl-study``: trials of the Optuna study behind the shipped hyperparameters."""
+    from morphenv.rl_study import run_study
+    from morphenv.train import MissingDependency
+
+    summary, code = _guarded(
+        "rl-study",
+        args.out,
+        f"finished trials are kept in {args.storage or 'the study journal'}; rerun the same command to add more",
+        lambda: run_study(
+            args.env,
+            args.algo,
+            trials=args.trials,
+            timesteps=args.timesteps,
+            val_scenarios=args.val_scenarios,
+            storage=args.storage,
+            study_name=args.study,
+            out=args.out,
+            seed=args.seed,
+        ),
+        missing=(MissingDependency,),
+    )
+    if code:
+        return code
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+def add_rl_study_parser(subparsers) -> argparse.ArgumentParser:
+    from morphenv.envs import ENV_IDS
+    from morphenv.rl_study import SPACES
+
+    p = subparsers.add_parser(
+        "rl-study",
+        help="add trials to the Optuna study behind the shipped RL hyperparameters (train-v0 / val-v0 only)",
+        description=(
+            "Each trial trains from the shipped entry with some keys sampled (morphenv.rl_study.SPACES) for a short "
+            "proxy budget and is scored on val-v0's first scenarios: ATAE / MMFAC's, plus penalties for TEC above "
+            "+5 % and failures. Trials go to an Optuna journal (default studies/ALGO-ENV.journal), so the study goes "
+            "on across sessions and processes. Needs: pip install 'morphenv[sb3,tune]'."
+        ),
+    )
+    p.add_argument("--env", default="morphenv/GainTuning-v2", choices=tuple(ENV_IDS), metavar="ID", help="env id (default morphenv/GainTuning-v2)")
+    p.add_argument("--algo", default="ppo", choices=tuple(SPACES), help="algorithm (default ppo)")
+    p.add_argument("--trials", type=int, default=16, metavar="N", help="trials to add (default 16)")
+    p.add_argument("--timesteps", type=int, default=100_000, metavar="N", help="proxy budget per trial (default 100000)")
+    p.add_argument("--val-scenarios", type=int, default=30, metavar="S", help="val-v0 scenarios per trial (default 30)")
+    p.add_argument("--storage", metavar="PATH", help="the study's journal file (default studies/ALGO-ENV.journal)")
+    p.add_argument("--study", metavar="NAME", help="study name (default ALGO-ENV)")
+    p.add_argument("--out", default="runs/rl-study", metavar="DIR", help="where the trials' runs go (default runs/rl-study)")
+    p.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
+    p.set_defaults(func=cmd_rl_study)
     return p
 
 
@@ -881,6 +945,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_score_parser(subparsers)
     add_train_parser(subparsers)
     add_benchmark_parser(subparsers)
+    add_rl_study_parser(subparsers)
     add_tune_parser(subparsers)
     add_robustness_parser(subparsers)
     return parser

@@ -64,6 +64,8 @@ __all__ = ["ALGOS", "DEFAULT_ENV_ID", "MissingDependency", "planned_timesteps", 
 
 #: ``--algo`` names and their SB3 classes.
 ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3"}
+#: torch threads by default: one (see ``train``'s ``torch_threads``; measured, not assumed).
+DEFAULT_TORCH_THREADS = 1
 #: Default exploration noise of TD3 (SB3 has none by default): Gaussian, std as a fraction of the action range.
 TD3_ACTION_NOISE = 0.1
 
@@ -316,9 +318,9 @@ def _hyperparams(algo: str, env_id: str, hyperparams: Any, overrides: Mapping[st
     else:
         path = hp.shipped_file(algo) if hyperparams is None else Path(hyperparams)
         found, source = hp.entry(algo, env_id, path), ("shipped" if hyperparams is None else str(path))
-    for key in ("n_envs", "n_timesteps"):
+    for key in ("n_envs", "n_timesteps", "env_kwargs"):
         if key in overrides:
-            flag = "n_envs (--n-envs)" if key == "n_envs" else "timesteps (--timesteps)"
+            flag = {"n_envs": "n_envs (--n-envs)", "n_timesteps": "timesteps (--timesteps)", "env_kwargs": "env_kwargs (--env-kwargs)"}[key]
             raise ParameterError(f"algo_kwargs: {key!r} is set with {flag}, not in the algorithm kwargs", name=f"algo_kwargs.{key}")
     hp.check_entry(algo, env_id, overrides, "algo_kwargs")
     provenance = {"source": source, "file": f"morphenv/hyperparams/{algo}.yml" if source == "shipped" else None, "entry": copy.deepcopy(found)}
@@ -478,7 +480,10 @@ def train(
         resume: continue the run in ``out``: from its checkpoint if it has one (same settings,
             else ParameterError), from the start if it has none; a finished run is returned as it is.
         device: torch device (``"cpu"`` default: SB3's MLPs run faster there; ``"auto"`` picks CUDA).
-        torch_threads: ``torch.set_num_threads`` (default: torch's choice).
+        torch_threads: ``torch.set_num_threads`` (default :data:`DEFAULT_TORCH_THREADS`, 1:
+            SB3's small MLPs gain nothing from more, and torch's threads then fight the env's Rust
+            threads: PPO on GainTuning-v2 ran 6,000-7,000 steps/s with 1 and 400-600 with 2 on
+            this 2-core machine under load).
         progress: ``True``: a rich bar (tqdm.rich, as SB3's) if tqdm and rich are installed, else
             a stderr line; ``"print"`` forces the line; ``False`` none. Both count against the
             steps that will really run (:func:`planned_timesteps`) and name the phase: collecting,
@@ -541,7 +546,7 @@ def train(
             name="seed",
             valid=valid,
         )
-    env_kwargs = dict(env_kwargs or {})
+    env_kwargs = {**(own.get("env_kwargs") or {}), **(env_kwargs or {})}
     normalize = _normalize_kwargs(own.get("normalize", False), algo_kwargs)
     # A deep copy: SB3 writes into nested dicts such as policy_kwargs (use_sde), which would
     # leak into the caller's kwargs and config.json (and TD3's policy refuses use_sde).
@@ -588,8 +593,10 @@ def train(
     if checkpoint is None:
         _clear_run(out)
 
-    if torch_threads is not None:
-        torch.set_num_threads(int(torch_threads))
+    if torch_threads is None:
+        torch_threads = DEFAULT_TORCH_THREADS
+    check_int("torch_threads", torch_threads, 1)
+    torch.set_num_threads(int(torch_threads))
     if recorded_kwargs.get("action_noise") is not None:
         from stable_baselines3.common.noise import NormalActionNoise
 

@@ -11,6 +11,8 @@ key                 meaning
                     (``norm_obs``, ``norm_reward``, ``clip_obs``, ``clip_reward``, ``gamma``,
                     ``epsilon``): the env is wrapped in ``VecNormalize`` and its statistics saved
                     beside the model (``vecnormalize.pkl``)
+``env_kwargs``      the env's keyword arguments the entry was found with (e.g. ``gains`` to centre
+                    GainTuning on a gains file); ``--env-kwargs`` overrides keys
 ``policy``          only ``MlpPolicy``
 ``action_noise``    SAC/TD3: Gaussian exploration noise, std as a fraction of the action range
 ``policy_kwargs``   a mapping (not the Zoo's Python string: nothing here is ``eval``-ed);
@@ -43,7 +45,7 @@ HYPERPARAMS_DIR = Path(__file__).parent
 #: The algorithms with a shipped file, and their SB3 class names.
 ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3"}
 #: Keys ``morphenv train`` reads itself (the rest go to the algorithm).
-MORPHENV_KEYS = ("n_envs", "n_timesteps", "normalize", "policy", "action_noise")
+MORPHENV_KEYS = ("n_envs", "n_timesteps", "normalize", "policy", "action_noise", "env_kwargs")
 #: ``VecNormalize`` keyword arguments a ``normalize`` mapping may set.
 NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
 #: ``policy_kwargs.activation_fn`` names and their torch modules.
@@ -147,6 +149,8 @@ def check_entry(algo: str, env_id: str, entry_: Mapping[str, Any], where: str, l
         refuse(("normalize",), f"normalize must be true, false or a mapping of VecNormalize kwargs, got {normalize!r}")
     if "action_noise" in entry_ and algo == "ppo":
         refuse(("action_noise",), "action_noise applies to sac and td3, not ppo")
+    if not isinstance(entry_.get("env_kwargs", {}), dict):
+        refuse(("env_kwargs",), f"env_kwargs must be a mapping, got {entry_['env_kwargs']!r}")
     policy_kwargs = entry_.get("policy_kwargs", {})
     if not isinstance(policy_kwargs, dict):
         refuse(("policy_kwargs",), f"policy_kwargs must be a mapping, got {policy_kwargs!r}")

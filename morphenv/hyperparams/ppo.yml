@@ -23,20 +23,24 @@ morphenv/Torque-v2:
   policy_kwargs: {net_arch: [64, 64]}
 
 morphenv/GainTuning-v2:
-  # placeholder: the README's run (PPO defaults, 8 envs, 200 000 steps) with observations
-  # normalised and shorter rollouts (GainTuning episodes are 360 decisions); not tuned here.
+  # centred on the tuned gains (a schedule learned around the best fixed gains). Starting
+  # values hand-picked from six exploratory 100k-600k-step runs scored on val-v0's first 50
+  # scenarios (small log_std_init and learning rate: the zero action is already good, and
+  # wider exploration drifted away from it); the study studies/ppo-gaintuning-v2.journal
+  # (morphenv rl-study) then chose the sampled keys.
+  env_kwargs: {gains: tuned-mmfac-v0}
   n_envs: 8
-  n_timesteps: 200000
+  n_timesteps: 600000
   normalize: {norm_obs: true, norm_reward: false}
-  n_steps: 512
+  n_steps: 256
   batch_size: 256
   n_epochs: 10
-  gamma: 0.99
+  gamma: 0.98
   gae_lambda: 0.95
-  learning_rate: 0.0003
+  learning_rate: 0.0001
   clip_range: 0.2
   ent_coef: 0.0
-  policy_kwargs: {net_arch: [64, 64]}
+  policy_kwargs: {net_arch: [64, 64], log_std_init: -3.0}
 
 morphenv/Residual-v2:
   # placeholder: as Torque-v2 (the same control rate and observation); not tuned here.
