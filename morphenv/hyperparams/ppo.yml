@@ -23,24 +23,25 @@ morphenv/Torque-v2:
   policy_kwargs: {net_arch: [64, 64]}
 
 morphenv/GainTuning-v2:
-  # centred on the tuned gains (a schedule learned around the best fixed gains). Starting
-  # values hand-picked from six exploratory 100k-600k-step runs scored on val-v0's first 50
-  # scenarios (small log_std_init and learning rate: the zero action is already good, and
-  # wider exploration drifted away from it); the study studies/ppo-gaintuning-v2.journal
-  # (morphenv rl-study) then chose the sampled keys.
+  # centred on the tuned gains (a schedule learned around the best fixed gains). From the
+  # Optuna study studies/ppo-gaintuning-v2.journal (`morphenv rl-study --trials 12 --timesteps
+  # 100000 --val-scenarios 30`, 2026-12-16): trial 6, ATAE 0.642 and TEC 1.049 of MMFAC's on
+  # val-v0's first 30 scenarios. It sampled learning_rate, log_std_init, gamma, n_steps,
+  # n_epochs and clip_range around hand-picked values (six exploratory runs): the winners keep
+  # exploration small and steps gentle, because the zero action (the tuned gains) is already good.
   env_kwargs: {gains: tuned-mmfac-v0}
   n_envs: 8
   n_timesteps: 600000
   normalize: {norm_obs: true, norm_reward: false}
-  n_steps: 256
+  n_steps: 512
   batch_size: 256
-  n_epochs: 10
-  gamma: 0.98
+  n_epochs: 20
+  gamma: 0.962
   gae_lambda: 0.95
-  learning_rate: 0.0001
-  clip_range: 0.2
+  learning_rate: 2.1e-05
+  clip_range: 0.12
   ent_coef: 0.0
-  policy_kwargs: {net_arch: [64, 64], log_std_init: -3.0}
+  policy_kwargs: {net_arch: [64, 64], log_std_init: -3.67}
 
 morphenv/Residual-v2:
   # placeholder: as Torque-v2 (the same control rate and observation); not tuned here.
