@@ -44,7 +44,10 @@ morphenv/GainTuning-v2:
   policy_kwargs: {net_arch: [64, 64], log_std_init: -3.67}
 
 morphenv/Residual-v2:
-  # placeholder: as Torque-v2 (the same control rate and observation); not tuned here.
+  # not tuned: the GainTuning study's lesson carried over by hand (a residual on MMFAC with the
+  # tuned gains, small exploration and gentle updates; the zero action is already good), with
+  # Torque-v2's rollout length (the same control rate).
+  env_kwargs: {gains: tuned-mmfac-v0}
   n_envs: 8
   n_timesteps: 1000000
   normalize: {norm_obs: true, norm_reward: false}
@@ -53,7 +56,7 @@ morphenv/Residual-v2:
   n_epochs: 10
   gamma: 0.99
   gae_lambda: 0.95
-  learning_rate: 0.0003
+  learning_rate: 0.0001
   clip_range: 0.2
   ent_coef: 0.0
-  policy_kwargs: {net_arch: [64, 64]}
+  policy_kwargs: {net_arch: [64, 64], log_std_init: -2.0}
