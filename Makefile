@@ -8,7 +8,7 @@ PY := $(VENV)/bin/python
 OUT ?= out
 LINT_PATHS := morphenv tests benchmarks examples
 
-.PHONY: setup setup-sb3 setup-lint eval test lint test-rust test-python bench fmt
+.PHONY: setup setup-sb3 setup-rllib setup-lint eval test lint test-rust test-python test-rllib bench fmt
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -37,6 +37,19 @@ setup-sb3: $(PY)
 		$(PY) -m pip install -e '.[test,sb3,tune,distributed]'; \
 	fi
 
+# RLlib pins gymnasium==1.2.2 (pyproject's [rllib] extra says why), so it gets a virtualenv of its
+# own, the package installed editable there as in .venv (the same maturin build of morphenv._core).
+# Its torch is the same wheel as .venv's: pip's cache serves the second install.
+RLLIB_VENV ?= .venv-rllib
+RLLIB_PY := $(RLLIB_VENV)/bin/python
+
+$(RLLIB_PY):
+	$(PYTHON) -m venv $(RLLIB_VENV)
+	$(RLLIB_PY) -m pip install --quiet --upgrade pip
+
+setup-rllib: $(RLLIB_PY)
+	$(RLLIB_PY) -m pip install --quiet -e '.[test,rllib]'
+
 setup-lint: setup
 	$(PY) -m pip install --quiet -e '.[test,lint]'
 
@@ -62,8 +75,12 @@ test-rust:
 test-python: setup-sb3
 	$(PY) -m pytest
 
+# Only tests/rllib, in .venv-rllib (the main run skips them: they need that virtualenv's pins).
+test-rllib: setup-rllib
+	$(RLLIB_PY) -m pytest tests/rllib
+
 # The training stack first, so its download is announced before the long steps, not after.
-test: setup-sb3 lint test-rust test-python
+test: setup-sb3 lint test-rust test-python test-rllib
 
 bench: setup
 	$(PY) -m pip install --quiet -r benchmarks/requirements.txt
