@@ -272,3 +272,7 @@ def _wrap_object(policy: Any, env_id: str | None) -> LoadedPolicy:
 register_loader("sb3", lambda spec: isinstance(spec, (str, Path)), _load_sb3, description="an SB3 model .zip or a `morphenv train --out` directory")
 register_loader("baseline", lambda spec: _baseline_name(spec) is not None, _load_baseline, description=f"{' or '.join(BASELINES)} (a baseline)")
 register_loader("gains", _is_gains, _load_gains, description=f"a gains file (.json) or preset ({', '.join(gains_module.PRESETS)})")
+
+# Registered last, so tried first: it claims only RLlib checkpoint directories, and imports Ray
+# only to load one.
+from morphenv import rllib as _rllib  # noqa: E402, F401
