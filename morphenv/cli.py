@@ -448,12 +448,34 @@ def add_score_parser(subparsers) -> argparse.ArgumentParser:
 # train
 
 
+#: ``morphenv train`` flags that only one framework takes (argparse dests and their flags).
+_SB3_ONLY = {"eval_freq": "--eval-freq", "eval_episodes": "--eval-episodes", "device": "--device", "torch_threads": "--torch-threads", "verbose": "--verbose"}
+_RLLIB_ONLY = {"iterations": "--iterations", "num_env_runners": "--num-env-runners", "address": "--address"}
+DEFAULT_TIMESTEPS = 100_000
+
+
+def _foreign_flags(args: argparse.Namespace) -> str | None:
+    """The first flag given that the chosen ``--framework`` does not take, with why, or None."""
+    other = _SB3_ONLY if args.framework == "rllib" else _RLLIB_ONLY
+    for dest, flag in other.items():
+        if getattr(args, dest) not in (None, False):
+            return f"{flag} is for --framework {'sb3' if args.framework == 'rllib' else 'rllib'}, not {args.framework}"
+    return None
+
+
 def cmd_train(args: argparse.Namespace) -> int:
-    """``morphenv train``: SB3 on MorphVecEnv, writing DIR/model.zip and DIR/config.json."""
+    """``morphenv train``: SB3 on MorphVecEnv (or, with ``--framework rllib``, RLlib PPO on Ray
+    env runners), writing DIR/config.json and the model."""
     env_kwargs = _json_arg("train", "--env-kwargs", args.env_kwargs)
     algo_kwargs = _json_arg("train", "--algo-kwargs", args.algo_kwargs)
     if env_kwargs is None or algo_kwargs is None:
         return 2
+    foreign = _foreign_flags(args)
+    if foreign:
+        _error("train", foreign)
+        return 2
+    if args.framework == "rllib":
+        return _train_rllib(args, env_kwargs, algo_kwargs)
     from morphenv.train import MissingDependency, train
 
     config, code = _guarded(
@@ -463,15 +485,15 @@ def cmd_train(args: argparse.Namespace) -> int:
         lambda: train(
             args.env,
             algo=args.algo,
-            timesteps=args.timesteps,
+            timesteps=DEFAULT_TIMESTEPS if args.timesteps is None else args.timesteps,
             n_envs=args.n_envs,
             seed=args.seed,
             out=args.out,
             env_kwargs=env_kwargs,
             algo_kwargs=algo_kwargs,
             eval_freq=args.eval_freq,
-            eval_episodes=args.eval_episodes,
-            device=args.device,
+            eval_episodes=5 if args.eval_episodes is None else args.eval_episodes,
+            device=args.device or "cpu",
             torch_threads=args.torch_threads,
             progress=not args.no_progress,
             verbose=1 if args.verbose else 0,
@@ -499,36 +521,90 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train_rllib(args: argparse.Namespace, env_kwargs: dict[str, Any], algo_kwargs: dict[str, Any]) -> int:
+    """``morphenv train --framework rllib``: :func:`morphenv.rllib.train_rllib`."""
+    from morphenv.rllib import MissingRLlib, train_rllib
+
+    if args.timesteps is not None and args.iterations is not None:
+        _error("train", "--timesteps and --iterations both set the budget: give one")
+        return 2
+    config, code = _guarded(
+        "train",
+        args.out,
+        f"the policy so far is {Path(args.out) / 'interrupted_checkpoint'}",
+        lambda: train_rllib(
+            args.env,
+            timesteps=args.timesteps,
+            iterations=args.iterations,
+            seed=args.seed,
+            out=args.out,
+            num_env_runners=1 if args.num_env_runners is None else args.num_env_runners,
+            num_envs_per_runner=args.n_envs,
+            env_kwargs=env_kwargs,
+            algo_kwargs=algo_kwargs,
+            address=args.address,
+            algo=args.algo,
+            progress=not args.no_progress,
+            overwrite=args.overwrite,
+            command=[PROG, *args.argv] if getattr(args, "argv", None) is not None else None,
+        ),
+        missing=(MissingRLlib,),
+    )
+    if code:
+        return code
+    out = Path(args.out)
+    ret = config["final"]["episode_return_mean"]
+    print(
+        f"{PROG} train: RLlib {config['algo'].upper()} on {config['env_id']}, {config['num_timesteps']} steps in {config['num_iterations']} iterations, "
+        f"{config['wall_s']:.1f} s ({config['steps_per_s']:.0f} steps/s; {config['num_env_runners']} env runners x {config['num_envs_per_runner']} envs)"
+        + ("" if ret is None else f", episode_return_mean {ret:.4g}")
+    )
+    print(f"wrote {out / config['files']['checkpoint']} and {out / 'config.json'}; score it with: {PROG} score --policy {out}")
+    return 0
+
+
 def add_train_parser(subparsers) -> argparse.ArgumentParser:
     from morphenv.envs import ENV_IDS
 
     p = subparsers.add_parser(
         "train",
-        help="train a stable-baselines3 agent (PPO, SAC, TD3) on a morphenv env",
+        help="train an agent on a morphenv env: stable-baselines3 (PPO, SAC, TD3) or RLlib PPO on Ray env runners",
         description=(
             "Trains a stable-baselines3 agent on MorphVecEnv (all envs stepped together in Rust), evaluating "
             "ASE, ATAE and TEC periodically, and writes DIR/model.zip and DIR/config.json (the exact command, "
             "config and versions to reproduce the run), progress.csv, evaluations.jsonl, best_model.zip and, "
-            "when tensorboard is installed, TensorBoard logs. Needs: pip install 'morphenv[sb3]'."
+            "when tensorboard is installed, TensorBoard logs. Needs: pip install 'morphenv[sb3]'. "
+            "With --framework rllib: RLlib PPO, each of --num-env-runners Ray processes stepping a native vector env of "
+            "--n-envs sub-envs, on a local Ray instance or the cluster at --address; writes DIR/checkpoint, DIR/config.json "
+            "and DIR/progress.jsonl (docs/rllib.md). Needs: pip install 'morphenv[rllib]' (its own virtualenv: make setup-rllib)."
         ),
     )
+    p.add_argument("--framework", default="sb3", choices=("sb3", "rllib"), help="sb3 (stable-baselines3, default) or rllib (Ray RLlib, PPO)")
     p.add_argument(
         "--env", default="morphenv/GainTuning-v1", choices=tuple(ENV_IDS), metavar="ID", help=f"env id: {', '.join(ENV_IDS)} (default morphenv/GainTuning-v1)"
     )
-    p.add_argument("--algo", default="ppo", choices=("ppo", "sac", "td3"), help="algorithm (default ppo)")
-    p.add_argument("--timesteps", type=int, default=100_000, metavar="N", help="total env steps over all envs (default 100000)")
-    p.add_argument("--n-envs", type=int, default=8, metavar="K", help="parallel envs, one Rust batch (default 8)")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of SB3 and the envs (sub-env i: S + i; default 0)")
+    p.add_argument("--algo", default="ppo", choices=("ppo", "sac", "td3"), help="algorithm (default ppo; rllib: ppo only)")
+    p.add_argument("--timesteps", type=int, metavar="N", help=f"total env steps over all envs (default {DEFAULT_TIMESTEPS})")
+    p.add_argument("--n-envs", type=int, default=8, metavar="K", help="parallel envs, one Rust batch (rllib: per env runner; default 8)")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the learner and the envs (sb3: sub-env i gets S + i; default 0)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    p.add_argument("--eval-freq", type=int, metavar="F", help="evaluate every F env steps (default timesteps/10; 0: only at the end)")
-    p.add_argument("--eval-episodes", type=int, default=5, metavar="E", help="random validation episodes per evaluation (seeds 20000+i; default 5)")
+    p.add_argument("--eval-freq", type=int, metavar="F", help="sb3: evaluate every F env steps (default timesteps/10; 0: only at the end)")
+    p.add_argument("--eval-episodes", type=int, metavar="E", help="sb3: random validation episodes per evaluation (seeds 20000+i; default 5)")
     p.add_argument("--env-kwargs", metavar="JSON", help="env keyword arguments, e.g. '{\"max_episode_steps\": 200}'")
-    p.add_argument("--algo-kwargs", metavar="JSON", help='SB3 algorithm keyword arguments, e.g. \'{"n_steps": 256, "policy_kwargs": {"net_arch": [64, 64]}}\'')
-    p.add_argument("--device", default="cpu", help="torch device (default cpu; auto picks CUDA)")
-    p.add_argument("--torch-threads", type=int, metavar="N", help="torch.set_num_threads (default: torch's choice)")
+    p.add_argument(
+        "--algo-kwargs",
+        metavar="JSON",
+        help='algorithm keyword arguments: SB3\'s, e.g. \'{"n_steps": 256, "policy_kwargs": {"net_arch": [64, 64]}}\'; '
+        'rllib: PPOConfig attributes, e.g. \'{"lr": 3e-4, "model_config": {"fcnet_hiddens": [64, 64]}}\'',
+    )
+    p.add_argument("--device", help="sb3: torch device (default cpu; auto picks CUDA)")
+    p.add_argument("--torch-threads", type=int, metavar="N", help="sb3: torch.set_num_threads (default: torch's choice)")
+    p.add_argument("--iterations", type=int, metavar="N", help="rllib: training iterations (algo.train() calls) instead of --timesteps")
+    p.add_argument("--num-env-runners", type=int, metavar="R", help="rllib: env-runner processes (0: sample in this process; default 1)")
+    p.add_argument("--address", metavar="ADDR", help="rllib: the Ray cluster to train on ('auto' or HOST:PORT of a `ray start --head`; default local)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar or progress line")
-    p.add_argument("--verbose", action="store_true", help="print SB3's log tables")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing DIR/model.zip")
+    p.add_argument("--verbose", action="store_true", help="sb3: print SB3's log tables")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing DIR/model.zip (rllib: DIR/checkpoint)")
     p.set_defaults(func=cmd_train)
     return p
 
