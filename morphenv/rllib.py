@@ -326,40 +326,41 @@ def train_rllib(
     ray = _require_rllib()
     register_envs(env_id)
     algo_config = _ppo_config(env_id, env_kwargs, int(seed), int(num_env_runners), int(num_envs_per_runner), algo_kwargs)
-    out.mkdir(parents=True, exist_ok=True)
-    if overwrite:
-        import shutil
-
-        for stale in (CHECKPOINT_DIR, "interrupted_checkpoint"):
-            shutil.rmtree(out / stale, ignore_errors=True)
-        (out / "progress.jsonl").unlink(missing_ok=True)
-
-    config: dict[str, Any] = {
-        "command": shlex.join(command) if command else None,
-        "framework": FRAMEWORK,
-        "algo": algo,
-        "env_id": env_id,
-        "env_kwargs": env_kwargs,
-        "algo_kwargs": algo_kwargs,
-        "timesteps": None if timesteps is None else int(timesteps),
-        "iterations": None if iterations is None else int(iterations),
-        "seed": int(seed),
-        "num_env_runners": int(num_env_runners),
-        "num_envs_per_runner": int(num_envs_per_runner),
-        "train_batch_size_per_learner": algo_config.train_batch_size_per_learner,
-        "normalize_actions": bool(algo_config.normalize_actions),
-        "clip_actions": bool(algo_config.clip_actions),
-        "address": address,
-        "versions": versions(),
-        "status": "running",
-        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-    }
-    config_path = out / CONFIG_FILE
-    config_path.write_text(json.dumps(config, indent=2) + "\n")
-
+    # Joined before anything is written: a bad address leaves no half-made output directory.
     started_ray = _connect(ray, address, int(num_env_runners))
     algorithm = None
     try:
+        out.mkdir(parents=True, exist_ok=True)
+        if overwrite:
+            import shutil
+
+            for stale in (CHECKPOINT_DIR, "interrupted_checkpoint"):
+                shutil.rmtree(out / stale, ignore_errors=True)
+            (out / "progress.jsonl").unlink(missing_ok=True)
+
+        config: dict[str, Any] = {
+            "command": shlex.join(command) if command else None,
+            "framework": FRAMEWORK,
+            "algo": algo,
+            "env_id": env_id,
+            "env_kwargs": env_kwargs,
+            "algo_kwargs": algo_kwargs,
+            "timesteps": None if timesteps is None else int(timesteps),
+            "iterations": None if iterations is None else int(iterations),
+            "seed": int(seed),
+            "num_env_runners": int(num_env_runners),
+            "num_envs_per_runner": int(num_envs_per_runner),
+            "train_batch_size_per_learner": algo_config.train_batch_size_per_learner,
+            "normalize_actions": bool(algo_config.normalize_actions),
+            "clip_actions": bool(algo_config.clip_actions),
+            "address": address,
+            "versions": versions(),
+            "status": "running",
+            "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        }
+        config_path = out / CONFIG_FILE
+        config_path.write_text(json.dumps(config, indent=2) + "\n")
+
         t0 = time.time()
         algorithm = algo_config.build_algo()
         setup_s = time.time() - t0
