@@ -449,7 +449,7 @@ def add_score_parser(subparsers) -> argparse.ArgumentParser:
 
 
 #: ``morphenv train`` flags that only one framework takes (argparse dests and their flags).
-_SB3_ONLY = {"eval_freq": "--eval-freq", "eval_episodes": "--eval-episodes", "device": "--device", "torch_threads": "--torch-threads", "verbose": "--verbose"}
+_SB3_ONLY = {"eval_freq": "--eval-freq", "eval_episodes": "--eval-episodes", "device": "--device", "verbose": "--verbose"}
 _RLLIB_ONLY = {"iterations": "--iterations", "num_env_runners": "--num-env-runners", "address": "--address"}
 DEFAULT_TIMESTEPS = 100_000
 
@@ -543,6 +543,7 @@ def _train_rllib(args: argparse.Namespace, env_kwargs: dict[str, Any], algo_kwar
             env_kwargs=env_kwargs,
             algo_kwargs=algo_kwargs,
             address=args.address,
+            torch_threads=args.torch_threads,
             algo=args.algo,
             progress=not args.no_progress,
             overwrite=args.overwrite,
@@ -598,7 +599,7 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         'rllib: PPOConfig attributes, e.g. \'{"lr": 3e-4, "model_config": {"fcnet_hiddens": [64, 64]}}\'',
     )
     p.add_argument("--device", help="sb3: torch device (default cpu; auto picks CUDA)")
-    p.add_argument("--torch-threads", type=int, metavar="N", help="sb3: torch.set_num_threads (default: torch's choice)")
+    p.add_argument("--torch-threads", type=int, metavar="N", help="torch.set_num_threads of the learner (default: torch's choice)")
     p.add_argument("--iterations", type=int, metavar="N", help="rllib: training iterations (algo.train() calls) instead of --timesteps")
     p.add_argument("--num-env-runners", type=int, metavar="R", help="rllib: env-runner processes (0: sample in this process; default 1)")
     p.add_argument("--address", metavar="ADDR", help="rllib: the Ray cluster to train on ('auto' or HOST:PORT of a `ray start --head`; default local)")

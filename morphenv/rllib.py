@@ -254,6 +254,7 @@ def train_rllib(
     env_kwargs: Mapping[str, Any] | None = None,
     algo_kwargs: Mapping[str, Any] | None = None,
     address: str | None = None,
+    torch_threads: int | None = None,
     algo: str = "ppo",
     progress: bool = True,
     overwrite: bool = False,
@@ -277,6 +278,8 @@ def train_rllib(
             "train_batch_size_per_learner": 2000, "model_config": {"fcnet_hiddens": [64, 64]}}``).
         address: a Ray cluster to train on (``"auto"``, ``"HOST:PORT"``); None starts a local
             instance. A Ray instance this process already has is used as it is.
+        torch_threads: ``torch.set_num_threads`` in this process, where the learner runs
+            (default: torch's choice; each env runner gets Ray's, one per CPU it holds).
         algo: ``"ppo"`` (the only one).
         progress: a line on stderr per iteration.
         overwrite: replace an existing ``out/checkpoint`` (refused by default).
@@ -303,6 +306,8 @@ def train_rllib(
     check_int("seed", seed, 0)
     check_int("num_env_runners", num_env_runners, 0)
     check_int("num_envs_per_runner", num_envs_per_runner, 1)
+    if torch_threads is not None:
+        check_int("torch_threads", torch_threads, 1)
     from morphenv.suites import SEED_RANGES
 
     train_seeds = SEED_RANGES["train"]
@@ -324,6 +329,10 @@ def train_rllib(
         raise ParameterError(f"{out / CHECKPOINT_DIR} exists: choose another --out or pass --overwrite", name="out")
 
     ray = _require_rllib()
+    if torch_threads is not None:
+        import torch
+
+        torch.set_num_threads(int(torch_threads))
     register_envs(env_id)
     algo_config = _ppo_config(env_id, env_kwargs, int(seed), int(num_env_runners), int(num_envs_per_runner), algo_kwargs)
     # Joined before anything is written: a bad address leaves no half-made output directory.
@@ -354,6 +363,7 @@ def train_rllib(
             "normalize_actions": bool(algo_config.normalize_actions),
             "clip_actions": bool(algo_config.clip_actions),
             "address": address,
+            "torch_threads": torch_threads,
             "versions": versions(),
             "status": "running",
             "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),

@@ -110,14 +110,15 @@ def test_creator_takes_num_envs_and_seeds_runners_apart():
 def test_train_cli_then_score_the_checkpoint(local_ray, tmp_path, capsys):
     out = tmp_path / "run"
     args = ["train", "--framework", "rllib", "--env", ENV_ID, "--iterations", "2", "--n-envs", "4", "--num-env-runners", "1"]
-    args += ["--seed", "3", "--out", str(out), "--env-kwargs", json.dumps(ENV_KWARGS), "--algo-kwargs", json.dumps(TINY), "--no-progress"]
+    args += ["--torch-threads", "1", "--seed", "3", "--out", str(out), "--no-progress"]
+    args += ["--env-kwargs", json.dumps(ENV_KWARGS), "--algo-kwargs", json.dumps(TINY)]
     assert main(args) == 0
     assert "steps/s" in capsys.readouterr().out
     config = json.loads((out / "config.json").read_text())
     assert config["framework"] == "rllib" and config["status"] == "finished" and config["command"].startswith("morphenv train --framework rllib")
     assert config["env_id"] == ENV_ID and config["env_kwargs"] == ENV_KWARGS and config["algo_kwargs"] == TINY
     assert config["versions"]["ray"] == md.version("ray") and config["versions"]["gymnasium"] == md.version("gymnasium")
-    assert config["num_iterations"] == 2 and config["num_timesteps"] >= 2 * 256 and config["steps_per_s"] > 0
+    assert config["torch_threads"] == 1 and config["num_iterations"] == 2 and config["num_timesteps"] >= 2 * 256 and config["steps_per_s"] > 0
     assert (out / "checkpoint" / "rllib_checkpoint.json").is_file()
     assert len((out / "progress.jsonl").read_text().splitlines()) == 2
 
@@ -171,6 +172,7 @@ def test_same_seed_same_first_iterations(local_ray, tmp_path):
         ({"env_kwargs": {"bogus": 1}}, "bogus"),
         ({"timesteps": 10, "iterations": 1}, "not both"),
         ({"num_envs_per_runner": 0}, "num_envs_per_runner"),
+        ({"torch_threads": 0}, "torch_threads"),
         ({"seed": 10**9 // 8 - 1}, "training seed range"),
     ],
 )
