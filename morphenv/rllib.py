@@ -1,7 +1,7 @@
 """RLlib (Ray's RL library, new API stack) as a distributed trainer of morphenv's envs.
 
 >>> from morphenv.rllib import train_rllib
->>> config = train_rllib("morphenv/GainTuning-v1", timesteps=200_000, seed=0, out="runs/rllib")  # doctest: +SKIP
+>>> config = train_rllib(timesteps=200_000, seed=0, out="runs/rllib")  # GainTuning, 1 env runner x 8 envs  # doctest: +SKIP
 
 Three pieces (docs/rllib.md has the commands):
 
@@ -50,6 +50,8 @@ from morphenv.vector import MorphVectorEnv
 
 __all__ = ["ALGOS", "MissingRLlib", "RLlibPolicy", "RunnerVectorEnv", "load_rllib_policy", "make_env", "register_envs", "train_rllib"]
 
+#: What ``train_rllib`` trains by default: the GainTuning env.
+DEFAULT_ENV_ID = next(env_id for env_id, kind in ENV_IDS.items() if kind == "gain_tuning")
 #: ``--algo`` names ``train_rllib`` takes.
 ALGOS = ("ppo",)
 INSTALL_HINT = "pip install 'morphenv[rllib]' (in a virtualenv of its own, RLlib pins gymnasium==1.2.2: make setup-rllib)"
@@ -243,7 +245,7 @@ def _number(value: Any) -> float | None:
 
 
 def train_rllib(
-    env_id: str = "morphenv/GainTuning-v1",
+    env_id: str = DEFAULT_ENV_ID,
     *,
     timesteps: int | None = None,
     iterations: int | None = None,
