@@ -335,3 +335,7 @@ register_loader(
     lambda spec, **kw: _constant_action().load(spec, **kw),
     description="a constant-action file (.json with constant_action, from morphenv.constant_action.search)",
 )
+
+# Registered last, so tried first: it claims only RLlib checkpoint directories, and imports Ray
+# only to load one.
+from morphenv import rllib as _rllib  # noqa: E402, F401
