@@ -120,8 +120,9 @@ def test_tiny_benchmark_writes_results_and_a_rerun_skips_finished_seeds(tmp_path
     for s in seeds:
         assert s["status"] == "trained" and s["num_timesteps"] == 1024 and s["train_wall_s"] > 0 and s["score_s"] >= 0
         assert s["failures"] == 0 and s["episodes"] == 10
-        # the gain tuner's (barely trained) policy flies close to MMFAC, whose gains its zero action means
-        assert all(0.8 < s["ratios"]["mmfac"][k] < 1.25 for k in INDICES)
+        # the gain tuner's (barely trained) policy flies close to its zero action, the tuned gains
+        # the shipped entry centres it on
+        assert all(0.9 < s["ratios"]["tuned-mmfac-v0"][k] < 1.1 for k in INDICES)
         score = json.loads((out / s["dir"] / "score.json").read_text())
         change = score["result"]["suites"][0]["comparisons"]["mmfac"]["atae"]["relative"]["change"]
         assert s["ratios"]["mmfac"]["atae"] == pytest.approx(1.0 + change)

@@ -76,7 +76,8 @@ def test_train_ppo_gain_tuning_then_eval(tmp_path, capsys):
     assert config["status"] == "finished" and config["num_timesteps"] == 2048
     assert config["command"].startswith("morphenv train --env morphenv/GainTuning-v2")
     assert (config["algo"], config["env_id"], config["seed"], config["n_envs"], config["timesteps"]) == ("ppo", "morphenv/GainTuning-v2", 3, 4, 2048)
-    assert config["env_kwargs"] == {"max_episode_steps": 20}
+    # The shipped entry's env kwargs (GainTuning centred on the tuned gains), then the flag's.
+    assert config["env_kwargs"] == {"gains": "tuned-mmfac-v0", "max_episode_steps": 20}
     assert config["algo_kwargs"]["n_steps"] == 64
     assert {"stable-baselines3", "torch", "gymnasium", "numpy", "morphenv"} <= set(config["versions"])
     assert config["final_eval"]["paper_case1"]["failures"] == 0
@@ -95,7 +96,8 @@ def test_train_ppo_gain_tuning_then_eval(tmp_path, capsys):
 
     data = score_json(capsys, "--policy", str(out / "model.zip"), "--episodes", "2")
     assert data["env_id"] == "morphenv/GainTuning-v2" and data["policy"] == "PPO" and data["algo"] == "ppo"
-    assert data["env_kwargs"] == {}  # max_episode_steps is not carried: the benchmark is 36 s episodes
+    # gains (the centre of the action) is carried; max_episode_steps is not: the benchmark is 36 s episodes
+    assert data["env_kwargs"] == {"gains": "tuned-mmfac-v0"}
     assert [s["key"] for s in data["sets"]] == ["paper_case1", "paper_case2", "random"]
     for s in data["sets"]:
         assert set(s["scores"]) == {"policy", "mmfac", "pd-mfac"}
@@ -400,8 +402,10 @@ def test_every_shipped_hyperparameter_file_loads_and_names_registered_envs():
             assert entry["n_envs"] >= 1 and "normalize" in entry
     # each entry says where its values came from
     for algo in ALGOS:
-        text = hp.shipped_file(algo).read_text()
-        assert text.count("# placeholder") == len(ENV_IDS)
+        lines = hp.shipped_file(algo).read_text().splitlines()
+        for i, line in enumerate(lines):
+            if line.rstrip(":") in ENV_IDS:
+                assert lines[i + 1].lstrip().startswith("#"), f"{algo}.yml: {line} says nothing of where its values came from"
 
 
 @needs_sb3
