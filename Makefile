@@ -1,6 +1,6 @@
 # The two commands of the README, plus the pieces they are made of.
 #   make eval   set up (virtualenv, release build) and reproduce the paper's Table 6 and figures
-#   make test   set up (the training stack too: see setup-sb3) and run every test (the lint, Rust crates, then pytest)
+#   make test   set up (the training stack too: see setup-sb3; RLlib in .venv-rllib: see setup-rllib) and run every test (the lint, Rust crates, pytest, the RLlib tests)
 
 PYTHON ?= python3
 VENV ?= .venv
