@@ -24,7 +24,8 @@ morphenv/Torque-v2:
 
 morphenv/GainTuning-v2:
   # placeholder: SB3's SAC defaults with 4 envs and a 2 000-decision warm-up (GainTuning
-  # episodes are 360 decisions); not tuned here.
+  # episodes are 360 decisions), centred on the tuned gains as PPO's entry is; not tuned here.
+  env_kwargs: {gains: tuned-mmfac-v0}
   n_envs: 4
   n_timesteps: 100000
   normalize: false
