@@ -480,10 +480,10 @@ def train(
         resume: continue the run in ``out``: from its checkpoint if it has one (same settings,
             else ParameterError), from the start if it has none; a finished run is returned as it is.
         device: torch device (``"cpu"`` default: SB3's MLPs run faster there; ``"auto"`` picks CUDA).
-        torch_threads: ``torch.set_num_threads`` (default :data:`DEFAULT_TORCH_THREADS`, 1:
-            SB3's small MLPs gain nothing from more, and torch's threads then fight the env's Rust
-            threads: PPO on GainTuning-v2 ran 6,000-7,000 steps/s with 1 and 400-600 with 2 on
-            this 2-core machine under load).
+        torch_threads: ``torch.set_num_threads`` (default :data:`DEFAULT_TORCH_THREADS`, 1: on
+            this 2-core machine a second thread gained PPO 1.2x when the machine was quiet and
+            lost 10x beside other work, fighting the env's Rust threads: 6,000-7,000 steps/s with
+            1 and 400-600 with 2; docs/rl.md).
         progress: ``True``: a rich bar (tqdm.rich, as SB3's) if tqdm and rich are installed, else
             a stderr line; ``"print"`` forces the line; ``False`` none. Both count against the
             steps that will really run (:func:`planned_timesteps`) and name the phase: collecting,
