@@ -618,7 +618,7 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="sb3: continue the cut-off run in DIR from its last checkpoint (a finished run is left as it is)")
     p.add_argument("--device", help="sb3: torch device (default cpu; auto picks CUDA)")
     p.add_argument(
-        "--torch-threads", type=int, metavar="N", help="torch.set_num_threads of the learner (default 1: more fight the env's threads, 10x slower on 2 cores)"
+        "--torch-threads", type=int, metavar="N", help="torch.set_num_threads of the learner (default 1: more fight the env's threads, 10x slower under load)"
     )
     p.add_argument("--iterations", type=int, metavar="N", help="rllib: training iterations (algo.train() calls) instead of --timesteps")
     p.add_argument("--num-env-runners", type=int, metavar="R", help="rllib: env-runner processes (0: sample in this process; default 1)")
@@ -714,7 +714,7 @@ def add_benchmark_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--algo-kwargs", metavar="JSON", help="overrides of the hyperparameters' keys")
     p.add_argument("--env-kwargs", metavar="JSON", help="training env keyword arguments")
     p.add_argument("--device", default="cpu", help="torch device (default cpu)")
-    p.add_argument("--torch-threads", type=int, metavar="N", help="torch.set_num_threads (default 1: more fight the env's threads, 10x slower on 2 cores)")
+    p.add_argument("--torch-threads", type=int, metavar="N", help="torch.set_num_threads (default 1: more fight the env's threads, 10x slower under load)")
     p.add_argument("--threads", type=int, default=0, metavar="T", help="threads of the scoring (default 0: all cores)")
     p.add_argument("--n-resamples", type=int, default=50_000, metavar="B", help="bootstrap resamples of the across-seed CIs (default 50000)")
     p.add_argument("--no-progress", action="store_true", help="no training progress display")
