@@ -24,8 +24,6 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from morphenv._checks import check_int
 from morphenv.errors import ParameterError
 
@@ -80,20 +78,13 @@ def _sample(trial: Any, algo: str) -> dict[str, Any]:
 
 
 def _score(run_dir: Path, suite: Any) -> tuple[dict[str, float], int]:
-    from morphenv.policies import load_policy
-    from morphenv.scoring import INDICES, _fly_env, _fly_gains
+    """The trial's ratios to MMFAC and its failures, scored exactly as ``morphenv benchmark``
+    scores a seed."""
+    from morphenv.benchmark import BASELINES, SCORE_RESAMPLES, _seed_score
+    from morphenv.scoring import score_suites
 
-    loaded = load_policy(str(run_dir))
-    flown = _fly_env(loaded, suite, _carried(loaded), True, 0)
-    paper = _fly_gains("mmfac", None, suite, 0)
-    ratios = {k: float(np.mean(flown[k]) / np.mean(paper[k])) for k in INDICES}
-    return ratios, int(np.sum(flown["failed"]))
-
-
-def _carried(loaded: Any) -> dict[str, Any]:
-    from morphenv.scoring import ACTION_KWARGS
-
-    return {k: v for k, v in loaded.env_kwargs.items() if k in ACTION_KWARGS}
+    score = _seed_score(score_suites(run_dir, [suite], baselines=BASELINES, n_resamples=SCORE_RESAMPLES))
+    return score["ratios"][BASELINES[0]], score["failures"]
 
 
 def run_study(
@@ -129,11 +120,10 @@ def run_study(
     path.parent.mkdir(parents=True, exist_ok=True)
     journal = JournalStorage(JournalFileBackend(str(path)))
     name = study_name or f"{algo}-{short}"
-    done = len(optuna.load_study(study_name=name, storage=journal).trials) if _exists(journal, name) else 0
+    study = optuna.create_study(study_name=name, storage=journal, direction="minimize", load_if_exists=True)
     # A session that goes on with the study seeds its sampler past the trials already there, so
     # it does not draw the same first (random) points again.
-    sampler = optuna.samplers.TPESampler(seed=int(seed) + done)
-    study = optuna.create_study(study_name=name, storage=journal, direction="minimize", sampler=sampler, load_if_exists=True)
+    study.sampler = optuna.samplers.TPESampler(seed=int(seed) + len(study.trials))
     suite = suites.get("val-v0").head(int(val_scenarios))
     out = Path(out)
 
@@ -153,9 +143,3 @@ def run_study(
     study.optimize(objective, n_trials=int(trials))
     best = study.best_trial
     return {"study": name, "storage": str(path), "trials": len(study.trials), "best": {"number": best.number, "value": best.value, **best.user_attrs}}
-
-
-def _exists(journal: Any, name: str) -> bool:
-    import optuna
-
-    return name in {s.study_name for s in optuna.get_all_study_summaries(journal)}
