@@ -19,7 +19,7 @@ def cell(aggregate: dict, baseline: str, index: str) -> str:
     return f"{a['iqm']:.3f}{ci}"
 
 
-def row(results: dict, wall_s: float) -> str:
+def row(results: dict) -> str:
     agg = results["aggregate"]
     failures = results["failures"]
     per_seed = "/".join(str(f) for f in failures["policy_per_seed"])
@@ -28,7 +28,7 @@ def row(results: dict, wall_s: float) -> str:
     verdict = "beats MMFAC" if results["verdicts"]["mmfac"]["beats"] else "does not beat MMFAC"
     tuned = "; beats tuned" if results["verdicts"]["tuned-mmfac-v0"]["beats"] else ""
     return (
-        f"| {results['env_id'].split('/')[-1]} | {results['algo']} | {results['seeds']} | {budget} | {wall_s / 60:.1f} min "
+        f"| {results['env_id'].split('/')[-1]} | {results['algo']} | {results['seeds']} | {budget} | {results['wall_s'] / 60:.1f} min "
         f"| {cell(agg, 'mmfac', 'atae')} | {cell(agg, 'mmfac', 'ase')} | {cell(agg, 'mmfac', 'tec')} | {cell(agg, 'tuned-mmfac-v0', 'atae')} "
         f"| {per_seed} of {results['suite']['episodes']} | {verdict}{tuned} |"
     )
@@ -43,7 +43,7 @@ def main() -> None:
     commands = []
     for path in args.results:
         results = json.loads(path.read_text())
-        print(row(results, results["wall_s"]))
+        print(row(results))
         commands.append(results["command"])
     print()
     for c in commands:

@@ -214,7 +214,7 @@ def _constant_seed(env_id: str, *, seed: int, out: Path, env_kwargs: Mapping[str
     """Seed ``seed``'s "training" for ``--algo constant``: :func:`morphenv.constant_action.search`
     (its default budget) into ``out/constant_action.json``, with a ``config.json`` as train's;
     a finished one is kept."""
-    from morphenv.constant_action import DEFAULTS, search
+    from morphenv.constant_action import search
 
     out.mkdir(parents=True, exist_ok=True)
     done = _read_json(out / "config.json")
@@ -222,13 +222,14 @@ def _constant_seed(env_id: str, *, seed: int, out: Path, env_kwargs: Mapping[str
         return done
     t0 = time.time()
     found = search(env_id, env_kwargs, seed=int(seed), out=out / CONSTANT_FILE)
-    episodes = DEFAULTS["generations"] * DEFAULTS["population"] * DEFAULTS["scenarios"]
+    settings = found["search"]
+    episodes = settings["generations"] * settings["population"] * settings["scenarios"]
     config = {
         "algo": CONSTANT,
         "env_id": env_id,
         "env_kwargs": dict(env_kwargs or {}),
         "seed": int(seed),
-        "search": found["search"],
+        "search": settings,
         "status": "finished",
         "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "wall_s": round(time.time() - t0, 3),
