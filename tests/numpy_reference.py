@@ -498,7 +498,7 @@ class RudderMfac:
 # Table 6.5 parameters, per channel (pitch, yaw, roll)
 MMFAC_PARAMS = {
     "pitch": dict(eta=0.01, mu=1.0, rho1=0.01, rho2=0.8, lam=8e-11, phi_init=1e-5),
-    "yaw": dict(eta=0.05, mu=1.0, rho1=0.01, rho2=0.9, lam=12e-11, phi_init=2e-5),
+    "yaw": dict(eta=0.05, mu=1.0, rho1=0.01, rho2=0.9, lam=2e-11, phi_init=2e-5),
     "roll": dict(eta=0.05, mu=1.0, rho1=0.008, rho2=0.9, lam=1e-8, phi_init=2e-4),
 }
 RUDDER_PARAMS = {

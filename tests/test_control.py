@@ -31,7 +31,7 @@ def test_api_shape():
     assert isinstance(r.step(10.0, 20.0), float)
     for ch in CHANNELS:
         control.Mmfac.paper(ch), control.PdMfac.paper(ch), control.RudderMfac.paper(ch)
-    assert control.Mmfac.paper("yaw").params["lam"] == 12e-11
+    assert control.Mmfac.paper("yaw").params["lam"] == 2e-11
     assert control.PdMfac.paper("roll").params["eps"] == 1e-4
 
 

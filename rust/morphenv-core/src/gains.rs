@@ -137,7 +137,10 @@ impl MmfacGains {
             mu: 1.0,
             rho1: paper(0.008, 0.01, 0.01)[c],
             rho2: paper(0.9, 0.9, 0.8)[c],
-            lam: paper(1e-8, 12e-11, 8e-11)[c],
+            // Table 3's row reads `8 × 10−112 × 10−111 × 10−8` (pitch, yaw, roll) in the
+            // extracted text. With pitch 8e-11 the rest splits as 2e-11 and 1e-8; a yaw of
+            // 12e-11 would need pitch 8e-1, ten orders above every other lambda.
+            lam: paper(1e-8, 2e-11, 8e-11)[c],
             phi_init: paper(2e-4, 2e-5, 1e-5)[c],
         }
     }
@@ -379,7 +382,7 @@ mod tests {
         };
         let mmfac: [[f64; 6]; 3] = [
             [0.01, 1.0, 0.01, 0.8, 8e-11, 1e-5],
-            [0.05, 1.0, 0.01, 0.9, 12e-11, 2e-5],
+            [0.05, 1.0, 0.01, 0.9, 2e-11, 2e-5],
             [0.05, 1.0, 0.008, 0.9, 1e-8, 2e-4],
         ];
         let pd_mfac: [[f64; 7]; 3] = [
