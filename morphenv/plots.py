@@ -23,7 +23,7 @@ leaves the axes and the panel's top-right note says how far it goes. The limits 
 dash-dotted red lines; one outside the data's range is named in that note instead of stretching
 the scale. The legend sits below the panels, never over the data. Columns are read by name, so
 their order does not matter. ``docs/figures.md`` explains what the figures show, including the
-one-step jump of MMFAC's yaw torque between t = 32.30 s and 32.31 s in Case 2.
+one-step jump of MMFAC's yaw torque between t = 33.94 s and 33.95 s in Case 2.
 
 Figures are drawn on :class:`matplotlib.figure.Figure` objects with the Agg canvas, so nothing
 needs a display and pyplot's global backend is left untouched. matplotlib is imported only when a

@@ -304,24 +304,57 @@ def replay_mmfac_yaw(tr):
 
 
 def test_yaw_torque_jump_is_the_estimate_reset():
-    """The numbers docs/figures.md quotes: at t = 32.31 s in Case 2 MMFAC's yaw estimate falls to
-    eps and is reset to phi_init; nothing like it happens in phase E of Case 1."""
+    """The numbers docs/figures.md quotes: at t = 33.95 s in Case 2 MMFAC's yaw estimate falls to
+    eps and is reset to phi_init, the only reset after the start in either case (the two that
+    fired inside the reference-step transients with Table 3's old yaw lam = 1.2e-10 are gone);
+    nothing like it happens in phase E of Case 1."""
     case2 = morphenv.simulate(case=2, controller="mmfac", seed=0)
     torque, estimate, params = replay_mmfac_yaw(case2)
     np.testing.assert_allclose(torque, case2["M_cmd_y"], rtol=0, atol=1e-10)  # the replay is the run
-    k = int(np.flatnonzero(np.isclose(case2["t"], 32.31))[0])
-    assert case2["M_cmd_y"][k - 1] == pytest.approx(-0.000277, abs=5e-7)
-    assert case2["M_cmd_y"][k] == pytest.approx(-8.705, abs=5e-4)
+    assert params["lam"] == 2e-11 and params["eps"] == 1e-10
+    t = case2["t"]
+    k = int(np.flatnonzero(np.isclose(t, 33.95))[0])
+    assert case2["M_cmd_y"][k - 1] == pytest.approx(0.000500, abs=5e-7)
+    assert case2["M_cmd_y"][k] == pytest.approx(3.787, abs=5e-4)
     assert 1.0e-10 < estimate[k - 1] < 1.6e-10 and estimate[k] == params["phi_init"] == 2e-5
-    # the decay before it: u(k-1) < 0 while the yaw rate grows, about 40 % per step
-    assert all(0.5 < estimate[j] / estimate[j - 1] < 0.7 for j in range(k - 5, k))
+    np.testing.assert_array_equal(np.flatnonzero(estimate == params["phi_init"]), [0, k])
     rate = case2["omega_y"] * np.cos(case2["gamma"]) - case2["omega_z"] * np.sin(case2["gamma"])
-    assert all(case2["M_cmd_y"][j - 1] < 0 < rate[j] - rate[j - 1] for j in range(k - 30, k))
-    # the rudder loop lags the rising disturbance: the moment left over pushes the yaw rate up
-    assert case2["M_y"][k - 1] - case2["M_cmd_y"][k - 1] > 0.4 and case2["d_y"][k - 1] > 14
+    dx2 = np.diff(rate, prepend=np.nan)
+    u_prev = case2["M_cmd_y"][k - 1]
+    eta, mu, lam = params["eta"], params["mu"], params["lam"]
+    update = estimate[k - 1] + eta * u_prev * (dx2[k] - estimate[k - 1] * u_prev) / (mu + u_prev**2)
+    assert 1.6e-11 < update < 1.8e-11 and update <= params["eps"]  # eq. 22, then eq. 23 resets
+    gain = estimate / (lam + estimate**2)
+    assert gain[k - 1] == pytest.approx(6.71, abs=5e-3) and gain[k] == pytest.approx(4.76e4, rel=1e-3)
+    # the ratchet over phase E's half-periods of the disturbance, then the collapse
+    for when, value in [(26.0, 8.18e-6), (29.0, 4.49e-6), (31.0, 1.76e-6), (33.0, 6.59e-7)]:
+        assert estimate[np.isclose(t, when)][0] == pytest.approx(value, rel=5e-3)
+    ratio = estimate[1:] / estimate[:-1]
+    assert np.all(ratio[(t[1:] >= 27.0) & (t[1:] < 33.05)] > 0.987)  # at most 1.3 % a step
+    last = [estimate[j] / estimate[j - 1] for j in range(k - 5, k)]  # 46, 54, 62, 71, 79 % off
+    np.testing.assert_allclose(last, [0.537, 0.459, 0.377, 0.293, 0.209], rtol=0, atol=5e-3)
+    assert all(a > b for a, b in zip(last, last[1:]))
+    # each update takes off eta (e / lam) |dx2|, with e = u (lam + phi_hat^2) / phi_hat
+    taken = [1 - estimate[j] / estimate[j - 1] for j in range(k - 8, k)] + [1 - update / estimate[k - 1]]
+    e = [case2["M_cmd_y"][j - 1] * (lam + estimate[j - 1] ** 2) / estimate[j - 1] for j in range(k - 8, k + 1)]
+    predicted = [eta * e_j / lam * abs(dx2[j]) for e_j, j in zip(e, range(k - 8, k + 1))]
+    np.testing.assert_allclose(taken, predicted, rtol=0.025)
+    # u(k-1) > 0 while the yaw rate falls, on each of the last 91 updates (from 33.05 s), not before
+    assert all(case2["M_cmd_y"][j - 1] > 0 > dx2[j] for j in range(k - 90, k + 1))
+    assert not case2["M_cmd_y"][k - 92] > 0 > dx2[k - 91]
+    # the rudder loop lags the falling disturbance: the moment left over pushes the yaw rate down
+    assert case2["M_y"][k - 1] - case2["M_cmd_y"][k - 1] < -0.4 and 10.9 < case2["d_y"][k - 1] < case2["d_y"][k - 2]
+    # the transients' closest call: 61 % off in one step at 13.29 s, not a reset
+    before_e = (t[1:] > 0.0) & (t[1:] < 26.0)
+    assert ratio[before_e].min() == pytest.approx(0.388, abs=5e-3)
+    assert t[1:][before_e][np.argmin(ratio[before_e])] == pytest.approx(13.29)
+    assert estimate[t < 26.0].min() > 1.3e-6
     case1 = morphenv.simulate(case=1, controller="mmfac", seed=0)
     torque1, estimate1, _ = replay_mmfac_yaw(case1)
     np.testing.assert_allclose(torque1, case1["M_cmd_y"], rtol=0, atol=1e-10)
+    np.testing.assert_array_equal(np.flatnonzero(estimate1 == params["phi_init"]), [0])
+    assert estimate1[1:].min() > 4.3e-6  # at 23.32 s; with lam = 1.2e-10 it was reset at 23.22 s
     phase_e = case1["t"] >= 26.0
-    assert estimate1[phase_e].min() > 9e-6 and np.all(estimate1[phase_e] != params["phi_init"])
+    assert estimate1[phase_e].min() > 9.6e-6 and np.all(estimate1[phase_e] != params["phi_init"])
+    assert np.max(np.abs(case1["M_y"][phase_e] - case1["M_cmd_y"][phase_e])) <= 0.056
     assert np.max(np.abs(np.diff(case1["M_cmd_y"][phase_e]))) < 0.1
