@@ -59,6 +59,7 @@ import numpy as np
 from morphenv._checks import check_float, check_int
 from morphenv._files import write_atomic
 from morphenv.confidence import TEC_MARGIN
+from morphenv.errors import ParameterError
 
 __all__ = [
     "BASELINES",
@@ -368,6 +369,101 @@ def _verdict(b: str, label: str, aggregate: Mapping[str, Any], policy_failures: 
     return {"beats": beats, "ase_ci_below_1": below["ase"], "atae_ci_below_1": below["atae"], "tec_ok": tec_ok, "failures_ok": failures_ok, "line": line}
 
 
+def _aggregate(
+    seed_rows: Sequence[Mapping[str, Any]], baselines: Mapping[str, Any], confidence: float, n_resamples: int, stats_seed: int, tec_margin: float
+) -> tuple[dict[str, Any], float, dict[str, Any]]:
+    """The across-seed statistics of the seeds' ratios: per baseline and index the IQM with its
+    CI and the probability of improvement; the mean failures per seed; a verdict per baseline."""
+    aggregate: dict[str, Any] = {}
+    for b in BASELINES:
+        aggregate[b] = {}
+        for k in INDICES:
+            ratios = [row["ratios"][b][k] for row in seed_rows]
+            aggregate[b][k] = {
+                **iqm_ci(ratios, confidence, n_resamples, stats_seed),
+                "improvement": probability_of_improvement(ratios, confidence, n_resamples, stats_seed),
+            }
+    mean_failures = float(np.mean([row["failures"] for row in seed_rows]))
+    verdicts = {b: _verdict(b, baselines[b]["label"], aggregate, mean_failures, baselines[b]["failures"], tec_margin) for b in BASELINES}
+    return aggregate, mean_failures, verdicts
+
+
+def rescore_baselines(results: Mapping[str, Any], *, threads: int = 0) -> dict[str, Any]:
+    """A finished benchmark's ``results.json`` contents re-scored against today's baselines,
+    without its models: for when a baseline changes (a corrected paper gain) and the policies do
+    not.
+
+    A seed's ratio to B is the policy's suite mean over B's on the scenarios where neither
+    diverged. Where no seed's policy and no baseline diverged on any scenario, those are the whole
+    suite's means, so the stored per-seed means divided by the baselines' re-scored means are the
+    ratios a full re-score would give (to rounding). Anything else needs the per-scenario scores,
+    so it is refused: re-run ``morphenv benchmark`` on the models (it re-scores a seed whose
+    ``score.json`` is stale). The baselines are re-scored on the same suite (its fingerprint is
+    checked), the learning curves' baselines on the same validation episodes; the aggregate and
+    verdicts are recomputed with the results' own settings. ``rescored`` records what changed.
+    """
+    from morphenv.scoring import score_suites
+    from morphenv.train import versions
+
+    bad = [r["seed"] for r in results["per_seed"] if r["failures"]]
+    if bad:
+        raise ParameterError(
+            f"results: seeds {bad} diverged on some scenarios, so their ratios need the per-scenario scores: re-run morphenv benchmark on the models",
+            name="results",
+            valid="a benchmark whose policies diverged on no scenario",
+        )
+    suite = _resolve_suite(results["suite"]["name"], results["suite"]["episodes"])
+    if suite.fingerprint() != results["suite"]["fingerprint"]:
+        raise ParameterError(f"results: suite {suite.name!r} has changed since the results were scored", name="results.suite", valid="the same suite")
+    scored = score_suites(BASELINES[0], [suite], baselines=BASELINES, threads=threads, n_resamples=SCORE_RESAMPLES)
+    baselines = _baseline_scores(scored)
+    broken = [b for b in BASELINES if baselines[b]["failures"]]
+    if broken:
+        raise ParameterError(f"results: baselines {broken} diverge on some scenarios of {suite.name!r}", name="results", valid="baselines that diverge nowhere")
+    seed_rows = []
+    for row in results["per_seed"]:
+        ratios = {b: {k: row["means"][k] / baselines[b]["means"][k] for k in INDICES} for b in BASELINES}
+        seed_rows.append({**row, "ratios": ratios})
+    settings = results["settings"]
+    aggregate, mean_failures, verdicts = _aggregate(seed_rows, baselines, settings["confidence"], settings["n_resamples"], settings["stats_seed"], settings["tec_margin"])
+    out = json.loads(json.dumps(results))
+    curves = out["learning_curves"]
+    if curves.get("baselines") is not None:  # (None: the training env changed the validation episodes)
+        curves["baselines"] = _validation_baselines(results["env_id"], {}, curves["validation_episodes"])
+    out.update(
+        baselines=baselines,
+        per_seed=seed_rows,
+        aggregate=aggregate,
+        verdicts=verdicts,
+        failures={**results["failures"], **{b: baselines[b]["failures"] for b in BASELINES}},
+        rescored={"what": "the baselines re-scored, the per-seed ratios recomputed from the stored means", "versions": {**versions(), **_more_versions()}, "before": {b: results["baselines"][b]["means"] for b in BASELINES}},
+    )
+    assert mean_failures == results["failures"]["policy_mean"]
+    return out
+
+
+def rescore_baselines_dir(out: str | Path, *, threads: int = 0) -> dict[str, Any]:
+    """:func:`rescore_baselines` on ``out/results.json``, rewritten in place with ``curves.png``
+    (its baselines' lines); the stored ``curves.csv`` and seeds are left as they are."""
+    out = Path(out)
+    results = _read_json(out / "results.json")
+    if results is None:
+        raise ParameterError(f"results: no readable results.json in {str(out)!r}", name="results", valid="a morphenv benchmark output folder")
+    new = rescore_baselines(results, threads=threads)
+    from morphenv.report import to_json
+
+    labels = {b: new["baselines"][b]["label"] for b in BASELINES}
+    curves = new["learning_curves"]
+    title = _curves_title(new["algo"], new["env_id"], len(new["per_seed"]))
+    write_atomic(out / "curves.png", _curves_png(curves["rows"], curves["baselines"], labels, title))
+    write_atomic(out / "results.json", to_json(new) + "\n")
+    return json.loads(to_json(new))
+
+
+def _curves_title(algo: str, env_id: str, seeds: int) -> str:
+    return f"{algo.upper()} on {env_id}: validation indices over training, IQM of {seeds} seeds"
+
+
 def benchmark(
     env_id: str,
     algo: str,
@@ -501,23 +597,12 @@ def benchmark(
         )
     assert baselines is not None
     labels = {b: baselines[b]["label"] for b in BASELINES}
-
-    aggregate: dict[str, Any] = {}
-    for b in BASELINES:
-        aggregate[b] = {}
-        for k in INDICES:
-            ratios = [row["ratios"][b][k] for row in seed_rows]
-            aggregate[b][k] = {
-                **iqm_ci(ratios, confidence, n_resamples, stats_seed),
-                "improvement": probability_of_improvement(ratios, confidence, n_resamples, stats_seed),
-            }
-    mean_failures = float(np.mean([row["failures"] for row in seed_rows]))
-    verdicts = {b: _verdict(b, labels[b], aggregate, mean_failures, baselines[b]["failures"], tec_margin) for b in BASELINES}
+    aggregate, mean_failures, verdicts = _aggregate(seed_rows, baselines, confidence, n_resamples, stats_seed, tec_margin)
 
     rows = learning_curves([out / r["dir"] for r in seed_rows], confidence, n_resamples, stats_seed)
     validation = _validation_baselines(env_id, env_kwargs or {}, eval_episodes)
     write_atomic(out / "curves.csv", _curves_csv(rows))
-    title = f"{algo.upper()} on {env_id}: validation indices over training, IQM of {len(seed_rows)} seeds"
+    title = _curves_title(algo, env_id, len(seed_rows))
     write_atomic(out / "curves.png", _curves_png(rows, validation, labels, title))
 
     results = {

@@ -5,6 +5,7 @@ import csv
 import importlib.util
 import inspect
 import json
+import pathlib
 
 import numpy as np
 import pytest
@@ -207,3 +208,28 @@ def test_benchmark_bad_options_are_refused_before_training(tmp_path, capsys, ext
     assert main(["benchmark", "--out", str(tmp_path / "b"), *extra]) == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "b").exists()
+
+
+RESULTS = pathlib.Path(__file__).resolve().parents[1] / "docs" / "results"
+
+
+@needs_scipy
+@pytest.mark.parametrize("name", sorted(p.name for p in RESULTS.iterdir() if p.is_dir()))
+def test_the_reference_results_are_scored_against_todays_baselines(name):
+    """Re-scoring the committed results against the baselines as the core flies them today
+    changes no number (for results whose policies never diverged; the others are refused by
+    name and must be re-run on their models, which `morphenv benchmark` does)."""
+    from morphenv.benchmark import rescore_baselines
+    from morphenv.errors import ParameterError
+
+    results = json.loads((RESULTS / name / "results.json").read_text())
+    if any(row["failures"] for row in results["per_seed"]):
+        with pytest.raises(ParameterError, match="re-run morphenv benchmark on the models"):
+            rescore_baselines(results)
+        return
+    again = rescore_baselines(results)
+    assert again["baselines"] == results["baselines"]
+    assert [r["ratios"] for r in again["per_seed"]] == [r["ratios"] for r in results["per_seed"]]
+    assert again["aggregate"] == results["aggregate"]
+    assert again["verdicts"] == results["verdicts"]
+    assert again["learning_curves"]["baselines"] == results["learning_curves"]["baselines"]
