@@ -12,7 +12,7 @@ mmfac      eta            [1e-3, 1]              log    paper 0.01-0.05; a CMA-E
 mmfac      mu             [1e-2, 1e2]            log    paper 1: a regulariser, decades
 mmfac      rho1           [1e-4, 1]              log    paper 0.008-0.01
 mmfac      rho2           [1e-2, 1]              log    paper 0.8-0.9; a CMA-ES found 0.28-0.41
-mmfac      lam            [p/1e3, p*1e3]         log    paper 8e-11 to 1e-8: scales with J
+mmfac      lam            [p/1e3, p*1e3]         log    paper 2e-11 to 1e-8: scales with J
 mmfac      phi_init       [p/100, p*100]         log    about T/J: scales with the channel
 pd-mfac    eta            [1e-3, 1]              log    paper 0.1-0.5
 pd-mfac    mu             [1e-2, 1e2]            log    paper 1
