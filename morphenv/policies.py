@@ -49,6 +49,7 @@ from typing import Any
 
 from morphenv import _core
 from morphenv import gains as gains_module
+from morphenv.algorithms import LOADED_BY_SCORE
 from morphenv.baselines import BASELINES, LABELS, make_baseline
 from morphenv.envs import ENV_IDS, env_info, resolve_env_id
 from morphenv.errors import ParameterError
@@ -56,7 +57,7 @@ from morphenv.errors import ParameterError
 __all__ = ["ALGOS", "REGISTRY", "LoadedPolicy", "PolicyLoader", "load_policy", "policy_kinds", "register_loader"]
 
 #: SB3 algorithms the ``sb3`` loader recognises, by the name ``morphenv train`` records.
-ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3", "a2c": "A2C", "ddpg": "DDPG"}
+ALGOS = LOADED_BY_SCORE
 
 
 class LoadedPolicy:

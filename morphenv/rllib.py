@@ -43,6 +43,7 @@ import numpy as np
 
 from morphenv import _core
 from morphenv._checks import check_int
+from morphenv.algorithms import TRAINED_BY_RLLIB
 from morphenv.envs import ENV_IDS, GainTuningEnv, ResidualEnv, TorqueEnv, env_info, resolve_env_id
 from morphenv.errors import MorphenvError, ParameterError
 from morphenv.policies import LoadedPolicy, register_loader
@@ -53,7 +54,7 @@ __all__ = ["ALGOS", "MissingRLlib", "RLlibPolicy", "RunnerVectorEnv", "load_rlli
 #: What ``train_rllib`` trains by default: the GainTuning env.
 DEFAULT_ENV_ID = next(env_id for env_id, kind in ENV_IDS.items() if kind == "gain_tuning")
 #: ``--algo`` names ``train_rllib`` takes.
-ALGOS = ("ppo",)
+ALGOS = TRAINED_BY_RLLIB
 INSTALL_HINT = "pip install 'morphenv[rllib]' (in a virtualenv of its own, RLlib pins gymnasium==1.2.2: make setup-rllib)"
 #: What ``train_rllib`` writes into ``out``, and what the loader reads back.
 CHECKPOINT_DIR = "checkpoint"

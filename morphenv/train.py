@@ -57,13 +57,14 @@ from typing import Any
 
 from morphenv._checks import check_float, check_int
 from morphenv._files import write_atomic
+from morphenv.algorithms import TRAINED_BY_SB3
 from morphenv.envs import ENV_IDS
 from morphenv.errors import MorphenvError, ParameterError
 
 __all__ = ["ALGOS", "DEFAULT_ENV_ID", "MissingDependency", "planned_timesteps", "train"]
 
 #: ``--algo`` names and their SB3 classes.
-ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3"}
+ALGOS = TRAINED_BY_SB3
 #: torch threads by default: one (see ``train``'s ``torch_threads``; measured, not assumed).
 DEFAULT_TORCH_THREADS = 1
 #: Default exploration noise of TD3 (SB3 has none by default): Gaussian, std as a fraction of the action range.

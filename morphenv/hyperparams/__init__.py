@@ -36,6 +36,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from morphenv.algorithms import BY_NAME, WITH_HYPERPARAMS
 from morphenv.errors import ParameterError
 
 __all__ = ["ALGOS", "HYPERPARAMS_DIR", "MORPHENV_KEYS", "NORMALIZE_KEYS", "entry", "load_file", "shipped_file", "split"]
@@ -43,7 +44,7 @@ __all__ = ["ALGOS", "HYPERPARAMS_DIR", "MORPHENV_KEYS", "NORMALIZE_KEYS", "entry
 #: Where the shipped files live.
 HYPERPARAMS_DIR = Path(__file__).parent
 #: The algorithms with a shipped file, and their SB3 class names.
-ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3"}
+ALGOS = WITH_HYPERPARAMS
 #: Keys ``morphenv train`` reads itself (the rest go to the algorithm).
 MORPHENV_KEYS = ("n_envs", "n_timesteps", "normalize", "policy", "action_noise", "env_kwargs")
 #: ``VecNormalize`` keyword arguments a ``normalize`` mapping may set.
@@ -55,7 +56,7 @@ ACTIVATIONS = {"relu": "ReLU", "tanh": "Tanh", "elu": "ELU", "leaky_relu": "Leak
 def shipped_file(algo: str) -> Path:
     """The shipped YAML of ``algo``."""
     _check_algo(algo)
-    return HYPERPARAMS_DIR / f"{algo}.yml"
+    return HYPERPARAMS_DIR / BY_NAME[algo].hyperparams
 
 
 def _check_algo(algo: Any) -> None:
