@@ -21,9 +21,9 @@ episodes) are kept beside it.
 **Aggregation over seeds** (one task, so rliable's stratified bootstrap is a plain bootstrap over
 seeds): the interquartile mean (IQM, ``scipy.stats.trim_mean(x, 0.25)``) of each ratio with a
 percentile bootstrap 95 % CI, resampling seeds with replacement, as rliable's
-``get_interval_estimates`` does with its default ``method="percentile"`` (hand-rolled here, no
-rliable or arch needed; ``tests/test_benchmark.py`` checks it against ``scipy.stats.bootstrap``
-with ``method="percentile"``). The probability of improvement over B is rliable's
+``get_interval_estimates`` does with its default ``method="percentile"``
+(:func:`morphenv.confidence.iqm_ci`: ``scipy.stats.bootstrap`` by the ``"across-seeds"`` preset,
+no rliable or arch needed). The probability of improvement over B is rliable's
 ``probability_of_improvement`` with B's single deterministic run: the fraction of seeds whose
 ratio is below 1 (a tie counts half), with the same bootstrap CI.
 
@@ -58,7 +58,7 @@ import numpy as np
 
 from morphenv._checks import check_float, check_int
 from morphenv._files import write_atomic
-from morphenv.confidence import TEC_MARGIN
+from morphenv.confidence import ACROSS_SEEDS, TEC_MARGIN, iqm, iqm_ci, probability_of_improvement  # the last three re-exported: their first home
 
 __all__ = [
     "BASELINES",
@@ -77,8 +77,8 @@ __all__ = [
 BASELINES = ("mmfac", "tuned-mmfac-v0", "pd-mfac")
 #: The indices, all lower-is-better.
 INDICES = ("ase", "atae", "tec")
-#: Bootstrap resamples of the across-seed CIs (rliable uses 50 000; seeds are few, so this is cheap).
-N_RESAMPLES = 50_000
+#: Bootstrap resamples of the across-seed CIs (the ``"across-seeds"`` preset's, rliable's 50 000; seeds are few, so this is cheap).
+N_RESAMPLES = ACROSS_SEEDS.n_resamples
 #: Fewest seeds a verdict is given on (the issue's acceptance: 5); fewer get the numbers only.
 MIN_VERDICT_SEEDS = 5
 #: ``--algo constant``: the best constant action (:mod:`morphenv.constant_action`), one CMA-ES
@@ -87,70 +87,6 @@ CONSTANT = "constant"
 CONSTANT_FILE = "constant_action.json"
 #: Resamples of the per-seed ``score_suites`` CIs, which the aggregate does not use.
 SCORE_RESAMPLES = 1_000
-
-
-# --------------------------------------------------------------------------------------------
-# statistics across seeds
-
-
-def iqm(x: Any) -> float:
-    """The interquartile mean: ``scipy.stats.trim_mean(x, 0.25)`` (the mean of the middle half,
-    ``floor(n / 4)`` values cut from each end), computed without scipy; NaN for no values."""
-    x = np.sort(np.asarray(x, dtype=np.float64).ravel())
-    cut = int(0.25 * x.size)
-    return float(x[cut : x.size - cut].mean()) if x.size else math.nan
-
-
-def _iqm_rows(samples: np.ndarray) -> np.ndarray:
-    """:func:`iqm` of each row."""
-    s = np.sort(samples, axis=-1)
-    cut = int(0.25 * s.shape[-1])
-    middle = s[..., cut : s.shape[-1] - cut]
-    with np.errstate(invalid="ignore"):  # inf - inf in a row of infinite ratios: NaN, as the mean
-        return middle.mean(axis=-1)
-
-
-def _percentile_ci(x: np.ndarray, statistic: Any, confidence: float, n_resamples: int, seed: int) -> tuple[float | None, float | None]:
-    """The percentile bootstrap CI of ``statistic`` (of rows) over resamples of ``x`` with
-    replacement: the resample indices drawn as ``scipy.stats.bootstrap`` draws them
-    (``rng.integers(0, n, (n_resamples, n))`` from ``numpy.random.default_rng(seed)``), the bounds
-    ``numpy.percentile`` of the resampled statistics (so the same draws give scipy's bounds)."""
-    if x.size < 2:
-        return None, None
-    rng = np.random.default_rng(seed)
-    i = rng.integers(0, x.size, (n_resamples, x.size))
-    theta = statistic(x[i])
-    alpha = (1.0 - confidence) / 2.0
-    if np.isnan(theta).any():
-        return None, None
-    # An infinite ratio (a seed that diverged everywhere) as the largest float, so that the
-    # interpolation between two of them is not inf - inf; mapped back to inf after.
-    big = np.finfo(np.float64).max
-    low, high = (float(v) if v < big else math.inf for v in np.percentile(np.minimum(theta, big), [100 * alpha, 100 * (1 - alpha)]))
-    return low, high
-
-
-def iqm_ci(x: Any, confidence: float = 0.95, n_resamples: int = N_RESAMPLES, seed: int = 0) -> dict[str, Any]:
-    """The IQM of ``x`` (one value per seed) with its percentile bootstrap CI over seeds (see the
-    module docs): ``{"iqm", "low", "high", "n"}``; no CI (``None``) below 2 seeds or when a
-    resample's IQM is undefined."""
-    x = np.asarray(x, dtype=np.float64).ravel()
-    low, high = _percentile_ci(x, _iqm_rows, confidence, n_resamples, seed)
-    return {"iqm": iqm(x), "low": low, "high": high, "n": int(x.size)}
-
-
-def _improvement_rows(samples: np.ndarray) -> np.ndarray:
-    return (samples < 1.0).mean(axis=-1) + 0.5 * (samples == 1.0).mean(axis=-1)
-
-
-def probability_of_improvement(ratios: Any, confidence: float = 0.95, n_resamples: int = N_RESAMPLES, seed: int = 0) -> dict[str, Any]:
-    """P(a seed's policy does better than the baseline) from its ratios to the baseline (lower is
-    better; a baseline is one deterministic run, so rliable's Mann-Whitney count reduces to the
-    fraction of ratios below 1, ties counting half), with its percentile bootstrap CI over seeds:
-    ``{"p", "low", "high", "n"}``."""
-    x = np.asarray(ratios, dtype=np.float64).ravel()
-    low, high = _percentile_ci(x, _improvement_rows, confidence, n_resamples, seed)
-    return {"p": float(_improvement_rows(x)) if x.size else math.nan, "low": low, "high": high, "n": int(x.size)}
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,15 +1,31 @@
-"""Confidence statistics of a suite's scores (``morphenv score --suite``): bootstrap intervals of
-means, paired differences and relative changes, Clopper-Pearson failure bounds, Holm's step-down
-over a family of comparisons, and the verdict line built from them; for Monte Carlo studies
-(``morphenv robustness``) the one-sided success lower bound and McNemar's test on paired outcomes.
+"""The statistics of a claim, in one home: the bootstrap (:func:`bootstrap_ci`, two presets), the
+interquartile mean (:func:`iqm`), the exact binomial interval (:func:`clopper_pearson`), and what is
+built from them. For a suite's scores (``morphenv score --suite``): bootstrap intervals of means,
+paired differences and relative changes, Clopper-Pearson failure bounds, Holm's step-down over a
+family of comparisons, and the verdict line; across seeds (``morphenv benchmark``, as rliable):
+the IQM with its CI and the probability of improvement; for Monte Carlo studies (``morphenv
+robustness``) the one-sided success lower bound and McNemar's test on paired outcomes.
 
 Every interval comes from :mod:`scipy.stats` (``bootstrap``, ``binomtest``, ``wilcoxon``), not
 from formulas restated here; scipy is imported inside the functions, so ``import morphenv`` works
 without it (it is in the ``tune`` extra). The bootstrap is seeded (``seed``: every call draws from
-a fresh ``numpy.random.default_rng(seed)``, so a result does not depend on what ran before it)
-and uses ``n_resamples`` resamples. Its method is BCa where BCa is defined and ``percentile``
-where it is not (degenerate data, e.g. a constant shift, make BCa's acceleration 0/0); each
-result says which in ``"method"``.
+a fresh ``numpy.random.default_rng(seed)``, so a result does not depend on what ran before it).
+Its two presets (:data:`BOOTSTRAP_PRESETS`):
+
+- ``"per-episode"`` (:data:`PER_EPISODE`; a suite's episodes, ``morphenv score``): 10 000
+  resamples, seed 0, BCa where BCa is defined and ``percentile`` where it is not (degenerate
+  data, e.g. a constant shift, make BCa's acceleration 0/0); each result says which in
+  ``"method"``. A resample whose statistic is not finite gives no interval.
+- ``"across-seeds"`` (:data:`ACROSS_SEEDS`; one value per training seed, ``morphenv
+  benchmark``): 50 000 resamples (rliable's), seed 0, ``percentile`` (rliable's
+  ``get_interval_estimates`` default; with one task its stratified bootstrap is this plain one).
+  scipy draws the resamples and computes the bootstrap distribution; the bounds are
+  ``numpy.percentile`` of it (linear), where an infinite statistic (a seed that diverged on every
+  scenario has an infinite ratio) is kept, ranked as the largest float so that interpolating
+  between two of them is not ``inf - inf``, and a bound there is ``inf``; a NaN statistic gives no
+  interval. (scipy's own quantile, ``(1 - g) y[j] + g y[j + 1]``, can differ from numpy's in the
+  last bit where neighbouring resampled statistics tie: these bounds are the ones ``morphenv
+  benchmark`` has always reported.)
 
 Lower is better for every index (ASE, ATAE, TEC), so a policy *beats* a baseline on an index when
 the paired difference ``policy - baseline`` is below zero with confidence. The rule of
@@ -32,29 +48,39 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from morphenv._checks import check_float, check_int
+from morphenv._checks import check_choice, check_float, check_int
 from morphenv.errors import ParameterError
 
 __all__ = [
+    "ACROSS_SEEDS",
+    "BOOTSTRAP_PRESETS",
     "MissingScipy",
     "N_RESAMPLES",
+    "PER_EPISODE",
     "TEC_MARGIN",
+    "BootstrapPreset",
+    "bootstrap_ci",
+    "clopper_pearson",
     "failure_rate",
     "holm",
+    "iqm",
+    "iqm_ci",
     "mcnemar",
     "mean_ci",
     "paired_difference",
+    "probability_of_improvement",
     "relative_change",
     "success_lower_bound",
     "verdict",
 ]
 
-#: Bootstrap resamples by default.
+#: Bootstrap resamples by default of the per-episode statistics (:data:`PER_EPISODE`'s).
 N_RESAMPLES = 10_000
 #: How far above the baseline's TEC a policy's may be and still count as "within" (a fraction).
 TEC_MARGIN = 0.05
@@ -93,21 +119,91 @@ def _check_common(confidence: float, n_resamples: int) -> None:
     check_int("n_resamples", n_resamples, 100)
 
 
-def _bootstrap(
-    data: tuple[np.ndarray, ...], statistic, *, paired: bool, confidence: float, n_resamples: int, seed: int
+# --------------------------------------------------------------------------------------------
+# the bootstrap, the IQM, Clopper-Pearson
+
+
+@dataclass(frozen=True)
+class BootstrapPreset:
+    """How :func:`bootstrap_ci` draws an interval: ``methods`` (``scipy.stats.bootstrap``'s, tried
+    in order until one gives finite bounds), ``n_resamples`` and ``seed`` by default, and
+    ``bounds``: ``"scipy"`` (scipy's interval; a non-finite one gives none) or
+    ``"numpy-percentile"`` (``numpy.percentile`` of scipy's bootstrap distribution, an infinite
+    statistic kept as an infinite bound; percentile method only)."""
+
+    name: str
+    methods: tuple[str, ...]
+    n_resamples: int
+    seed: int
+    bounds: str
+    description: str
+
+
+#: A suite's episodes (``morphenv score``): BCa, percentile where BCa is undefined; 10 000 resamples, seed 0.
+PER_EPISODE = BootstrapPreset(
+    "per-episode", ("BCa", "percentile"), N_RESAMPLES, 0, "scipy", "BCa (percentile where BCa is undefined), 10 000 resamples, seed 0: a suite's episodes"
+)
+#: One value per training seed (``morphenv benchmark``, rliable's): percentile; 50 000 resamples, seed 0.
+ACROSS_SEEDS = BootstrapPreset(
+    "across-seeds",
+    ("percentile",),
+    50_000,
+    0,
+    "numpy-percentile",
+    "percentile (rliable's), 50 000 resamples, seed 0, infinite values kept: one value per seed",
+)
+#: The presets by name.
+BOOTSTRAP_PRESETS: dict[str, BootstrapPreset] = {p.name: p for p in (PER_EPISODE, ACROSS_SEEDS)}
+
+_BIG = np.finfo(np.float64).max
+
+
+def _preset(preset: str | BootstrapPreset) -> BootstrapPreset:
+    if isinstance(preset, BootstrapPreset):
+        return preset
+    return BOOTSTRAP_PRESETS[check_choice("preset", preset, BOOTSTRAP_PRESETS)]
+
+
+def bootstrap_ci(
+    data: Any,
+    statistic: Callable[..., Any],
+    *,
+    preset: str | BootstrapPreset = PER_EPISODE,
+    paired: bool = False,
+    confidence: float = 0.95,
+    n_resamples: int | None = None,
+    seed: int | None = None,
 ) -> tuple[float | None, float | None, str | None]:
-    """``(low, high, method)`` of scipy's bootstrap CI: BCa, else percentile where BCa is undefined.
-    Fewer than 2 observations give no interval: ``(None, None, None)``."""
-    if data[0].size < 2:
+    """``(low, high, method)`` of ``scipy.stats.bootstrap``'s two-sided CI of ``statistic`` by a
+    preset (``"per-episode"`` or ``"across-seeds"``, see the module docs).
+
+    Args:
+        data: one 1-D array of observations, or a tuple of them (several samples; ``paired``:
+            resampled together, as pairs).
+        statistic: vectorized, ``statistic(*samples, axis=-1)`` (scipy's ``vectorized=True``).
+        n_resamples, seed: the preset's unless given; every call draws from a fresh
+            ``numpy.random.default_rng(seed)``.
+
+    Fewer than 2 observations, or a preset's every method failing, give no interval:
+    ``(None, None, None)``.
+    """
+    p = _preset(preset)
+    n_resamples = p.n_resamples if n_resamples is None else n_resamples
+    seed = p.seed if seed is None else seed
+    _check_common(confidence, n_resamples)
+    check_int("seed", seed, 0)
+    samples = tuple(np.asarray(d, dtype=np.float64) for d in (data if isinstance(data, tuple) else (data,)))
+    if samples[0].size < 2:
         return None, None, None
     stats = _scipy_stats()
 
-    for method in ("BCa", "percentile"):
+    for method in p.methods:
         with warnings.catch_warnings():
-            # Degenerate data: BCa's NaN is the signal to fall back, its warning says nothing more.
+            # Degenerate data: BCa's NaN is the signal to fall back, its warning says nothing more;
+            # an infinite statistic makes scipy's own interval and standard error warn, unused then.
             warnings.simplefilter("ignore")
             res = stats.bootstrap(
-                data,
+                samples,
                 statistic,
                 paired=paired,
                 vectorized=True,
@@ -116,10 +212,83 @@ def _bootstrap(
                 method=method,
                 rng=np.random.default_rng(seed),
             )
+        if p.bounds == "numpy-percentile":
+            return (*_percentile_bounds(res.bootstrap_distribution, confidence), method)
         low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
         if math.isfinite(low) and math.isfinite(high):
             return low, high, method
     return None, None, None
+
+
+def _percentile_bounds(theta: np.ndarray, confidence: float) -> tuple[float | None, float | None]:
+    """The two-sided percentile bounds of a bootstrap distribution by ``numpy.percentile``; an
+    infinite value ranked as the largest float (and a bound there mapped back to ``inf``); none
+    where a value is NaN."""
+    if np.isnan(theta).any():
+        return None, None
+    alpha = (1.0 - confidence) / 2.0
+    bounds = np.percentile(np.minimum(theta, _BIG), [100 * alpha, 100 * (1 - alpha)])
+    low, high = (float(v) if v < _BIG else math.inf for v in bounds)
+    return low, high
+
+
+def _interquartile_mean(x: np.ndarray, axis: int = -1) -> np.ndarray:
+    """The IQM along ``axis``: sorted, ``floor(n / 4)`` values cut from each end, the mean of the rest."""
+    s = np.sort(np.moveaxis(x, axis, -1), axis=-1)
+    cut = int(0.25 * s.shape[-1])
+    middle = s[..., cut : s.shape[-1] - cut]
+    with np.errstate(invalid="ignore"):  # inf - inf in a row of infinite ratios: NaN, as the mean
+        return middle.mean(axis=-1)
+
+
+def iqm(x: Any) -> float:
+    """The interquartile mean: ``scipy.stats.trim_mean(x, 0.25)`` (the mean of the middle half,
+    ``floor(n / 4)`` values cut from each end), computed without scipy; NaN for no values."""
+    x = np.asarray(x, dtype=np.float64).ravel()
+    return float(_interquartile_mean(x)) if x.size else math.nan
+
+
+def iqm_ci(x: Any, confidence: float = 0.95, n_resamples: int = ACROSS_SEEDS.n_resamples, seed: int = ACROSS_SEEDS.seed) -> dict[str, Any]:
+    """The IQM of ``x`` (one value per seed) with its ``"across-seeds"`` bootstrap CI:
+    ``{"iqm", "low", "high", "n"}``; no CI (``None``) below 2 seeds or when a resample's IQM is
+    undefined."""
+    x = np.asarray(x, dtype=np.float64).ravel()
+    low, high, _ = bootstrap_ci(x, _interquartile_mean, preset=ACROSS_SEEDS, confidence=confidence, n_resamples=n_resamples, seed=seed)
+    return {"iqm": iqm(x), "low": low, "high": high, "n": int(x.size)}
+
+
+def _improvement(x: np.ndarray, axis: int = -1) -> np.ndarray:
+    return (x < 1.0).mean(axis=axis) + 0.5 * (x == 1.0).mean(axis=axis)
+
+
+def probability_of_improvement(
+    ratios: Any, confidence: float = 0.95, n_resamples: int = ACROSS_SEEDS.n_resamples, seed: int = ACROSS_SEEDS.seed
+) -> dict[str, Any]:
+    """P(a seed's policy does better than the baseline) from its ratios to the baseline (lower is
+    better; a baseline is one deterministic run, so rliable's Mann-Whitney count reduces to the
+    fraction of ratios below 1, ties counting half), with its ``"across-seeds"`` bootstrap CI:
+    ``{"p", "low", "high", "n"}``."""
+    x = np.asarray(ratios, dtype=np.float64).ravel()
+    low, high, _ = bootstrap_ci(x, _improvement, preset=ACROSS_SEEDS, confidence=confidence, n_resamples=n_resamples, seed=seed)
+    return {"p": float(_improvement(x)) if x.size else math.nan, "low": low, "high": high, "n": int(x.size)}
+
+
+def clopper_pearson(k: int, n: int, confidence: float = 0.95, alternative: str = "two-sided") -> tuple[float, float]:
+    """The exact (Clopper-Pearson) CI ``(low, high)`` of a rate from ``k`` events in ``n`` trials:
+    ``scipy.stats.binomtest(k, n, alternative=...).proportion_ci(method="exact")``;
+    ``alternative`` ``"two-sided"``, ``"greater"`` (a lower bound) or ``"less"`` (an upper one)."""
+    n = check_int("n", n, 1)
+    k = check_int("k", k, 0, n)
+    check_float("confidence", confidence, 0.5, 0.999999)
+    check_choice("alternative", alternative, ("two-sided", "greater", "less"))
+    stats = _scipy_stats()
+
+    ci = stats.binomtest(k, n, alternative=alternative).proportion_ci(confidence_level=confidence, method="exact")
+    return float(ci.low), float(ci.high)
+
+
+# --------------------------------------------------------------------------------------------
+# a suite's episodes
 
 
 def _mean(x, axis=-1):
@@ -127,13 +296,13 @@ def _mean(x, axis=-1):
 
 
 def mean_ci(x: Any, confidence: float = 0.95, seed: int = 0, n_resamples: int = N_RESAMPLES) -> dict[str, Any]:
-    """The mean of ``x`` with its bootstrap CI: ``{"mean", "low", "high", "n", "method"}``
+    """The mean of ``x`` with its ``"per-episode"`` bootstrap CI: ``{"mean", "low", "high", "n", "method"}``
     (``mean`` None for no values; ``low``/``high``/``method`` None below 2 values)."""
     _check_common(confidence, n_resamples)
     x = _array("x", x)
     if x.size == 0:
         return {"mean": None, "low": None, "high": None, "n": 0, "method": None}
-    low, high, method = _bootstrap((x,), _mean, paired=False, confidence=confidence, n_resamples=n_resamples, seed=seed)
+    low, high, method = bootstrap_ci(x, _mean, preset=PER_EPISODE, confidence=confidence, n_resamples=n_resamples, seed=seed)
     return {"mean": float(x.mean()), "low": low, "high": high, "n": int(x.size), "method": method}
 
 
@@ -175,34 +344,27 @@ def relative_change(a: Any, b: Any, confidence: float = 0.95, seed: int = 0, n_r
     if a.size == 0 or b.mean() == 0.0:
         return {"change": None, "low": None, "high": None, "n": int(a.size), "method": None}
     # (A resample whose b-mean is 0 gives an infinite ratio: then no interval, rather than a wrong one.)
-    low, high, method = _bootstrap((a, b), _ratio_minus_one, paired=True, confidence=confidence, n_resamples=n_resamples, seed=seed)
+    low, high, method = bootstrap_ci((a, b), _ratio_minus_one, preset=PER_EPISODE, paired=True, confidence=confidence, n_resamples=n_resamples, seed=seed)
     return {"change": float(_ratio_minus_one(a, b)), "low": low, "high": high, "n": int(a.size), "method": method}
 
 
 def failure_rate(failures: int, n: int, confidence: float = 0.95) -> dict[str, Any]:
-    """The failure rate ``failures / n`` with its exact (Clopper-Pearson) two-sided CI, from
-    ``scipy.stats.binomtest(...).proportion_ci(method="exact")``: ``{"failures", "n", "rate",
-    "low", "high"}``."""
+    """The failure rate ``failures / n`` with its exact (Clopper-Pearson) two-sided CI
+    (:func:`clopper_pearson`): ``{"failures", "n", "rate", "low", "high"}``."""
     n = check_int("n", n, 1)
     failures = check_int("failures", failures, 0, n)
-    check_float("confidence", confidence, 0.5, 0.999999)
-    stats = _scipy_stats()
-
-    ci = stats.binomtest(failures, n).proportion_ci(confidence_level=confidence, method="exact")
-    return {"failures": failures, "n": n, "rate": failures / n, "low": float(ci.low), "high": float(ci.high)}
+    low, high = clopper_pearson(failures, n, confidence)
+    return {"failures": failures, "n": n, "rate": failures / n, "low": low, "high": high}
 
 
 def success_lower_bound(successes: int, n: int, confidence: float = 0.95) -> float:
-    """The one-sided exact (Clopper-Pearson) lower confidence bound of a success rate: the
-    smallest rate that ``successes`` out of ``n`` runs do not rule out at ``confidence``
-    (``scipy.stats.binomtest(..., alternative="greater").proportion_ci(method="exact")``). With no
-    failure it is ``(1 - confidence) ** (1 / n)``: 299 clean runs show 99 % at 95 %."""
+    """The one-sided exact (Clopper-Pearson) lower confidence bound of a success rate
+    (:func:`clopper_pearson` with ``alternative="greater"``): the smallest rate that
+    ``successes`` out of ``n`` runs do not rule out at ``confidence``. With no failure it is
+    ``(1 - confidence) ** (1 / n)``: 299 clean runs show 99 % at 95 %."""
     n = check_int("n", n, 1)
     successes = check_int("successes", successes, 0, n)
-    check_float("confidence", confidence, 0.5, 0.999999)
-    stats = _scipy_stats()
-
-    return float(stats.binomtest(successes, n, alternative="greater").proportion_ci(confidence_level=confidence, method="exact").low)
+    return clopper_pearson(successes, n, confidence, alternative="greater")[0]
 
 
 def mcnemar(a: Any, b: Any) -> dict[str, Any]:

@@ -139,3 +139,80 @@ def test_bad_input_names_the_parameter():
         mean_ci([1.0, 2.0], confidence=1.5)
     with pytest.raises(ParameterError, match="n_resamples"):
         mean_ci([1.0, 2.0], n_resamples=0)
+
+
+# --------------------------------------------------------------------------------------------
+# one bootstrap, two presets: today's intervals bit for bit (values computed at commit 5ff5767,
+# before the per-episode and across-seed bootstraps became presets of one function)
+
+
+@pytest.fixture(scope="module")
+def pinned_data():
+    rng = np.random.default_rng(1234)
+    episodes = rng.gamma(2.0, 0.01, 300)
+    paired = episodes * rng.uniform(0.8, 1.1, 300)
+    seeds = {n: rng.uniform(0.7, 1.3, n) for n in (1, 2, 5, 10)}
+    return episodes, paired, seeds
+
+
+def test_the_per_episode_preset_reproduces_the_pinned_intervals(pinned_data):
+    episodes, paired, _ = pinned_data
+    r = mean_ci(episodes)
+    assert (r["low"], r["high"], r["method"]) == (0.019140529571442504, 0.022292673728993437, "BCa")
+    d = paired_difference(paired, episodes)
+    assert (d["mean"], d["low"], d["high"], d["p"]) == (-0.0011280636993063684, -0.001398692943088646, -0.000882349219037637, 5.519629380475168e-15)
+    c = relative_change(paired[:50], episodes[:50], seed=3)
+    assert (c["change"], c["low"], c["high"]) == (-0.09208084929636728, -0.11700830056350678, -0.06531287005627456)
+    const = mean_ci(np.full(50, 0.3))  # BCa undefined: the percentile fallback
+    assert (const["low"], const["high"], const["method"]) == (0.30000000000000004, 0.30000000000000004, "percentile")
+
+
+def test_the_across_seeds_preset_reproduces_the_pinned_intervals(pinned_data):
+    from morphenv.confidence import iqm_ci, probability_of_improvement
+
+    seeds = pinned_data[2]
+    assert iqm_ci(seeds[5]) == {"iqm": 1.0327971192308993, "low": 0.7809522145268798, "high": 1.257697347489649, "n": 5}
+    assert iqm_ci(seeds[10]) == {"iqm": 1.0356239733185701, "low": 0.8932538937649398, "high": 1.1576904487512916, "n": 10}
+    assert iqm_ci(seeds[2]) == {"iqm": 1.1030651363385418, "low": 1.0795094553412605, "high": 1.126620817335823, "n": 2}
+    assert probability_of_improvement(seeds[10]) == {"p": 0.5, "low": 0.2, "high": 0.8, "n": 10}
+    assert iqm_ci([1.0] * 4 + [0.9, 0.9, 1.1, 1.1, 0.95, 1.0]) == {"iqm": 0.9916666666666667, "low": 0.9500000000000001, "high": 1.0499999999999998, "n": 10}
+    assert iqm_ci([0.9, 1.1, math.inf, 0.95, 1.0]) == {"iqm": 1.0166666666666666, "low": 0.9166666666666666, "high": math.inf, "n": 5}
+    # between two infinite resampled IQMs the bound is inf (scipy's own quantile would give a
+    # float an ulp below the largest: the preset's bounds are numpy.percentile's)
+    assert iqm_ci([0.9, math.inf, 0.95, 1.0, math.inf], n_resamples=500)["high"] == math.inf
+    assert iqm_ci([math.inf] * 3) == {"iqm": math.inf, "low": math.inf, "high": math.inf, "n": 3}
+    nan = iqm_ci([0.9, math.nan, 1.0])
+    assert nan["low"] is None and nan["high"] is None
+
+
+def test_benchmark_reexports_the_across_seed_statistics():
+    from morphenv import benchmark, confidence
+
+    assert benchmark.iqm is confidence.iqm and benchmark.iqm_ci is confidence.iqm_ci
+    assert benchmark.probability_of_improvement is confidence.probability_of_improvement
+    assert benchmark.N_RESAMPLES == confidence.ACROSS_SEEDS.n_resamples == 50_000
+    assert confidence.N_RESAMPLES == confidence.PER_EPISODE.n_resamples == 10_000
+
+
+def test_bootstrap_ci_by_preset_name_and_a_clear_refusal(pinned_data):
+    from morphenv.confidence import ACROSS_SEEDS, BOOTSTRAP_PRESETS, PER_EPISODE, bootstrap_ci
+
+    episodes = pinned_data[0]
+    assert BOOTSTRAP_PRESETS == {"per-episode": PER_EPISODE, "across-seeds": ACROSS_SEEDS}
+    mean = lambda x, axis=-1: np.mean(x, axis=axis)  # noqa: E731
+    by_name = bootstrap_ci(episodes, mean, preset="per-episode")
+    assert by_name == (0.019140529571442504, 0.022292673728993437, "BCa")
+    assert bootstrap_ci(episodes[:1], mean) == (None, None, None)
+    with pytest.raises(ParameterError, match="preset") as e:
+        bootstrap_ci(episodes, mean, preset="bca")
+    assert e.value.name == "preset" and "'across-seeds'" in e.value.valid
+
+
+def test_clopper_pearson_is_the_one_exact_interval():
+    from morphenv.confidence import clopper_pearson, success_lower_bound
+
+    assert failure_rate(3, 300) == {"failures": 3, "n": 300, "rate": 0.01, "low": 0.0020670072350923137, "high": 0.028944511255692713}
+    assert clopper_pearson(3, 300) == (0.0020670072350923137, 0.028944511255692713)
+    assert success_lower_bound(290, 300) == 0.9441152594849749 == clopper_pearson(290, 300, alternative="greater")[0]
+    with pytest.raises(ParameterError, match="alternative"):
+        clopper_pearson(1, 2, alternative="both")
