@@ -211,13 +211,13 @@ def _validation_baselines(env_id: str, env_kwargs: Mapping[str, Any], episodes: 
     """The baselines' mean ASE, ATAE and TEC on the validation episodes ``morphenv train``
     evaluates on (None when the training env changes them, e.g. with sensor noise)."""
     from morphenv.evaluation import evaluate_gains
-    from morphenv.rollout import VALIDATION_SEED, eval_kwargs
+    from morphenv.rollout import eval_kwargs
     from morphenv.scoring import _baseline
-    from morphenv.suites import Suite
+    from morphenv.train import validation_suite
 
     if episodes <= 0 or eval_kwargs(env_id, env_kwargs).keys() & {"sensor_noise", "delay_steps", "actuator"}:
         return None
-    suite = Suite("validation", "train", "morphenv train's validation episodes", seeds=range(VALIDATION_SEED, VALIDATION_SEED + episodes))
+    suite = validation_suite(episodes)
     out = {}
     for b in BASELINES:
         controller, gains, _ = _baseline(b)

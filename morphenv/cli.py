@@ -605,7 +605,7 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the learner and the envs (sb3: sub-env i gets S + i; default 0)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--eval-freq", type=int, metavar="F", help="sb3: evaluate every F env steps (default timesteps/10; 0: only at the end)")
-    p.add_argument("--eval-episodes", type=int, metavar="E", help="sb3: random validation episodes per evaluation (seeds 20000+i; default 5)")
+    p.add_argument("--eval-episodes", type=int, metavar="E", help="sb3: validation episodes per evaluation, the first E of val-v0 (at most 100; default 5)")
     p.add_argument("--env-kwargs", metavar="JSON", help="env keyword arguments, e.g. '{\"max_episode_steps\": 200}'")
     p.add_argument(
         "--algo-kwargs",

@@ -29,10 +29,13 @@ the RL Zoo's YAML format) unless ``hyperparams`` names another file; ``algo_kwar
 their keys; ``config.json`` records the entry, the overrides and where they came from.
 
 The periodic evaluation (every ``eval_freq`` environment steps, counted over all envs) flies the
-deterministic policy on the paper's two cases and ``eval_episodes`` randomised validation
-episodes (seeds :data:`morphenv.rollout.VALIDATION_SEED` + i, disjoint from ``morphenv score``'s
-held-out set), 36 s each, and logs ``eval/ase``, ``eval/atae``, ``eval/tec``,
-``eval/failure_rate`` and ``eval/mean_reward`` (the validation set) and ``eval/paper_case{1,2}_{ase,atae,tec}``.
+deterministic policy on the paper's two cases and the first ``eval_episodes`` scenarios of the
+validation suite :data:`VALIDATION_SUITE` (``val-v0``: reset seeds 1 000 000 000 + i, held out
+from every seed training resets its envs with, and from the test suites), in the training env's
+conditions (:func:`morphenv.rollout.eval_kwargs`), 36 s each, and logs ``eval/ase``,
+``eval/atae``, ``eval/tec``, ``eval/failure_rate`` and ``eval/mean_reward`` (the validation set)
+and ``eval/paper_case{1,2}_{ase,atae,tec}``; ``best_model.zip`` is the model of the best
+validation mean return (the validation set is for choosing a model, never for reporting one).
 
 stable-baselines3 and torch are imported only inside :func:`train`; without them it raises
 :class:`MissingDependency` (``pip install 'morphenv[sb3]'``).
@@ -149,7 +152,7 @@ def _callbacks(
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
     from morphenv.policies import NormalizedObservations, normalization_file
-    from morphenv.rollout import VALIDATION_SEED, eval_kwargs, evaluation_sets, rollout
+    from morphenv.rollout import eval_kwargs, evaluation_sets, rollout
     from morphenv.statistics import summarize
 
     class IndicesEvalCallback(BaseCallback):
@@ -159,7 +162,9 @@ def _callbacks(
             super().__init__()
             self.shown = shown
             self.kwargs = eval_kwargs(env_id, env_kwargs)
-            self.sets = evaluation_sets(self.kwargs, episodes=eval_episodes, seed=VALIDATION_SEED)
+            # the validation episodes: reset seeds validation_suite(eval_episodes).seeds, consecutive
+            first = validation_suite(eval_episodes).seeds[0] if eval_episodes else 0
+            self.sets = evaluation_sets(self.kwargs, episodes=eval_episodes, seed=first)
             self.next_eval = eval_freq if eval_freq > 0 else float("inf")  # 0: only the final evaluation
             self.best = -float("inf")
             self.seconds = 0.0  # time spent evaluating
@@ -303,7 +308,33 @@ DEFAULT_N_ENVS = 8
 CHECKPOINT_POINTER = "checkpoint.json"
 CHECKPOINT_DIR = "checkpoints"
 #: What a resumed run must share with the run it continues (``config.json``'s keys).
-RUN_KEYS = ("algo", "env_id", "env_kwargs", "algo_kwargs", "normalize", "timesteps", "n_envs", "seed", "eval_freq", "eval_episodes", "checkpoint_freq")
+RUN_KEYS = (
+    "algo",
+    "env_id",
+    "env_kwargs",
+    "algo_kwargs",
+    "normalize",
+    "timesteps",
+    "n_envs",
+    "seed",
+    "eval_freq",
+    "eval_episodes",
+    "validation_suite",
+    "checkpoint_freq",
+)
+#: The suite the periodic evaluation validates on (its first ``eval_episodes`` scenarios), and
+#: ``best_model.zip`` is chosen on: validation scenarios, outside the training seed range.
+VALIDATION_SUITE = "val-v0"
+
+
+def validation_suite(eval_episodes: int) -> Any:
+    """The periodic evaluation's random episodes: the first ``eval_episodes`` (>= 1) scenarios of
+    :data:`VALIDATION_SUITE`, as a :class:`~morphenv.suites.Suite`."""
+    from morphenv import suites
+
+    whole = suites.get(VALIDATION_SUITE)
+    eval_episodes = check_int("eval_episodes", eval_episodes, 1, len(whole))
+    return whole.head(eval_episodes)
 
 
 def _hyperparams(algo: str, env_id: str, hyperparams: Any, overrides: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -473,7 +504,8 @@ def train(
             a path: that YAML file's entry; a mapping: the entry itself (``{}``: SB3's defaults).
         eval_freq: evaluate every this many env steps (default ``timesteps // 10``; 0: only the
             final evaluation, which always runs).
-        eval_episodes: validation episodes per evaluation (0: the paper cases only).
+        eval_episodes: validation episodes per evaluation, the first that many scenarios of
+            :data:`VALIDATION_SUITE` (at most its 100; 0: the paper cases only).
         checkpoint_freq: write a checkpoint (model, replay buffer, normalisation, RNG states,
             step count) every this many env steps, between rounds of collection (default
             ``timesteps // 10``; 0: none).
@@ -506,8 +538,9 @@ def train(
     from stable_baselines3.common.vec_env import VecNormalize
 
     from morphenv import hyperparams as hp
+    from morphenv import suites
     from morphenv.policies import normalization_file
-    from morphenv.rollout import HELD_OUT_SEED, VALIDATION_SEED
+    from morphenv.rollout import HELD_OUT_SEED
     from morphenv.sb3 import MorphVecEnv, resolve_env_id
     from morphenv.suites import SEED_RANGES
 
@@ -532,10 +565,10 @@ def train(
         ("n_envs", n_envs, 1),
         ("seed", seed, 0),
         ("eval_freq", eval_freq, 0),
-        ("eval_episodes", eval_episodes, 0),
         ("checkpoint_freq", checkpoint_freq, 0),
     ):
         check_int(name, value, lo)
+    check_int("eval_episodes", eval_episodes, 0, len(suites.get(VALIDATION_SUITE)))  # the validation suite's size
     # Training's reset seeds stay in the training range, clear of the validation and test suites'
     # scenarios (morphenv.suites explains why the later episodes stay clear too).
     train_seeds = SEED_RANGES["train"]
@@ -569,6 +602,8 @@ def train(
         "seed": int(seed),
         "eval_freq": int(eval_freq),
         "eval_episodes": int(eval_episodes),
+        # a run validated elsewhere (before this key: seeds 20 000 + i, training seeds) is not resumed
+        "validation_suite": VALIDATION_SUITE,
         "checkpoint_freq": int(checkpoint_freq),
     }
     config_path = out / "config.json"
@@ -616,7 +651,7 @@ def train(
         "hyperparams": provenance,
         "device": device,
         "torch_threads": torch_threads,
-        "validation_seed": VALIDATION_SEED,
+        "validation_seed": suites.get(VALIDATION_SUITE).seeds[0],
         "held_out_seed": HELD_OUT_SEED,
         "versions": versions(),
         "logging": {"formats": formats, "progress": progress_mode},

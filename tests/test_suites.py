@@ -49,7 +49,8 @@ def test_splits_are_disjoint():
         if suite.split in suites.SEED_RANGES:
             allowed = suites.SEED_RANGES[suite.split]
             assert suite.seeds[0] in allowed and suite.seeds[-1] in allowed
-    # morphenv train's own validation episodes (seeds 20000 + i) are training-range seeds
+    # morphenv.rollout's VALIDATION_SEED (20000 + i, where morphenv train validated before it moved to
+    # val-v0: tests/test_heldout.py) is a training-range seed
     from morphenv.rollout import VALIDATION_SEED
 
     assert VALIDATION_SEED in suites.SEED_RANGES["train"]
