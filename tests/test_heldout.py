@@ -126,25 +126,40 @@ def test_train_flies_its_validation_on_val_v0_and_trains_on_its_own_seeds(tmp_pa
 
     monkeypatch.setattr(rollout_module, "rollout", recording_rollout)
     monkeypatch.setattr(sb3_module, "MorphVecEnv", recording_venv)
-    config = train(
-        ENV_ID,
-        algo="ppo",
-        timesteps=64,
-        n_envs=2,
-        seed=3,
-        out=tmp_path / "run",
-        env_kwargs={"max_episode_steps": 8},
-        algo_kwargs={"n_steps": 32, "batch_size": 32, "n_epochs": 1},
-        eval_freq=0,
-        eval_episodes=3,
-        torch_threads=1,
-        progress=False,
-    )
+    run = {
+        "algo": "ppo",
+        "timesteps": 64,
+        "n_envs": 2,
+        "seed": 3,
+        "out": tmp_path / "run",
+        "env_kwargs": {"max_episode_steps": 8},
+        "algo_kwargs": {"n_steps": 32, "batch_size": 32, "n_epochs": 1},
+        "eval_freq": 0,
+        "eval_episodes": 3,
+        "torch_threads": 1,
+        "progress": False,
+    }
+    config = train(ENV_ID, **run)
     assert trained_on == [3, 4] and config["validation_suite"] == "val-v0"
     random = [seeds for kwargs, seeds in flown if kwargs.get("scenario") == "random"]
     assert random == [list(suites.get("val-v0").seeds)[:3]]
     assert not set(random[0]) & set(trained_on)
     assert not _episode_seeds(random[0]) & _episode_seeds(trained_on, follow=20)
+
+    # a run validated the old way (seeds 20000 + i, before config.json had validation_suite) is
+    # not resumed: its learning curve and best model would mix two validation sets
+    import json
+
+    from morphenv.errors import ParameterError
+
+    path = tmp_path / "run" / "config.json"
+    old = json.loads(path.read_text())
+    del old["validation_suite"]
+    old["status"] = "running"
+    path.write_text(json.dumps(old))
+    with pytest.raises(ParameterError, match="validation_suite") as e:
+        train(ENV_ID, **run, resume=True)
+    assert e.value.name == "validation_suite"
 
 
 def test_the_benchmarks_learning_curve_baselines_fly_trains_validation(monkeypatch):
