@@ -310,22 +310,11 @@ def parse_grid(grid: Any) -> list[tuple[str, list[float]]]:
 
 def make_backend(backend: Any, address: str | None = None) -> Any:
     """``None``/``"local"``: evaluate_runs' own local backend; ``"ray"``:
-    ``morphenv.backends.ray.RayBackend(address)``; an object with ``run_many``: itself."""
-    if backend is None or backend == "local":
-        if address is not None:
-            raise ParameterError("address: only with backend 'ray'", name="address")
-        return None
-    if backend == "ray":
-        from morphenv.backends.ray import RayBackend
+    ``morphenv.backends.ray.RayBackend(address)``, connected; an object with ``run_many``: itself
+    (:func:`morphenv.backends.resolve_backend`)."""
+    from morphenv.backends import resolve_backend
 
-        # Connect now: a missing Ray or an unreachable address is refused before any file is written.
-        try:
-            return RayBackend(address).connect()
-        except ImportError as exc:
-            raise ParameterError(f"backend 'ray' unavailable: {exc} (pip install 'morphenv[distributed]')", name="backend") from exc
-    if hasattr(backend, "run_many"):
-        return backend
-    raise ParameterError(f"unknown backend {backend!r}: valid backends are 'local', 'ray' or an object with run_many", name="backend", valid="local, ray")
+    return resolve_backend(backend, address, needs="run_many")
 
 
 # --------------------------------------------------------------------------------------------

@@ -697,8 +697,10 @@ def tune(
             ``morphenv.robustness.dispersions``): every scenario, training, validation and test
             alike, flies a dispersed vehicle, scenario ``s`` of a set the draw ``(seed, s)``
             (``morphenv.robustness.tuning``). None: the nominal vehicle.
-        backend: where every episode runs (``backend=`` of evaluate_gains and evaluate_runs,
-            e.g. a :class:`morphenv.backends.ray.RayBackend`); None: this machine's threads.
+        backend: where every episode runs (``backend=`` of evaluate_gains and evaluate_runs):
+            ``"local"`` or None (this machine's threads), ``"ray"`` (a local Ray instance), or a
+            backend object, e.g. a :class:`morphenv.backends.ray.RayBackend` (see
+            :func:`morphenv.backends.resolve_backend`).
 
     Raises:
         ParameterError: naming the refused argument (``controller``, ``optimizer``,
@@ -748,6 +750,9 @@ def tune(
             raise ParameterError("dispersions: give either dispersions or evaluate, not both", name="dispersions")
         spec = dispersions_module.parse(dispersions)
         evaluate = dispersed_evaluate(spec, seed)
+    from morphenv.backends import resolve_backend
+
+    backend = resolve_backend(backend, needs="run_many" if spec is not None else "run")  # dispersed runs fly through evaluate_runs
     if backend is not None:
         from morphenv.evaluation import evaluate_gains
 
