@@ -21,9 +21,9 @@ episodes) are kept beside it.
 **Aggregation over seeds** (one task, so rliable's stratified bootstrap is a plain bootstrap over
 seeds): the interquartile mean (IQM, ``scipy.stats.trim_mean(x, 0.25)``) of each ratio with a
 percentile bootstrap 95 % CI, resampling seeds with replacement, as rliable's
-``get_interval_estimates`` does with its default ``method="percentile"`` (hand-rolled here, no
-rliable or arch needed; ``tests/test_benchmark.py`` checks it against ``scipy.stats.bootstrap``
-with ``method="percentile"``). The probability of improvement over B is rliable's
+``get_interval_estimates`` does with its default ``method="percentile"``
+(:func:`morphenv.confidence.iqm_ci`: ``scipy.stats.bootstrap`` by the ``"across-seeds"`` preset,
+no rliable or arch needed). The probability of improvement over B is rliable's
 ``probability_of_improvement`` with B's single deterministic run: the fraction of seeds whose
 ratio is below 1 (a tie counts half), with the same bootstrap CI.
 
@@ -58,7 +58,7 @@ import numpy as np
 
 from morphenv._checks import check_float, check_int
 from morphenv._files import write_atomic
-from morphenv.confidence import TEC_MARGIN
+from morphenv.confidence import ACROSS_SEEDS, TEC_MARGIN, iqm, iqm_ci, probability_of_improvement  # the last three re-exported: their first home
 from morphenv.errors import ParameterError
 
 __all__ = [
@@ -78,8 +78,8 @@ __all__ = [
 BASELINES = ("mmfac", "tuned-mmfac-v0", "pd-mfac")
 #: The indices, all lower-is-better.
 INDICES = ("ase", "atae", "tec")
-#: Bootstrap resamples of the across-seed CIs (rliable uses 50 000; seeds are few, so this is cheap).
-N_RESAMPLES = 50_000
+#: Bootstrap resamples of the across-seed CIs (the ``"across-seeds"`` preset's, rliable's 50 000; seeds are few, so this is cheap).
+N_RESAMPLES = ACROSS_SEEDS.n_resamples
 #: Fewest seeds a verdict is given on (the issue's acceptance: 5); fewer get the numbers only.
 MIN_VERDICT_SEEDS = 5
 #: ``--algo constant``: the best constant action (:mod:`morphenv.constant_action`), one CMA-ES
@@ -88,70 +88,6 @@ CONSTANT = "constant"
 CONSTANT_FILE = "constant_action.json"
 #: Resamples of the per-seed ``score_suites`` CIs, which the aggregate does not use.
 SCORE_RESAMPLES = 1_000
-
-
-# --------------------------------------------------------------------------------------------
-# statistics across seeds
-
-
-def iqm(x: Any) -> float:
-    """The interquartile mean: ``scipy.stats.trim_mean(x, 0.25)`` (the mean of the middle half,
-    ``floor(n / 4)`` values cut from each end), computed without scipy; NaN for no values."""
-    x = np.sort(np.asarray(x, dtype=np.float64).ravel())
-    cut = int(0.25 * x.size)
-    return float(x[cut : x.size - cut].mean()) if x.size else math.nan
-
-
-def _iqm_rows(samples: np.ndarray) -> np.ndarray:
-    """:func:`iqm` of each row."""
-    s = np.sort(samples, axis=-1)
-    cut = int(0.25 * s.shape[-1])
-    middle = s[..., cut : s.shape[-1] - cut]
-    with np.errstate(invalid="ignore"):  # inf - inf in a row of infinite ratios: NaN, as the mean
-        return middle.mean(axis=-1)
-
-
-def _percentile_ci(x: np.ndarray, statistic: Any, confidence: float, n_resamples: int, seed: int) -> tuple[float | None, float | None]:
-    """The percentile bootstrap CI of ``statistic`` (of rows) over resamples of ``x`` with
-    replacement: the resample indices drawn as ``scipy.stats.bootstrap`` draws them
-    (``rng.integers(0, n, (n_resamples, n))`` from ``numpy.random.default_rng(seed)``), the bounds
-    ``numpy.percentile`` of the resampled statistics (so the same draws give scipy's bounds)."""
-    if x.size < 2:
-        return None, None
-    rng = np.random.default_rng(seed)
-    i = rng.integers(0, x.size, (n_resamples, x.size))
-    theta = statistic(x[i])
-    alpha = (1.0 - confidence) / 2.0
-    if np.isnan(theta).any():
-        return None, None
-    # An infinite ratio (a seed that diverged everywhere) as the largest float, so that the
-    # interpolation between two of them is not inf - inf; mapped back to inf after.
-    big = np.finfo(np.float64).max
-    low, high = (float(v) if v < big else math.inf for v in np.percentile(np.minimum(theta, big), [100 * alpha, 100 * (1 - alpha)]))
-    return low, high
-
-
-def iqm_ci(x: Any, confidence: float = 0.95, n_resamples: int = N_RESAMPLES, seed: int = 0) -> dict[str, Any]:
-    """The IQM of ``x`` (one value per seed) with its percentile bootstrap CI over seeds (see the
-    module docs): ``{"iqm", "low", "high", "n"}``; no CI (``None``) below 2 seeds or when a
-    resample's IQM is undefined."""
-    x = np.asarray(x, dtype=np.float64).ravel()
-    low, high = _percentile_ci(x, _iqm_rows, confidence, n_resamples, seed)
-    return {"iqm": iqm(x), "low": low, "high": high, "n": int(x.size)}
-
-
-def _improvement_rows(samples: np.ndarray) -> np.ndarray:
-    return (samples < 1.0).mean(axis=-1) + 0.5 * (samples == 1.0).mean(axis=-1)
-
-
-def probability_of_improvement(ratios: Any, confidence: float = 0.95, n_resamples: int = N_RESAMPLES, seed: int = 0) -> dict[str, Any]:
-    """P(a seed's policy does better than the baseline) from its ratios to the baseline (lower is
-    better; a baseline is one deterministic run, so rliable's Mann-Whitney count reduces to the
-    fraction of ratios below 1, ties counting half), with its percentile bootstrap CI over seeds:
-    ``{"p", "low", "high", "n"}``."""
-    x = np.asarray(ratios, dtype=np.float64).ravel()
-    low, high = _percentile_ci(x, _improvement_rows, confidence, n_resamples, seed)
-    return {"p": float(_improvement_rows(x)) if x.size else math.nan, "low": low, "high": high, "n": int(x.size)}
 
 
 # --------------------------------------------------------------------------------------------
@@ -272,17 +208,35 @@ def learning_curves(seed_dirs: Sequence[Path], confidence: float, n_resamples: i
     return rows
 
 
-def _validation_baselines(env_id: str, env_kwargs: Mapping[str, Any], episodes: int) -> dict[str, dict[str, float]] | None:
-    """The baselines' mean ASE, ATAE and TEC on the validation episodes ``morphenv train``
-    evaluates on (None when the training env changes them, e.g. with sensor noise)."""
-    from morphenv.evaluation import evaluate_gains
-    from morphenv.rollout import VALIDATION_SEED, eval_kwargs
-    from morphenv.scoring import _baseline
+#: Where ``morphenv train`` validated before it moved onto ``val-v0``: reset seeds 20 000 + i,
+#: inside the training range. Results recorded then name no validation suite; their learning
+#: curves were flown there, so their baselines are re-scored there.
+LEGACY_VALIDATION_SEED = 20_000
+
+
+def _validation_suite(episodes: int, legacy: bool) -> Any:
+    """The validation episodes of a run's learning curves: ``morphenv train``'s, or for results
+    recorded before they moved (``legacy``), the seeds they were flown on then."""
     from morphenv.suites import Suite
+    from morphenv.train import validation_suite
+
+    if legacy:
+        seeds = range(LEGACY_VALIDATION_SEED, LEGACY_VALIDATION_SEED + episodes)
+        return Suite("validation-legacy", "train", "morphenv train's validation episodes before they moved onto val-v0", seeds=seeds)
+    return validation_suite(episodes)
+
+
+def _validation_baselines(env_id: str, env_kwargs: Mapping[str, Any], episodes: int, *, legacy: bool = False) -> dict[str, dict[str, float]] | None:
+    """The baselines' mean ASE, ATAE and TEC on the validation episodes ``morphenv train``
+    evaluates on (None when the training env changes them, e.g. with sensor noise); ``legacy``:
+    on those of results recorded before they moved onto ``val-v0``."""
+    from morphenv.evaluation import evaluate_gains
+    from morphenv.rollout import eval_kwargs
+    from morphenv.scoring import _baseline
 
     if episodes <= 0 or eval_kwargs(env_id, env_kwargs).keys() & {"sensor_noise", "delay_steps", "actuator"}:
         return None
-    suite = Suite("validation", "train", "morphenv train's validation episodes", seeds=range(VALIDATION_SEED, VALIDATION_SEED + episodes))
+    suite = _validation_suite(episodes, legacy)
     out = {}
     for b in BASELINES:
         controller, gains, _ = _baseline(b)
@@ -425,18 +379,30 @@ def rescore_baselines(results: Mapping[str, Any], *, threads: int = 0) -> dict[s
         ratios = {b: {k: row["means"][k] / baselines[b]["means"][k] for k in INDICES} for b in BASELINES}
         seed_rows.append({**row, "ratios": ratios})
     settings = results["settings"]
-    aggregate, mean_failures, verdicts = _aggregate(seed_rows, baselines, settings["confidence"], settings["n_resamples"], settings["stats_seed"], settings["tec_margin"])
+    statistics = (settings["confidence"], settings["n_resamples"], settings["stats_seed"], settings["tec_margin"])
+    aggregate, mean_failures, verdicts = _aggregate(seed_rows, baselines, *statistics)
     out = json.loads(json.dumps(results))
     curves = out["learning_curves"]
     if curves.get("baselines") is not None:  # (None: the training env changed the validation episodes)
-        curves["baselines"] = _validation_baselines(results["env_id"], {}, curves["validation_episodes"])
+        from morphenv.train import VALIDATION_SUITE
+
+        recorded = curves.get("validation_suite")
+        if recorded not in (None, VALIDATION_SUITE):
+            raise ParameterError(
+                f"results: learning curves on {recorded!r}, but morphenv train validates on {VALIDATION_SUITE!r}", name="results", valid=VALIDATION_SUITE
+            )
+        curves["baselines"] = _validation_baselines(results["env_id"], {}, curves["validation_episodes"], legacy=recorded is None)
     out.update(
         baselines=baselines,
         per_seed=seed_rows,
         aggregate=aggregate,
         verdicts=verdicts,
         failures={**results["failures"], **{b: baselines[b]["failures"] for b in BASELINES}},
-        rescored={"what": "the baselines re-scored, the per-seed ratios recomputed from the stored means", "versions": {**versions(), **_more_versions()}, "before": {b: results["baselines"][b]["means"] for b in BASELINES}},
+        rescored={
+            "what": "the baselines re-scored, the per-seed ratios recomputed from the stored means",
+            "versions": {**versions(), **_more_versions()},
+            "before": {b: results["baselines"][b]["means"] for b in BASELINES},
+        },
     )
     assert mean_failures == results["failures"]["policy_mean"]
     return out
@@ -600,6 +566,8 @@ def benchmark(
     aggregate, mean_failures, verdicts = _aggregate(seed_rows, baselines, confidence, n_resamples, stats_seed, tec_margin)
 
     rows = learning_curves([out / r["dir"] for r in seed_rows], confidence, n_resamples, stats_seed)
+    from morphenv.train import VALIDATION_SUITE as validation_name
+
     validation = _validation_baselines(env_id, env_kwargs or {}, eval_episodes)
     write_atomic(out / "curves.csv", _curves_csv(rows))
     title = _curves_title(algo, env_id, len(seed_rows))
@@ -619,7 +587,7 @@ def benchmark(
         "aggregate": aggregate,
         "failures": {"policy_per_seed": [r["failures"] for r in seed_rows], "policy_mean": mean_failures, **{b: baselines[b]["failures"] for b in BASELINES}},
         "verdicts": verdicts,
-        "learning_curves": {"validation_episodes": eval_episodes, "rows": rows, "baselines": validation},
+        "learning_curves": {"validation_suite": validation_name, "validation_episodes": eval_episodes, "rows": rows, "baselines": validation},
         "settings": {
             "confidence": confidence,
             "n_resamples": n_resamples,

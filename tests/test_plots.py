@@ -333,11 +333,11 @@ def test_yaw_torque_jump_is_the_estimate_reset():
     assert np.all(ratio[(t[1:] >= 27.0) & (t[1:] < 33.05)] > 0.987)  # at most 1.3 % a step
     last = [estimate[j] / estimate[j - 1] for j in range(k - 5, k)]  # 46, 54, 62, 71, 79 % off
     np.testing.assert_allclose(last, [0.537, 0.459, 0.377, 0.293, 0.209], rtol=0, atol=5e-3)
-    assert all(a > b for a, b in zip(last, last[1:]))
+    assert all(a > b for a, b in zip(last, last[1:], strict=False))
     # each update takes off eta (e / lam) |dx2|, with e = u (lam + phi_hat^2) / phi_hat
     taken = [1 - estimate[j] / estimate[j - 1] for j in range(k - 8, k)] + [1 - update / estimate[k - 1]]
     e = [case2["M_cmd_y"][j - 1] * (lam + estimate[j - 1] ** 2) / estimate[j - 1] for j in range(k - 8, k + 1)]
-    predicted = [eta * e_j / lam * abs(dx2[j]) for e_j, j in zip(e, range(k - 8, k + 1))]
+    predicted = [eta * e_j / lam * abs(dx2[j]) for e_j, j in zip(e, range(k - 8, k + 1), strict=True)]
     np.testing.assert_allclose(taken, predicted, rtol=0.025)
     # u(k-1) > 0 while the yaw rate falls, on each of the last 91 updates (from 33.05 s), not before
     assert all(case2["M_cmd_y"][j - 1] > 0 > dx2[j] for j in range(k - 90, k + 1))
