@@ -60,7 +60,7 @@ from morphenv.control import Mmfac, PdMfac
 from morphenv.envs import OBS_CLIP, OBS_DIM
 from morphenv.errors import ParameterError
 
-__all__ = ["BASELINES", "MmfacPolicy", "PdMfacPolicy", "make_baseline"]
+__all__ = ["BASELINES", "ControllerPolicy", "MmfacPolicy", "PdMfacPolicy", "make_baseline"]
 
 #: Channels in the order of the observation's triplets and of the action (body axes x, y, z).
 CHANNELS = gains_module.CHANNELS
@@ -72,8 +72,9 @@ RATE_SCALE: float = _core.OBS_SCALES["rate"]
 REFERENCE_RATE_SCALE: float = _core.OBS_SCALES["ref_rate"]
 
 
-class _ControllerPolicy:
-    """Common machinery: batching, episode starts, the observation and action conventions."""
+class ControllerPolicy:
+    """One of the paper's controllers as a policy (``name``, ``gains``): batching, episode
+    starts, the observation and action conventions."""
 
     env_id = "morphenv/Torque-v2"
     name = ""
@@ -147,7 +148,7 @@ class _ControllerPolicy:
         return f"{type(self).__name__}(gains={changed!r})" if changed else f"{type(self).__name__}()"
 
 
-class MmfacPolicy(_ControllerPolicy):
+class MmfacPolicy(ControllerPolicy):
     """MMFAC (the paper's method, Table 3 gains) flying ``Torque-v2`` from its observations.
 
     Reproduces ``morphenv.simulate(case, "mmfac")`` on ``scenario="paper"`` up to float32
@@ -168,7 +169,7 @@ class MmfacPolicy(_ControllerPolicy):
         return out
 
 
-class PdMfacPolicy(_ControllerPolicy):
+class PdMfacPolicy(ControllerPolicy):
     """PD-MFAC (the paper's baseline, Table 5 gains) flying ``Torque-v2`` from its observations.
 
     The angle increment PD-MFAC needs is reconstructed from the observation (see the module docs);
@@ -209,13 +210,13 @@ class PdMfacPolicy(_ControllerPolicy):
 
 
 #: Baseline names (as ``morphenv score --policy`` takes them) and their classes.
-BASELINES: dict[str, type[_ControllerPolicy]] = {"mmfac": MmfacPolicy, "pd-mfac": PdMfacPolicy}
+BASELINES: dict[str, type[ControllerPolicy]] = {"mmfac": MmfacPolicy, "pd-mfac": PdMfacPolicy}
 
 #: Display names, Table 6 style.
 LABELS = {"mmfac": "MMFAC", "pd-mfac": "PD-MFAC"}
 
 
-def make_baseline(name: str, gains: Any = None) -> _ControllerPolicy:
+def make_baseline(name: str, gains: Any = None) -> ControllerPolicy:
     """A fresh :class:`MmfacPolicy` (``"mmfac"``) or :class:`PdMfacPolicy` (``"pd-mfac"``),
     flying ``gains`` (the paper's by default)."""
     return BASELINES[check_choice("baseline", name, BASELINES)](gains)

@@ -71,6 +71,7 @@ __all__ = [
     "iqm",
     "iqm_ci",
     "probability_of_improvement",
+    "seed_score",
 ]
 
 #: The baselines every seed is scored beside; the first is the reference of the headline ratio.
@@ -164,8 +165,9 @@ def _resolve_suite(suite: Any, scenarios: int | None) -> Any:
     return s if scenarios is None else s.head(scenarios)
 
 
-def _seed_score(result: Mapping[str, Any]) -> dict[str, Any]:
-    """A seed's ratios to each baseline and the failure counts, from its ``score_suites`` result."""
+def seed_score(result: Mapping[str, Any]) -> dict[str, Any]:
+    """A seed's ratios to each baseline and the failure counts, from its ``score_suites`` result
+    (``morphenv rl-study`` scores a trial with it too: one scoring rule)."""
     (suite,) = result["suites"]
     ratios: dict[str, dict[str, float]] = {}
     for b in BASELINES:
@@ -275,8 +277,8 @@ def _validation_baselines(env_id: str, env_kwargs: Mapping[str, Any], episodes: 
     """The baselines' mean ASE, ATAE and TEC on the validation episodes ``morphenv train``
     evaluates on (None when the training env changes them, e.g. with sensor noise)."""
     from morphenv.evaluation import evaluate_gains
+    from morphenv.policies import resolve_baseline
     from morphenv.rollout import VALIDATION_SEED, eval_kwargs
-    from morphenv.scoring import _baseline
     from morphenv.suites import Suite
 
     if episodes <= 0 or eval_kwargs(env_id, env_kwargs).keys() & {"sensor_noise", "delay_steps", "actuator"}:
@@ -284,8 +286,8 @@ def _validation_baselines(env_id: str, env_kwargs: Mapping[str, Any], episodes: 
     suite = Suite("validation", "train", "morphenv train's validation episodes", seeds=range(VALIDATION_SEED, VALIDATION_SEED + episodes))
     out = {}
     for b in BASELINES:
-        controller, gains, _ = _baseline(b)
-        res = evaluate_gains(controller, [gains], suite)
+        baseline = resolve_baseline(b)
+        res = evaluate_gains(baseline.controller, [baseline.gains], suite)
         ok = ~np.asarray(res.failed)[0].astype(bool)
         out[b] = {k: float(np.asarray(getattr(res, k))[0][ok].mean()) if ok.any() else None for k in INDICES}
     return out
@@ -496,7 +498,7 @@ def benchmark(
                 "train_call_s": round(train_call_s, 3),
                 "score_s": round(score_s, 3),
                 "steps_per_s": config.get("steps_per_s"),
-                **_seed_score(score["result"]),
+                **seed_score(score["result"]),
             }
         )
     assert baselines is not None

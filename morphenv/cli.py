@@ -46,11 +46,11 @@ from morphenv.paper import (
 )
 from morphenv.plots import DPI, DPI_RANGE, FORMATS, check_dpi, plot_paper
 from morphenv.policies import policy_kinds
-from morphenv.report import fmt, format_report, to_json
-from morphenv.rollout import HELD_OUT_EPISODES, HELD_OUT_SEED, evaluate
+from morphenv.report import fmt, to_json
 from morphenv.schema import fields
-from morphenv.scoring import ACTION_KWARGS, DEFAULT_SUITES, format_suite_report, score_suites
+from morphenv.scoring import ACTION_KWARGS, DEFAULT_SUITES, HELD_OUT_EPISODES, HELD_OUT_SUITE, format_suite_report, held_out_suites, score_suites
 from morphenv.simulation import CASES
+from morphenv.suites import SEED_RANGES
 
 SUBSTEPS = fields("run option")["substeps"]
 
@@ -365,9 +365,16 @@ def _add_score_options(group, *, policy_required: bool) -> None:
         "--episodes",
         type=int,
         metavar="N",
-        help=f"score on the paper cases and a held-out randomised set of N episodes instead of suites (default {HELD_OUT_EPISODES}; 0 skips the set)",
+        help=f"score on the paper cases and the first N scenarios of {HELD_OUT_SUITE} (held out) instead of --suite "
+        f"(default {HELD_OUT_EPISODES}; 0: the paper cases only)",
     )
-    group.add_argument("--seed", type=int, metavar="S", help=f"first seed of that held-out set (default {HELD_OUT_SEED})")
+    group.add_argument(
+        "--seed",
+        type=int,
+        metavar="S",
+        help=f"with --episodes: reset seeds S + i instead, S in the held-out test range [{SEED_RANGES['test'].start}, {SEED_RANGES['test'].stop}) "
+        f"(default {SEED_RANGES['test'].start}: {HELD_OUT_SUITE}'s first)",
+    )
     group.add_argument("--device", metavar="DEV", help="torch device to load an SB3 model on (default cpu)")
 
 
@@ -382,8 +389,8 @@ def _baselines_arg(text: str | None) -> list[str] | None:
 
 def cmd_score(args: argparse.Namespace) -> int:
     """``morphenv score --policy P``: scores a policy beside MMFAC and PD-MFAC, on suites with
-    confidence (:mod:`morphenv.scoring`) or, with ``--episodes``/``--seed``, on the paper cases
-    and a held-out randomised set (:func:`morphenv.rollout.evaluate`)."""
+    confidence (:mod:`morphenv.scoring`): ``--suite``, or with ``--episodes``/``--seed`` the paper
+    cases and the first N held-out scenarios (:func:`morphenv.scoring.held_out_suites`)."""
     command = args.command  # "score", or "eval" for the deprecated alias
     env_kwargs = _json_arg(command, "--env-kwargs", args.env_kwargs)
     baselines = _baselines_arg(args.baselines)
@@ -394,21 +401,10 @@ def cmd_score(args: argparse.Namespace) -> int:
         _error(command, "--suite and --episodes/--seed choose the episodes two ways: give one (a suite fixes its own scenarios)")
         return 2
     try:
-        if held_out:
-            result = evaluate(
-                args.policy,
-                env_id=args.env,
-                env_kwargs=env_kwargs,
-                episodes=HELD_OUT_EPISODES if args.episodes is None else args.episodes,
-                seed=HELD_OUT_SEED if args.seed is None else args.seed,
-                **({} if baselines is None else {"baselines": baselines}),
-                device=args.device or "cpu",
-            )
-            print(to_json(result) if args.json else format_report(result))
-            return 0
+        suites = held_out_suites(HELD_OUT_EPISODES if args.episodes is None else args.episodes, args.seed) if held_out else args.suite or list(DEFAULT_SUITES)
         result = score_suites(
             args.policy,
-            args.suite or list(DEFAULT_SUITES),
+            suites,
             baselines=list(BASELINES) if baselines is None else baselines,
             env_id=args.env,
             env_kwargs=env_kwargs,
@@ -418,7 +414,7 @@ def cmd_score(args: argparse.Namespace) -> int:
         _error(command, str(exc))
         return 2
     except MissingScipy as exc:
-        _error(command, f"{exc} (or score the held-out set without confidence statistics: --episodes N)")
+        _error(command, str(exc))
         return 1
     print(to_json(result) if args.json else format_suite_report(result))
     return 0
@@ -433,9 +429,8 @@ def add_score_parser(subparsers) -> argparse.ArgumentParser:
             "scenarios, and prints per suite and controller the mean ASE, ATAE and TEC over the episodes that did not "
             "diverge with 95 %% bootstrap CIs, the failures with a Clopper-Pearson bound, per baseline the paired "
             "difference and relative change with CIs, and a verdict line whose rule (Holm over the comparisons) it "
-            "states (morphenv.scoring, morphenv.confidence). With --episodes or --seed instead: the paper's two cases and a "
-            f"held-out set of randomised scenarios ({HELD_OUT_EPISODES} episodes, episode i reset with seed {HELD_OUT_SEED} + i), "
-            "with the mean indices, the diverged episodes and the worst-decile ASE (morphenv.rollout). Kinds of policy "
+            "states (morphenv.scoring, morphenv.confidence). With --episodes N (or --seed) instead: the paper's two cases and "
+            f"the first N scenarios of the held-out {HELD_OUT_SUITE} (default {HELD_OUT_EPISODES}). Kinds of policy "
             "come from a registry of loaders (morphenv.policies.register_loader)."
         ),
     )
@@ -992,7 +987,7 @@ def add_robustness_parser(subparsers) -> argparse.ArgumentParser:
             "two quantities (grid.csv, grid_atae.png, grid_success.png, delay margins). See docs/robustness.md."
         ),
     )
-    p.add_argument("--policy", action="append", required=True, metavar="P", help="mmfac, pd-mfac, a gains preset or a gains file (.json); repeat to compare")
+    p.add_argument("--policy", action="append", required=True, metavar="P", help="the policy: " + policy_kinds().replace("%", "%%") + "; repeat to compare")
     p.add_argument("--scenario", default="paper", choices=("paper",), help="the paper scenario (default)")
     p.add_argument("--case", type=int, choices=CASES, help="the paper case (default 2: with the eq. 43 disturbance)")
     p.add_argument("--suite", metavar="NAME", help="fly a scenario suite instead (run i: its scenario i mod size)")

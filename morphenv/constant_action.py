@@ -5,7 +5,8 @@ same env: in GainTuning a constant action is a fixed gain set, so a policy that 
 has learned nothing a tuner would not find. :func:`search` finds that action by CMA-ES
 (``cmaes``'s ask/tell loop) on the env's own return, every candidate of a generation on the
 same training scenarios, all of them in one Rust :class:`~morphenv._core.EnvBatch`; it is scored
-like any policy (``morphenv score --policy FILE``, ``morphenv benchmark``) through a file::
+like any policy (``morphenv score --policy FILE``, ``morphenv robustness --policy FILE``,
+``morphenv benchmark``) through a file (:mod:`morphenv.policies.constant` loads it)::
 
     {"constant_action": [...], "env_id": "morphenv/GainTuning-v2", "env_kwargs": {...}, "search": {...}}
 
@@ -23,10 +24,11 @@ from typing import Any
 
 import numpy as np
 
-from morphenv import _core
 from morphenv._checks import check_int
-from morphenv.envs import ACTION_DIMS, ENV_IDS, core_config, resolve_env_id
+from morphenv.envs import ACTION_DIMS, resolve_env_id
 from morphenv.errors import ParameterError
+from morphenv.policies import fly
+from morphenv.policies.constant import ConstantAction, load
 from morphenv.suites import SEED_RANGES
 
 __all__ = ["ConstantAction", "episode_returns", "load", "search"]
@@ -35,36 +37,24 @@ __all__ = ["ConstantAction", "episode_returns", "load", "search"]
 DEFAULTS = {"generations": 40, "population": 16, "scenarios": 16, "sigma": 0.3}
 
 
-class ConstantAction:
-    """A policy that always takes ``action`` (SB3's ``predict`` protocol)."""
+class _Candidates:
+    """Every candidate's constant action at once: row ``c * S + s`` of the batch flies candidate ``c``."""
 
-    def __init__(self, action: Any, env_id: str, label: str = "constant action") -> None:
-        self.env_id = resolve_env_id(env_id)
-        self.action = np.asarray(action, dtype=np.float32)
-        if self.action.shape != (ACTION_DIMS[self.env_id],) or not np.isfinite(self.action).all():
-            raise ParameterError(f"constant_action must be {ACTION_DIMS[self.env_id]} finite values for {self.env_id}, got {action!r}", name="constant_action")
-        self.label = label
+    def __init__(self, per_env: np.ndarray) -> None:
+        self.per_env = per_env
 
     def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[np.ndarray, None]:
-        n = len(np.asarray(obs))
-        return np.tile(self.action, (n, 1)), None
+        return self.per_env, None
 
 
 def episode_returns(env_id: str, env_kwargs: Mapping[str, Any], actions: np.ndarray, seeds: list[int], threads: int = 0) -> np.ndarray:
     """Returns ``(C, S)``: candidate ``c``'s constant action ``actions[c]`` flown for one whole
-    episode of each scenario seed, all ``C x S`` episodes in one batch."""
+    episode of each scenario seed, all ``C x S`` episodes in one batch (:func:`morphenv.policies.fly`)."""
     actions = np.asarray(actions, dtype=np.float64)
     n_cand, n_scen = len(actions), len(seeds)
-    batch = _core.EnvBatch(core_config(ENV_IDS[resolve_env_id(env_id)], **env_kwargs), num_envs=n_cand * n_scen, threads=threads, autoreset="same_step")
-    batch.reset_each([int(s) for _ in range(n_cand) for s in seeds])
     per_env = np.repeat(actions, n_scen, axis=0).astype(np.float32)
-    returns = np.zeros(n_cand * n_scen)
-    done = np.zeros(n_cand * n_scen, dtype=bool)
-    while not done.all():
-        _, rewards, terminated, truncated = batch.step(per_env)
-        returns += np.where(done, 0.0, rewards)  # an ended episode's sub-env has moved on: ignore it
-        done |= np.asarray(terminated) | np.asarray(truncated)
-    return returns.reshape(n_cand, n_scen)
+    (records,) = fly(_Candidates(per_env), [(env_kwargs, [int(s) for _ in range(n_cand) for s in seeds])], env_id=env_id, threads=threads)
+    return np.array([r["return"] for r in records], dtype=np.float64).reshape(n_cand, n_scen)
 
 
 def search(
@@ -124,28 +114,3 @@ def search(
 
         write_atomic(Path(out), json.dumps(result, indent=2) + "\n")
     return result
-
-
-def _is_constant_action_file(spec: Any) -> bool:
-    if isinstance(spec, Mapping):
-        return "constant_action" in spec
-    if not isinstance(spec, (str, Path)) or not str(spec).endswith(".json"):
-        return False
-    try:
-        return "constant_action" in json.loads(Path(spec).read_text())
-    except (OSError, ValueError):
-        return False
-
-
-def load(spec: Any, *, env_id: str | None = None, device: str = "cpu") -> Any:
-    """A :class:`~morphenv.policies.LoadedPolicy` for a constant-action file (or its dict)."""
-    from morphenv.policies import LoadedPolicy
-
-    data = dict(spec) if isinstance(spec, Mapping) else json.loads(Path(spec).read_text())
-    own = resolve_env_id(data.get("env_id", ""))
-    if env_id is not None and resolve_env_id(env_id) != own:
-        raise ParameterError(f"a constant action for {own} cannot fly {env_id}", name="env_id")
-    label = f"constant action ({Path(str(spec)).stem})" if not isinstance(spec, Mapping) else "constant action"
-    return LoadedPolicy(
-        ConstantAction(data["constant_action"], own, label), own, label, env_kwargs=data.get("env_kwargs") or {}, source=str(spec), algo="constant"
-    )

@@ -80,10 +80,10 @@ def _sample(trial: Any, algo: str) -> dict[str, Any]:
 def _score(run_dir: Path, suite: Any) -> tuple[dict[str, float], int]:
     """The trial's ratios to MMFAC and its failures, scored exactly as ``morphenv benchmark``
     scores a seed."""
-    from morphenv.benchmark import BASELINES, SCORE_RESAMPLES, _seed_score
+    from morphenv.benchmark import BASELINES, SCORE_RESAMPLES, seed_score
     from morphenv.scoring import score_suites
 
-    score = _seed_score(score_suites(run_dir, [suite], baselines=BASELINES, n_resamples=SCORE_RESAMPLES))
+    score = seed_score(score_suites(run_dir, [suite], baselines=BASELINES, n_resamples=SCORE_RESAMPLES))
     return score["ratios"][BASELINES[0]], score["failures"]
 
 

@@ -41,14 +41,12 @@ from typing import Any
 
 import numpy as np
 
-from morphenv import _core
 from morphenv._checks import check_int
 from morphenv.envs import ENV_IDS, GainTuningEnv, ResidualEnv, TorqueEnv, env_info, resolve_env_id
 from morphenv.errors import MorphenvError, ParameterError
-from morphenv.policies import LoadedPolicy, register_loader
 from morphenv.vector import MorphVectorEnv
 
-__all__ = ["ALGOS", "MissingRLlib", "RLlibPolicy", "RunnerVectorEnv", "load_rllib_policy", "make_env", "register_envs", "train_rllib"]
+__all__ = ["ALGOS", "MissingRLlib", "RLlibPolicy", "RunnerVectorEnv", "make_env", "register_envs", "train_rllib"]
 
 #: What ``train_rllib`` trains by default: the GainTuning env.
 DEFAULT_ENV_ID = next(env_id for env_id, kind in ENV_IDS.items() if kind == "gain_tuning")
@@ -461,63 +459,3 @@ class RLlibPolicy:
             actions = clip_action(actions, self.action_space)
         actions = np.asarray(actions, dtype=np.float32)
         return (actions[0] if single else actions), None
-
-
-def _rllib_dirs(spec: Any) -> tuple[Path, dict[str, Any]] | None:
-    """``(checkpoint dir, config.json contents)`` when ``spec`` names a ``train_rllib`` output
-    directory or its checkpoint (an RLlib checkpoint elsewhere: an empty config); else None."""
-    if not isinstance(spec, (str, Path)):
-        return None
-    path = Path(spec)
-    if not path.is_dir():
-        return None
-    for config_path in (path / CONFIG_FILE, path.parent / CONFIG_FILE):
-        if config_path.is_file():
-            try:
-                config = json.loads(config_path.read_text())
-            except (OSError, ValueError):
-                continue
-            if isinstance(config, dict) and config.get("framework") == FRAMEWORK:
-                checkpoint = path if config_path.parent != path else path / str((config.get("files") or {}).get("checkpoint") or CHECKPOINT_DIR)
-                return checkpoint, config
-    if (path / "rllib_checkpoint.json").is_file():
-        return path, {}
-    return None
-
-
-def load_rllib_policy(spec: str | Path, *, env_id: str | None = None, device: str = "cpu") -> LoadedPolicy:
-    """The ``rllib`` loader of :mod:`morphenv.policies`: a ``train_rllib`` output directory, its
-    checkpoint, or another RLlib new-stack Algorithm checkpoint (then ``env_id`` is needed)."""
-    found = _rllib_dirs(spec)
-    if found is None:
-        raise ParameterError(f"{spec} is not an RLlib checkpoint nor a `morphenv train --framework rllib` directory", name="policy")
-    checkpoint, config = found
-    module_dir = checkpoint.joinpath(*_MODULE_PATH)
-    if not module_dir.is_dir():
-        raise ParameterError(f"{checkpoint} holds no single-agent RLModule ({'/'.join(_MODULE_PATH)}): is it an RLlib new-API-stack Algorithm checkpoint?")
-    if env_id is None and config.get("env_id"):
-        env_id = resolve_env_id(config["env_id"])
-    if env_id is None:
-        raise ParameterError(f"cannot tell which env {checkpoint} was trained on (no {CONFIG_FILE} of train_rllib beside it): pass --env", name="env_id")
-    try:
-        from ray.rllib.core.rl_module.rl_module import RLModule
-    except ImportError:
-        raise ParameterError(f"scoring an RLlib checkpoint needs ray[rllib] and torch: {INSTALL_HINT}") from None
-    module = RLModule.from_checkpoint(str(module_dir.resolve()))
-    act_dim = env_info(ENV_IDS[env_id], **(config.get("env_kwargs") or {}))["act_dim"]
-    obs_shape, act_shape = tuple(module.observation_space.shape), tuple(module.action_space.shape)
-    if obs_shape != (_core.OBS_DIM,) or act_shape != (act_dim,):
-        raise ParameterError(
-            f"{checkpoint} has observation shape {obs_shape} and action shape {act_shape}; {env_id} has ({_core.OBS_DIM},) and ({act_dim},)",
-            name="env_id",
-        )
-    policy = RLlibPolicy(module, normalize_actions=config.get("normalize_actions", True), clip_actions=config.get("clip_actions", False), device=device)
-    label = f"RLlib {str(config.get('algo') or 'ppo').upper()}"
-    return LoadedPolicy(policy, env_id, label, env_kwargs=config.get("env_kwargs") or {}, source=str(checkpoint), algo=config.get("algo") or "ppo")
-
-
-def _is_rllib(spec: Any) -> bool:
-    return _rllib_dirs(spec) is not None
-
-
-register_loader("rllib", _is_rllib, load_rllib_policy, description="an RLlib checkpoint or a `morphenv train --framework rllib` directory")

@@ -7,9 +7,10 @@
 >>> print(format_report(result))                         # doctest: +SKIP
 >>> evaluate("mmfac")["sets"][0]["scores"]["policy"]    # doctest: +SKIP
 
-A policy is anything :func:`morphenv.policies.load_policy` takes (an SB3 model ``.zip`` or the
-directory ``morphenv train`` wrote, ``"mmfac"`` / ``"pd-mfac"``, an object with SB3's
-``predict``, or a kind a registered loader adds). It is flown on three fixed sets:
+A policy is anything :func:`morphenv.policies.resolve` takes (an SB3 model ``.zip`` or the
+directory ``morphenv train`` wrote, ``"mmfac"`` / ``"pd-mfac"``, a gains preset or file, an object
+with SB3's ``predict``, or a kind a registered loader adds); a baseline, any controller spec
+(:func:`morphenv.policies.resolve_baseline`). It is flown on three fixed sets:
 
 =================== =====================================================================
 set                 episodes
@@ -37,14 +38,12 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import numpy as np
-
 from morphenv import _core
 from morphenv._checks import check_int
-from morphenv.baselines import BASELINES, LABELS, _ControllerPolicy, make_baseline
+from morphenv.baselines import make_baseline
 from morphenv.envs import ENV_IDS, core_config, env_info
 from morphenv.errors import ParameterError
-from morphenv.policies import load_policy
+from morphenv.policies import fly, resolve, resolve_baseline
 from morphenv.statistics import summarize
 
 __all__ = [
@@ -76,61 +75,11 @@ _KIND_ONLY = {"actuator": "torque", "decision_interval": "gain_tuning", "residua
 def rollout(
     policy: Any, env_id: str, groups: Sequence[tuple[Mapping[str, Any], Sequence[int]]], deterministic: bool = True, threads: int = 0
 ) -> list[list[dict[str, Any]]]:
-    """Flies ``policy`` for one episode per seed of each group ``(env_kwargs, seeds)``.
-
-    All groups step together (one ``predict`` on every group's observations at once, so a
-    stateful policy sees a fixed batch), each group in one Rust ``EnvBatch`` whose sub-env ``i``
-    is reset with ``seeds[i]``. Returns per group a list of episode records: ``seed``, ``ase``,
-    ``atae``, ``tec``, ``termination`` (``"none"`` at the time limit), ``diverged``, ``length``
-    (env steps) and ``return``.
-    """
-    kind = ENV_IDS[env_id]
-    batches = []
-    for kwargs, seeds in groups:
-        batch = _core.EnvBatch(core_config(kind, **kwargs), num_envs=len(seeds), threads=threads, autoreset="same_step")
-        batches.append((batch, batch.reset_each([int(s) for s in seeds])))
-    sizes = [len(s) for _, s in groups]
-    bounds = np.cumsum([0, *sizes])
-    total = int(bounds[-1])
-    obs = np.concatenate([o for _, o in batches])
-    starts = np.ones(total, dtype=bool)
-    lengths = np.zeros(total, dtype=np.int64)
-    done = np.zeros(total, dtype=bool)
-    records: list[dict[str, Any] | None] = [None] * total
-    if isinstance(policy, _ControllerPolicy):
-        policy.reset()  # (episode_start resets it too; this also frees a previous batch)
-    while not done.all():
-        actions, _ = policy.predict(obs, episode_start=starts, deterministic=deterministic)
-        actions = np.asarray(actions, dtype=np.float32).reshape(total, -1)
-        new_obs = []
-        ended_now = np.zeros(total, dtype=bool)
-        for g, (batch, _) in enumerate(batches):
-            lo, hi = bounds[g], bounds[g + 1]
-            o, _, term, trunc = batch.step(actions[lo:hi])
-            new_obs.append(o)
-            ended = term | trunc
-            lengths[lo:hi] += ~done[lo:hi]
-            first = np.flatnonzero(ended & ~done[lo:hi])
-            if first.size:
-                indices, returns = batch.episode_indices(), batch.episode_returns()
-                reasons = dict(zip(np.flatnonzero(ended).tolist(), batch.terminations(), strict=True))
-                for i in first.tolist():
-                    ase, atae, tec = (float(v) for v in indices[i])
-                    records[lo + i] = {
-                        "seed": int(groups[g][1][i]),
-                        "ase": ase,
-                        "atae": atae,
-                        "tec": tec,
-                        "termination": reasons[i],
-                        "diverged": bool(term[i]),
-                        "length": int(lengths[lo + i]),
-                        "return": float(returns[i]),
-                    }
-            ended_now[lo:hi] = ended
-        done |= ended_now
-        starts = ended_now
-        obs = np.concatenate(new_obs)
-    return [records[bounds[g] : bounds[g + 1]] for g in range(len(groups))]  # type: ignore[misc]
+    """Flies ``policy`` (an object with ``predict``) through ``env_id`` for one episode per seed
+    of each group ``(env_kwargs, seeds)``: :func:`morphenv.policies.fly`, which documents the
+    batching and the episode records (``seed``, ``ase``, ``atae``, ``tec``, ``termination``,
+    ``diverged``, ``length``, ``return``)."""
+    return fly(policy, groups, env_id=env_id, deterministic=deterministic, threads=threads)
 
 
 # --------------------------------------------------------------------------------------------
@@ -193,17 +142,17 @@ def evaluate(
     deterministic: bool = True,
     device: str = "cpu",
 ) -> dict[str, Any]:
-    """Scores ``policy`` (see :func:`morphenv.policies.load_policy`) on the paper's two cases and
+    """Scores ``policy`` (see :func:`morphenv.policies.resolve`) on the paper's two cases and
     the held-out randomised set, beside the ``baselines`` on the same scenarios.
 
     Args:
-        policy: anything :func:`~morphenv.policies.load_policy` takes, or a
-            :class:`~morphenv.policies.LoadedPolicy`.
+        policy: anything :func:`~morphenv.policies.resolve` takes, or a
+            :class:`~morphenv.policies.Policy`.
         env_id: the env the policy flies (default: the loader's choice, e.g. from the model).
         env_kwargs: overrides of the evaluation env kwargs (see :func:`eval_kwargs`).
         episodes: size of the held-out randomised set (default 20; 0 skips it).
         seed: its first seed (default :data:`HELD_OUT_SEED`).
-        baselines: the baselines to score beside it (``()`` for none).
+        baselines: the baselines to score beside it: controller specs (:func:`~morphenv.policies.resolve_baseline`; ``()`` for none).
         deterministic: passed to ``predict``.
         device: the torch device an SB3 model is loaded on.
 
@@ -214,28 +163,33 @@ def evaluate(
         ``sets``: per set ``name``, ``key``, ``seeds`` and ``scores`` (``{controller: summary +
         "records"}``, see :func:`morphenv.statistics.summarize`), and ``version``.
     """
-    loaded = load_policy(policy, env_id=env_id, device=device)
+    loaded = resolve(policy, env_id=env_id, device=device)
     check_int("episodes", episodes, 0)
     check_int("seed", seed, 0, 2**64 - 1)
-    for b in baselines:
-        if b not in BASELINES:
-            raise ParameterError(f"unknown baseline {b!r}: valid baselines are {', '.join(BASELINES)}")
+    specs = {b: resolve_baseline(b) for b in baselines}
     kwargs = eval_kwargs(loaded.env_id, loaded.env_kwargs, env_kwargs)
     sets = evaluation_sets(kwargs, episodes=int(episodes), seed=int(seed))
     scores: list[dict[str, Any]] = [{} for _ in sets]
 
     runs = [("policy", loaded.policy, loaded.env_id, [(s["kwargs"], s["seeds"]) for s in sets])]
     for b in baselines:
-        runs.append((b, make_baseline(b), "morphenv/Torque-v2", [(_torque_kwargs(loaded.env_id, s["kwargs"]), s["seeds"]) for s in sets]))
+        runs.append(
+            (
+                b,
+                make_baseline(specs[b].controller, specs[b].gains),
+                "morphenv/Torque-v2",
+                [(_torque_kwargs(loaded.env_id, s["kwargs"]), s["seeds"]) for s in sets],
+            )
+        )
     for name, pol, run_env, groups in runs:
         # One batch per set: a paper case's score does not depend on the size of the random set
         # (a neural policy's float rounding can depend on its batch size, at the 1e-10 level).
         for j, group in enumerate(groups):
-            (records,) = rollout(pol, run_env, [group], deterministic=deterministic)
+            (records,) = fly(pol, [group], env_id=run_env, deterministic=deterministic)
             scores[j][name] = {**summarize(records), "records": records}
 
     controllers = [*baselines, "policy"]
-    labels = {**{b: LABELS[b] for b in baselines}, "policy": loaded.label}
+    labels = {**{b: specs[b].label for b in baselines}, "policy": loaded.label}
     return {
         "command": "score",
         "policy": loaded.label,

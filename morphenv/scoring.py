@@ -11,10 +11,10 @@ How each kind of policy flies a suite's scenarios (:mod:`morphenv.suites`):
   controller through :func:`morphenv.evaluation.evaluate_gains`, which runs exactly
   ``morphenv.simulate`` per scenario (with the suite's options);
 - any other policy (an SB3 model, a kind a registered loader adds): through its env with
-  :func:`morphenv.rollout.rollout`, a random scenario as env kwargs ``scenario="random"`` plus the
+  :func:`morphenv.policies.fly`, a random scenario as env kwargs ``scenario="random"`` plus the
   suite's options, reset with the scenario's seed; a paper scenario as ``scenario="paper",
   case=ref.case``. Of the policy's training env kwargs only those that give its actions their
-  meaning carry over (:data:`ACTION_KWARGS`): the suite defines the episodes, noise included.
+  meaning carry over (:data:`morphenv.policies.ACTION_KWARGS`): the suite defines the episodes, noise included.
   On a suite with sensor noise or delay the env draws its own noise stream and delays its own
   measurements, so such a policy's pairs with the baselines share the scenario but not the noise
   realisation (the result's suite carries a ``note`` saying so).
@@ -38,27 +38,35 @@ from typing import Any
 import numpy as np
 
 from morphenv import _core
-from morphenv import gains as gains_module
 from morphenv._checks import check_float, check_int
-from morphenv.baselines import BASELINES, LABELS, _ControllerPolicy
 from morphenv.confidence import N_RESAMPLES, TEC_MARGIN, failure_rate, holm, mean_ci, paired_difference, relative_change, verdict
-from morphenv.envs import COMMON_KWARGS, ENV_IDS, KIND_KWARGS, core_config
+from morphenv.envs import COMMON_KWARGS, ENV_IDS, core_config
 from morphenv.errors import ParameterError
-from morphenv.policies import LoadedPolicy, load_policy
+from morphenv.policies import ACTION_KWARGS, Policy, action_kwargs, fly, resolve, resolve_baseline
 from morphenv.report import fmt
 
-__all__ = ["ACTION_KWARGS", "DEFAULT_SUITES", "INDICES", "MIN_CI_EPISODES", "format_suite_report", "score_suites"]
+__all__ = [
+    "ACTION_KWARGS",
+    "DEFAULT_SUITES",
+    "HELD_OUT_EPISODES",
+    "HELD_OUT_SUITE",
+    "INDICES",
+    "MIN_CI_EPISODES",
+    "format_suite_report",
+    "held_out_suites",
+    "score_suites",
+]
 
 #: The suites ``morphenv score`` scores on when none is named.
 DEFAULT_SUITES = ("paper", "test-v0")
+#: ``morphenv score --episodes N``: the paper's cases and the first N scenarios of this suite.
+HELD_OUT_SUITE = "test-v0"
+#: ``--episodes``' default N.
+HELD_OUT_EPISODES = 20
 #: Fewest episodes (or pairs) a suite needs for a confidence interval and a verdict.
 MIN_CI_EPISODES = 10
 #: The indices, all lower-is-better.
 INDICES = ("ase", "atae", "tec")
-#: Env kwargs that give a policy's actions their meaning: they carry over from its training config
-#: (and may be set with ``env_kwargs``); the rest would change the scenarios the suite defines.
-#: ``gains`` is the centre of GainTuning's action and the MMFAC under Residual.
-ACTION_KWARGS = ("actuator", "decision_interval", "residual_limit", "reward_weights", "gains")
 
 _FORMATS = {"ase": ".6f", "atae": ".3f", "tec": ".4f"}
 _HEADINGS = {"ase": "ASE (rad^2)", "atae": "ATAE (rad)", "tec": "TEC (rad)"}
@@ -68,34 +76,11 @@ _HEADINGS = {"ase": "ASE (rad^2)", "atae": "ATAE (rad)", "tec": "TEC (rad)"}
 # flying the suites
 
 
-def _controller_of(loaded: LoadedPolicy) -> tuple[str, Any] | None:
-    """``(controller, gain set)`` when the policy is one of the paper's controllers (a baseline or
-    a gains file): then ``evaluate_gains`` flies it exactly; None for any other policy."""
-    policy = loaded.policy
-    if isinstance(policy, _ControllerPolicy) and policy.name in BASELINES:
-        return policy.name, policy.gains
-    return None
-
-
-def _baseline(spec: str) -> tuple[str, Any, str]:
-    """``(controller, gain set, label)`` of a baseline: ``mmfac`` / ``pd-mfac`` (the paper's
-    gains), or a gains preset or file (the controller it names, MMFAC when it names none)."""
-    if spec in BASELINES:
-        return spec, gains_module.GainSet.paper(), LABELS[spec]
-    try:
-        gain_set = gains_module.resolve(spec)
-    except ParameterError as exc:
-        valid = f"{', '.join(BASELINES)}, a gains preset ({', '.join(gains_module.PRESETS)}) or a gains file"
-        raise ParameterError(f"unknown baseline {spec!r}: valid baselines are {valid} ({exc})", name="baselines", valid=valid) from exc
-    controller = gain_set.controller or "mmfac"
-    return controller, gain_set, f"{LABELS[controller]} ({spec} gains)"
-
-
-def _is_baseline(controller: tuple[str, Any] | None, baseline: tuple[str, Any, str]) -> bool:
+def _is_baseline(policy: Policy, baseline: Policy) -> bool:
     """Whether the policy flies the baseline's controller with its gains (then comparing is moot)."""
-    if controller is None or controller[0] != baseline[0]:
+    if policy.kind != "controller" or policy.controller != baseline.controller:
         return False
-    return controller[1].table() == baseline[1].table()
+    return policy.gains.table() == baseline.gains.table()
 
 
 def _env_kwargs(suite: Any, ref: Any, base: Mapping[str, Any]) -> dict[str, Any]:
@@ -109,9 +94,7 @@ def _env_kwargs(suite: Any, ref: Any, base: Mapping[str, Any]) -> dict[str, Any]
     return {**kwargs, "scenario": "random"}
 
 
-def _fly_env(loaded: LoadedPolicy, suite: Any, base: Mapping[str, Any], deterministic: bool, threads: int) -> dict[str, np.ndarray]:
-    from morphenv.rollout import rollout
-
+def _fly_env(loaded: Policy, suite: Any, base: Mapping[str, Any], deterministic: bool, threads: int) -> dict[str, np.ndarray]:
     # Scenarios that share env kwargs share one batch (a random suite: one batch of every seed).
     groups: dict[str, tuple[dict[str, Any], list[int], list[int]]] = {}
     for s, ref in enumerate(suite.refs):
@@ -121,7 +104,7 @@ def _fly_env(loaded: LoadedPolicy, suite: Any, base: Mapping[str, Any], determin
         groups[key][1].append(int(ref.seed))
         groups[key][2].append(s)
     order = list(groups.values())
-    records = rollout(loaded.policy, loaded.env_id, [(k, seeds) for k, seeds, _ in order], deterministic=deterministic, threads=threads)
+    records = fly(loaded, [(k, seeds) for k, seeds, _ in order], deterministic=deterministic, threads=threads)
     n = len(suite)
     out = {k: np.zeros(n) for k in INDICES}
     out["failed"] = np.zeros(n, dtype=bool)
@@ -263,6 +246,39 @@ def _resolve_suites(suites: Any) -> list[Any]:
     return [suites_module.get(s) if isinstance(s, str) else s for s in suites]
 
 
+def held_out_suites(episodes: int = HELD_OUT_EPISODES, seed: int | None = None) -> list[Any]:
+    """The suites of ``morphenv score --episodes N [--seed S]``: ``paper`` and the first
+    ``episodes`` scenarios of :data:`HELD_OUT_SUITE` (``episodes`` 0: the paper only); with
+    ``seed``, the random scenarios reset with ``seed + i`` instead, which must lie in the test
+    split's seed range (:data:`morphenv.suites.SEED_RANGES`): held out from every tuner and from
+    RL training."""
+    from morphenv import suites as suites_module
+
+    episodes = check_int("episodes", episodes, 0)
+    test = suites_module.SEED_RANGES["test"]
+    base = suites_module.get(HELD_OUT_SUITE)
+    out = [suites_module.get("paper")]
+    if seed is not None:
+        seed = check_int("seed", seed, 0)
+        last = test.stop - max(episodes, 1)
+        if not test.start <= seed <= last:
+            valid = f"an integer in [{test.start}, {last}] (the test split's seeds, held out; default {test.start}: {HELD_OUT_SUITE}'s first)"
+            raise ParameterError(f"seed = {seed} is outside the held-out test seeds: valid range is {valid}", name="seed", valid=valid)
+    if episodes == 0:
+        return out
+    if (seed is None or seed == base.seeds[0]) and episodes <= len(base):
+        return [*out, base.head(episodes)]
+    seed = base.seeds[0] if seed is None else seed
+    held = suites_module.Suite(
+        f"test seeds {seed}+{episodes}",
+        "test",
+        f"held-out random scenarios reset with seeds {seed} + i",
+        seeds=range(seed, seed + episodes),
+        options=dict(base.options),
+    )
+    return [*out, held]
+
+
 def score_suites(
     policy: Any,
     suites: Any = DEFAULT_SUITES,
@@ -282,9 +298,10 @@ def score_suites(
     """Scores ``policy`` on each suite beside ``baselines``, with confidence (see the module docs).
 
     Args:
-        policy: anything :func:`~morphenv.policies.load_policy` takes.
+        policy: anything :func:`~morphenv.policies.resolve` takes.
         suites: suite names or :class:`~morphenv.suites.Suite` objects (e.g. ``suites.get("test-v0").head(20)``).
-        baselines: ``mmfac``, ``pd-mfac`` (the paper's gains) or gains presets or files (e.g.
+        baselines: controller specs (:func:`~morphenv.policies.resolve_baseline`): ``mmfac``,
+            ``pd-mfac`` (the paper's gains) or gains presets or files (e.g.
             ``tuned-pd-mfac-v0``); one the policy is itself (the same controller and gains) is
             scored but not compared.
         env_id: the env an SB3 model flies (default: the loader's choice).
@@ -303,7 +320,7 @@ def score_suites(
     """
     suite_list = _resolve_suites(suites)
     baselines = list(baselines)
-    specs = {b: _baseline(b) for b in baselines}
+    specs = {b: resolve_baseline(b) for b in baselines}
     if len(set(baselines)) != len(baselines):
         raise ParameterError(f"baselines {baselines} name one twice", name="baselines")
     check_float("confidence", confidence, 0.5, 0.999999)
@@ -312,8 +329,9 @@ def score_suites(
     check_int("n_resamples", n_resamples, 100)
     check_int("seed", seed, 0, 2**64 - 1)
     threads = check_int("threads", threads, 0)
-    loaded = load_policy(policy, env_id=env_id, device=device)
-    controller = _controller_of(loaded)
+    loaded = resolve(policy, env_id=env_id, device=device)
+    # one of the paper's controllers flies evaluate_gains, exactly morphenv.simulate per scenario
+    controller = loaded if loaded.kind == "controller" else None
     extra = dict(env_kwargs or {})
     clash = sorted(set(extra) - set(ACTION_KWARGS))
     if clash:
@@ -324,24 +342,22 @@ def score_suites(
         )
     if controller is not None and extra:
         raise ParameterError("env_kwargs: a gains file or baseline flies morphenv.simulate's episodes, which take no env kwargs", name="env_kwargs")
-    kind = ENV_IDS[loaded.env_id]
-    allowed = COMMON_KWARGS + KIND_KWARGS[kind]
-    base = {k: v for k, v in loaded.env_kwargs.items() if k in ACTION_KWARGS and k in allowed}
+    base = action_kwargs(loaded)
     base.update(extra)
     if controller is None:
-        core_config(kind, **base)  # refuses what the kind does not take, before any episode
-    compared = [b for b in baselines if not _is_baseline(controller, specs[b])]
-    labels = {**{b: specs[b][2] for b in baselines}, "policy": loaded.label}
+        core_config(ENV_IDS[loaded.env_id], **base)  # refuses what the kind does not take, before any episode
+    compared = [b for b in baselines if not _is_baseline(loaded, specs[b])]
+    labels = {**{b: specs[b].label for b in baselines}, "policy": loaded.label}
     settings = {"confidence": confidence, "alpha": alpha, "tec_margin": tec_margin, "n_resamples": n_resamples, "seed": seed}
 
     results = []
     for suite in suite_list:
-        runs = {b: _fly_gains(specs[b][0], specs[b][1], suite, threads) for b in baselines}
+        runs = {b: _fly_gains(specs[b].controller, specs[b].gains, suite, threads) for b in baselines}
         same = [b for b in baselines if b not in compared]  # the policy is this baseline: the same episodes
         if same:
             runs["policy"] = runs[same[0]]
         elif controller is not None:
-            runs["policy"] = _fly_gains(controller[0], controller[1], suite, threads)
+            runs["policy"] = _fly_gains(controller.controller, controller.gains, suite, threads)
         else:
             runs["policy"] = _fly_env(loaded, suite, base, deterministic, threads)
         scored = _score_suite(suite, runs, compared, labels, settings)

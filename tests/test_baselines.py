@@ -143,8 +143,8 @@ def test_cli_score_json_without_sb3_imports():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == 0, proc.stderr
     data = json.loads(proc.stdout)
-    assert data["policy"] == "PD-MFAC" and data["held_out"] == {"seed": 10000, "episodes": 2}
-    assert data["sets"][0]["scores"]["policy"]["records"][0]["termination"] == "none"
+    assert data["policy"] == "PD-MFAC" and [s["name"] for s in data["suites"]] == ["paper", "test-v0[:2]"]
+    assert data["suites"][0]["scores"]["policy"]["records"][0]["termination"] == "none"
 
 
 @pytest.mark.parametrize(

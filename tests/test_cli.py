@@ -211,15 +211,16 @@ def test_score_is_a_subcommand_with_its_options(capsys):
 def test_score_text_report(capsys):
     assert main(["score", "--policy", "mmfac", "--episodes", "2"]) == 0
     captured = capsys.readouterr()
-    assert captured.out.startswith("morphenv score --policy mmfac: MMFAC on morphenv/Torque-v2")
-    assert "held-out random (2)" in captured.out and "MMFAC *" in captured.out
+    assert captured.out.startswith("morphenv score --policy mmfac: MMFAC through evaluate_gains")
+    # --episodes N: the paper cases and test-v0's first N (held out), through the suite path
+    assert "suite test-v0[:2] (2 scenarios)" in captured.out and "MMFAC *" in captured.out
     assert captured.err == ""
 
 
 def test_eval_policy_is_a_deprecated_alias_of_score(capsys):
-    data, err = score_json(capsys, "--policy", "pd-mfac", "--episodes", "1", "--seed", "7")
-    assert err == "" and data["command"] == "score" and data["held_out"] == {"seed": 7, "episodes": 1}
-    assert main(["eval", "--policy", "pd-mfac", "--episodes", "1", "--seed", "7", "--json"]) == 0
+    data, err = score_json(capsys, "--policy", "pd-mfac", "--episodes", "1", "--seed", "2000000007")
+    assert err == "" and data["command"] == "score" and [r["seed"] for r in data["suites"][1]["scores"]["policy"]["records"]] == [2000000007]
+    assert main(["eval", "--policy", "pd-mfac", "--episodes", "1", "--seed", "2000000007", "--json"]) == 0
     captured = capsys.readouterr()
     assert json.loads(captured.out) == data  # the same run, the same document
     assert "deprecated" in captured.err and "morphenv score --policy pd-mfac" in captured.err
@@ -265,7 +266,7 @@ def test_a_registered_loader_makes_score_accept_its_policies(registry, tmp_path,
     data, _ = score_json(capsys, "--policy", str(spec), "--episodes", "2", "--env", "Torque-v2", "--device", "meta")
     assert calls == [(str(spec), "morphenv/Torque-v2", "meta")]
     assert (data["policy"], data["source"], data["algo"]) == ("MMFAC from a file", str(spec), "gains")
-    for s in data["sets"]:
+    for s in data["suites"]:
         assert s["scores"]["policy"]["records"] == s["scores"]["mmfac"]["records"]
     assert main(["score", "--help"]) == 0
     assert "a .gains file" in capsys.readouterr().out
@@ -478,4 +479,4 @@ def test_score_without_scipy_says_what_to_install(monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "scipy", None)  # `import scipy` raises ImportError
     assert main(["score", "--policy", "mmfac", "--suite", "paper"]) == 1
     err = capsys.readouterr().err
-    assert "need scipy: pip install 'morphenv[tune]'" in err and "--episodes N" in err
+    assert "need scipy: pip install 'morphenv[tune]'" in err

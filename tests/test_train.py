@@ -11,7 +11,7 @@ import pytest
 
 from morphenv.cli import main
 from morphenv.envs import ENV_IDS
-from morphenv.policies import _zip_algo
+from morphenv.policies.sb3 import _zip_algo
 
 needs_sb3 = pytest.mark.skipif(importlib.util.find_spec("stable_baselines3") is None, reason="stable-baselines3 is not installed")
 
@@ -98,18 +98,19 @@ def test_train_ppo_gain_tuning_then_eval(tmp_path, capsys):
     assert data["env_id"] == "morphenv/GainTuning-v2" and data["policy"] == "PPO" and data["algo"] == "ppo"
     # gains (the centre of the action) is carried; max_episode_steps is not: the benchmark is 36 s episodes
     assert data["env_kwargs"] == {"gains": "tuned-mmfac-v0"}
-    assert [s["key"] for s in data["sets"]] == ["paper_case1", "paper_case2", "random"]
-    for s in data["sets"]:
+    assert [s["name"] for s in data["suites"]] == ["paper", "test-v0[:2]"]
+    for s in data["suites"]:
         assert set(s["scores"]) == {"policy", "mmfac", "pd-mfac"}
         # the (barely trained) gain tuner stays close to MMFAC, whose gains its zero action means
-        assert s["scores"]["policy"]["ase"] < 2 * s["scores"]["mmfac"]["ase"]
+        assert s["scores"]["policy"]["ase"]["mean"] < 2 * s["scores"]["mmfac"]["ase"]["mean"]
     # without its config.json, the algorithm and env come from the zip (PPO, 15 actions: GainTuning)
     shutil.copy(out / "model.zip", tmp_path / "bare.zip")
     bare = score_json(capsys, "--policy", str(tmp_path / "bare.zip"), "--episodes", "0")
     assert (bare["algo"], bare["env_id"]) == ("ppo", "morphenv/GainTuning-v2")
     # a train directory works as well as its model.zip
     assert (
-        score_json(capsys, "--policy", str(out), "--episodes", "0")["sets"][0]["scores"]["policy"]["records"] == data["sets"][0]["scores"]["policy"]["records"]
+        score_json(capsys, "--policy", str(out), "--episodes", "0")["suites"][0]["scores"]["policy"]["records"]
+        == data["suites"][0]["scores"]["policy"]["records"]
     )
 
 
@@ -138,9 +139,9 @@ def test_train_sac_torque_then_eval(tmp_path, capsys):
     assert _zip_algo(out / "model.zip") == "sac"
     data = score_json(capsys, "--policy", str(out / "model.zip"), "--episodes", "2")
     assert data["env_id"] == "morphenv/Torque-v2" and data["policy"] == "SAC"
-    random = data["sets"][2]["scores"]
-    assert len(random["policy"]["records"]) == 2 and random["mmfac"]["failures"] == 0
-    assert 0 <= random["policy"]["failure_rate"] <= 1
+    random = data["suites"][1]["scores"]
+    assert len(random["policy"]["records"]) == 2 and random["mmfac"]["failures"]["failures"] == 0
+    assert 0 <= random["policy"]["failures"]["rate"] <= 1
 
 
 @needs_sb3

@@ -71,10 +71,10 @@ STR_COLUMNS = ("policy", "scenario", "termination")
 
 @dataclass(frozen=True)
 class Policy:
-    """A policy as the study flies it: its ``label``, ``controller`` and gains table (None: the
-    paper's); or, with ``controller`` ``"env"``, ``model`` (a
-    :class:`~morphenv.policies.LoadedPolicy`) flying its env with ``env_kwargs`` (the action
-    kwargs of its training config)."""
+    """A policy as the study flies it and records it (``study.json``): its ``label``,
+    ``controller`` and gains table (None: the paper's); or, with ``controller`` ``"env"``,
+    ``model`` (a :class:`~morphenv.policies.Policy`) flying its env with ``env_kwargs`` (the
+    action kwargs of its training config). Made by :func:`resolve_policy`."""
 
     label: str
     controller: str
@@ -94,49 +94,30 @@ class Policy:
         return {"label": self.label, "controller": self.controller, "gains": None if self.gains is None else gains_module.resolve(dict(self.gains)).overrides()}
 
 
-_POLICY_VALID = (
-    "mmfac, pd-mfac, a gains preset (" + ", ".join(gains_module.PRESETS) + "), a gains file (.json), an SB3 model .zip or a `morphenv train` directory"
-)
-
-
 def resolve_policy(spec: Any) -> Policy:
-    """``"mmfac"``, ``"pd-mfac"``, a gains preset name or a gains file (the controller it names,
-    MMFAC when none); or an SB3 model ``.zip``, a ``morphenv train`` directory, or from Python any
-    object :func:`morphenv.policies.load_policy` takes (a LoadedPolicy, an object with
-    ``predict`` and ``env_id``): flown through its env (:func:`fly_model`)."""
+    """The study's :class:`Policy` for ``spec``, anything :func:`morphenv.policies.resolve` takes:
+    one of the paper's controllers (a name, a gains preset or file) flies
+    :func:`morphenv.evaluation.evaluate_runs`; any other policy (an SB3 model, a constant-action
+    file, an RLlib checkpoint, a registered kind, from Python an object with ``predict``) flies its
+    env (:func:`fly_model`) with the action kwargs of its training config."""
+    from morphenv import policies
+
     if isinstance(spec, Policy):
         return spec
-    if isinstance(spec, str) and spec in gains_module.CONTROLLERS:
-        return Policy(spec, spec)
-    if not isinstance(spec, (str, os.PathLike)):
-        return _model_policy(spec, None)
-    text = str(spec)
-    if text.endswith(".zip") or (Path(text).is_dir() and (Path(text) / "config.json").exists()):
-        return _model_policy(spec, text)
+    text = str(spec) if isinstance(spec, (str, os.PathLike)) else None
     try:
-        gain_set = gains_module.resolve(spec)
+        resolved = policies.resolve(spec)
     except ParameterError as exc:
-        raise ParameterError(f"policy {text!r}: {exc}", name="policy", valid=_POLICY_VALID) from exc
-    controller = gain_set.controller or "mmfac"
-    gain_set.attitude_loop_for(controller)
-    return Policy(text, controller, gain_set.table())
+        raise ParameterError(f"policy {text or spec!r}: {exc}", name="policy", valid=exc.valid or policies.policy_kinds()) from exc
+    if resolved.kind == "controller":
+        resolved.gains.attitude_loop_for(resolved.controller)
+        # a controller named by name flies the paper's gains, as evaluate_runs' default
+        return Policy(text or resolved.label, resolved.controller, None if resolved.loader == "baseline" else resolved.gains.table())
+    from morphenv.envs import ENV_IDS, core_config
 
-
-def _model_policy(spec: Any, text: str | None) -> Policy:
-    from morphenv.envs import COMMON_KWARGS, ENV_IDS, KIND_KWARGS, core_config
-    from morphenv.policies import load_policy
-    from morphenv.scoring import ACTION_KWARGS
-
-    try:
-        loaded = load_policy(spec)
-    except ParameterError as exc:
-        raise ParameterError(f"policy {text or spec!r}: {exc}", name="policy", valid=_POLICY_VALID) from exc
-    kind = ENV_IDS[loaded.env_id]
-    allowed = COMMON_KWARGS + KIND_KWARGS[kind]
-    # only what gives the actions their meaning carries over: the study defines the runs
-    carried = {k: v for k, v in loaded.env_kwargs.items() if k in ACTION_KWARGS and k in allowed}
-    core_config(kind, **carried)
-    return Policy(text or loaded.label, "env", model=loaded, env_kwargs=carried)
+    carried = policies.action_kwargs(resolved)  # only what gives the actions their meaning: the study defines the runs
+    core_config(ENV_IDS[resolved.env_id], **carried)
+    return Policy(text or resolved.label, "env", model=resolved, env_kwargs=carried)
 
 
 #: The simulate overrides a run of a policy flown through its env may have (the env kwargs of the
@@ -189,58 +170,51 @@ def fly_model(policy: Policy, runs: Sequence[tuple[Mapping[str, Any], int]], rec
     """Flies ``policy`` (a model, through its env) once per ``(env_kwargs, episode_seed)`` and
     returns what :func:`morphenv.evaluation.evaluate_runs` returns (a ``RunsResult``).
 
-    Each run is its own ``EnvBatch`` of one sub-env (the runs' kwargs differ) reset with its
-    episode seed; all step together, one ``predict`` on the stacked observations per step. The
-    true attitude error is read before every env step of a run still flying: its peak per
-    channel, and every ``record_every`` control steps the envelope sample (NaN past the end). A
-    GainTuning model's env step is ``decision_interval`` control steps, so its error is seen only
-    at env steps: its peak is over those, and ``record_every`` must be a multiple of
-    ``decision_interval``. A noisy run's noise stream is the env's, drawn from the episode seed,
-    not the one ``evaluate_runs`` draws for a controller.
+    The runs fly :func:`morphenv.policies.fly`, each run its own group (the runs' kwargs differ)
+    reset with its episode seed, all stepping together. The true attitude error is read before
+    every env step of a run still flying: its peak per channel, and every ``record_every``
+    control steps the envelope sample (NaN past the end). A GainTuning model's env step is
+    ``decision_interval`` control steps, so its error is seen only at env steps: its peak is over
+    those, and ``record_every`` must be a multiple of ``decision_interval``. A noisy run's noise
+    stream is the env's, drawn from the episode seed, not the one ``evaluate_runs`` draws for a
+    controller.
     """
     from morphenv import _core
-    from morphenv.baselines import _ControllerPolicy
-    from morphenv.envs import ENV_IDS, core_config, env_info
+    from morphenv.envs import ENV_IDS, env_info
     from morphenv.evaluation import RunsResult
+    from morphenv.policies import fly
 
     started = time.perf_counter()
     kind = ENV_IDS[policy.model.env_id]
     infos = [env_info(kind, **kw) for kw, _ in runs]
     per = _control_steps_per_env_step(policy, runs[0][0], record_every)
-    batches = [_core.EnvBatch(core_config(kind, **kw), num_envs=1, autoreset="same_step") for kw, _ in runs]
-    n = len(batches)
-    obs = np.concatenate([b.reset_each([int(seed)]) for b, (_, seed) in zip(batches, runs, strict=True)])
+    n = len(runs)
     samples = max(math.ceil(int(info["episode_control_steps"]) / record_every) for info in infos) if record_every else 0
     errors = np.full((n, samples, 3), np.nan, dtype=np.float32)
     peak = np.zeros((n, 3))
-    indices = np.full((n, 3), np.nan)
-    steps = np.zeros(n, dtype=np.int64)
-    termination = np.full(n, "none", dtype=object)
-    done = np.zeros(n, dtype=bool)
-    starts = np.ones(n, dtype=bool)
-    model = policy.model.policy
-    if isinstance(model, _ControllerPolicy):
-        model.reset()
-    k = 0  # control steps flown by every run still flying
-    while not done.all():
-        flying = np.flatnonzero(~done).tolist()
-        for i in flying:
-            e = batches[i].attitude_errors()[0]
+    control_steps = [0]  # flown by every run still flying
+
+    def observe(batches: Sequence[Any], done: Sequence[np.ndarray]) -> None:
+        k = control_steps[0]
+        for i, (batch, ended) in enumerate(zip(batches, done, strict=True)):
+            if ended[0]:
+                continue
+            e = batch.attitude_errors()[0]
             np.maximum(peak[i], np.abs(e), out=peak[i])
             if record_every and k % record_every == 0:
                 errors[i, k // record_every] = e
-        actions, _ = model.predict(obs, episode_start=starts, deterministic=True)
-        actions = np.asarray(actions, dtype=np.float32).reshape(n, -1)
-        starts = np.zeros(n, dtype=bool)
-        for i in flying:
-            o, _, term, trunc = batches[i].step(actions[i : i + 1])
-            obs[i] = o[0]  # a finished run's next episode: predicted on (a fixed batch), never flown
-            if term[0] or trunc[0]:
-                done[i] = True
-                indices[i] = batches[i].episode_indices()[0]
-                steps[i] = int(batches[i].episode_lengths()[0])
-                termination[i] = batches[i].terminations()[0]
-        k += per
+        control_steps[0] = k + per
+
+    flown = fly(
+        policy.model,
+        [(kw, [int(seed)]) for kw, seed in runs],
+        before_step=observe,
+        extra=lambda batch, i: {"control_steps": int(batch.episode_lengths()[i])},
+    )
+    records = [group[0] for group in flown]
+    indices = np.array([[r["ase"], r["atae"], r["tec"]] for r in records], dtype=np.float64).reshape(n, 3)
+    steps = np.array([r["control_steps"] for r in records], dtype=np.int64)
+    termination = np.array([r["termination"] for r in records], dtype=object)
     if record_every:
         errors = errors[:, : max(math.ceil(int(s) / record_every) for s in steps)]
     return RunsResult(
@@ -466,10 +440,11 @@ def robustness(
     """Runs the study (see the module docs) and returns what ``out/summary.json`` holds.
 
     Args:
-        policies: each ``"mmfac"``, ``"pd-mfac"``, a gains preset or a gains file; or an SB3
-            model (``.zip``, a ``morphenv train`` directory, from Python any policy object
-            :func:`morphenv.policies.load_policy` takes), flown through its env on the paper
-            case (:func:`fly_model`; no suite, only the overrides of :data:`ENV_OVERRIDES`).
+        policies: each anything :func:`morphenv.policies.resolve` takes: one of the paper's
+            controllers (``"mmfac"``, ``"pd-mfac"``, a gains preset or a gains file); or a model
+            (an SB3 ``.zip`` or ``morphenv train`` directory, a constant-action file, a
+            registered kind, from Python an object with ``predict``), flown through its env on
+            the paper case (:func:`fly_model`; no suite, only the overrides of :data:`ENV_OVERRIDES`).
         scenario, case: ``"paper"`` and its case (default 2); or give ``suite`` (a name or a
             Suite) instead.
         dispersions: ``"default"``, a spec file (JSON/TOML) or a table

@@ -1,0 +1,152 @@
+"""The ``sb3`` loader: a stable-baselines3 model ``.zip`` or the directory ``morphenv train``
+wrote (its ``config.json`` gives the algorithm, env id and training env kwargs; a
+``vecnormalize.pkl`` beside it normalises the observations as in training). stable-baselines3 is
+imported only to load a model.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+from typing import Any
+
+from morphenv import _core
+from morphenv.baselines import BASELINES
+from morphenv.envs import ENV_IDS, env_info, resolve_env_id
+from morphenv.errors import ParameterError
+from morphenv.policies import Policy
+
+__all__ = ["ALGOS", "NormalizedObservations", "env_id_for_action_dim", "load", "matches", "normalization_file"]
+
+#: SB3 algorithms the ``sb3`` loader recognises, by the name ``morphenv train`` records.
+ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3", "a2c": "A2C", "ddpg": "DDPG"}
+
+
+def matches(spec: Any) -> bool:
+    """A path that exists, or names a ``.zip`` (a missing one is then refused by name)."""
+    if not isinstance(spec, (str, Path)):
+        return False
+    path = Path(spec)
+    return str(spec).endswith(".zip") or path.exists() or path.with_suffix(".zip").is_file()
+
+
+def env_id_for_action_dim(dim: int) -> str | None:
+    from morphenv.envs import ACTION_DIMS
+
+    # Torque first: it and Residual share a dimension, and Residual models carry their config.
+    by_dim = {d: env_id for env_id, d in reversed(ACTION_DIMS.items())}
+    return by_dim.get(int(dim))
+
+
+def _model_files(path: Path) -> tuple[Path, Path | None]:
+    """``(model.zip, config.json or None)`` for a model file or a ``morphenv train`` directory."""
+    if path.is_dir():
+        model = path / "model.zip"
+        if not model.is_file():
+            raise ParameterError(f"{path} holds no model.zip (a `morphenv train --out` directory has one)")
+        path = model
+    elif not path.is_file():
+        if path.suffix != ".zip" and path.with_suffix(".zip").is_file():
+            path = path.with_suffix(".zip")
+        else:
+            raise ParameterError(f"no such policy file: {path} (give an SB3 model .zip, a train directory, or one of {', '.join(BASELINES)})")
+    config = path.parent / "config.json"
+    return path, (config if config.is_file() else None)
+
+
+def _zip_algo(path: Path) -> str | None:
+    """The algorithm of an SB3 zip, from its policy class's module (``stable_baselines3.sac.policies``)."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            data = json.loads(z.read("data"))
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
+        raise ParameterError(f"{path} is not a stable-baselines3 model .zip: {exc}") from None
+    module = str(data.get("policy_class", {}).get("__module__", ""))
+    for name in ALGOS:
+        if f".{name}." in f".{module}.":
+            return name
+    # On-policy actor-critic policies live in common.policies (PPO, A2C): tell them apart by keys.
+    if "n_epochs" in data or "clip_range" in data:
+        return "ppo"
+    if "n_steps" in data:
+        return "a2c"
+    return None
+
+
+def _check_spaces(model: Any, env_id: str | None, path: Path) -> None:
+    if env_id is None:
+        raise ParameterError(f"cannot tell which env {path} was trained on (action shape {model.action_space.shape}): pass --env")
+    act_dim = env_info(ENV_IDS[env_id])["act_dim"]
+    if tuple(model.observation_space.shape) != (_core.OBS_DIM,) or tuple(model.action_space.shape) != (act_dim,):
+        raise ParameterError(
+            f"{path} has observation shape {model.observation_space.shape} and action shape {model.action_space.shape}; "
+            f"{env_id} has ({_core.OBS_DIM},) and ({act_dim},)"
+        )
+
+
+def load(spec: str | Path, *, env_id: str | None, device: str) -> Policy:
+    model_path, config_path = _model_files(Path(spec))
+    config: dict[str, Any] = {}
+    if config_path is not None:
+        try:
+            config = json.loads(config_path.read_text())
+        except (OSError, ValueError) as exc:
+            raise ParameterError(f"cannot read {config_path}: {exc}") from None
+    algo = str(config.get("algo") or _zip_algo(model_path) or "")
+    if algo not in ALGOS:
+        raise ParameterError(f'cannot tell which SB3 algorithm saved {model_path}: give a config.json with "algo" (one of {", ".join(ALGOS)})')
+    try:
+        import stable_baselines3 as sb3
+    except ImportError:
+        raise ParameterError("scoring an SB3 model needs stable-baselines3: pip install 'morphenv[sb3]'") from None
+    model = getattr(sb3, ALGOS[algo]).load(str(model_path), device=device)
+    if env_id is None and config.get("env_id"):
+        env_id = resolve_env_id(config["env_id"])
+    if env_id is None:
+        env_id = env_id_for_action_dim(model.action_space.shape[0])
+    _check_spaces(model, env_id, model_path)
+    train_kwargs = config.get("env_kwargs") or {}
+    stats = normalization_file(model_path)
+    if stats.is_file():
+        model = NormalizedObservations(model, _load_normalization(stats))
+    elif config.get("normalize"):
+        raise ParameterError(f"{model_path} was trained on normalised observations (config.json: normalize) but {stats} is missing")
+    return Policy(model, env_id, ALGOS[algo], env_kwargs=train_kwargs, source=str(model_path), algo=algo, loader="sb3")
+
+
+def normalization_file(model_path: Path) -> Path:
+    """Where ``morphenv train`` keeps the ``VecNormalize`` statistics of a model:
+    ``vecnormalize.pkl`` beside ``model.zip``, ``<name>_vecnormalize.pkl`` beside ``<name>.zip``."""
+    model_path = Path(model_path)
+    stem = model_path.name.removesuffix(".zip")
+    return model_path.with_name("vecnormalize.pkl" if stem == "model" else f"{stem}_vecnormalize.pkl")
+
+
+def _load_normalization(path: Path) -> Any:
+    import pickle
+
+    try:
+        with open(path, "rb") as f:
+            stats = pickle.load(f)  # a VecNormalize without its venv (SB3 pickles it so)
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError) as exc:
+        raise ParameterError(f"cannot read the normalisation statistics {path}: {exc}") from None
+    if not hasattr(stats, "normalize_obs"):
+        raise ParameterError(f"{path} holds a {type(stats).__name__}, not SB3 VecNormalize statistics")
+    stats.training = False
+    return stats
+
+
+class NormalizedObservations:
+    """A model trained under ``VecNormalize``: ``predict`` normalises the observations with the
+    saved statistics (frozen) first, as the training env did; every other attribute is the model's."""
+
+    def __init__(self, model: Any, stats: Any) -> None:
+        self.model = model
+        self.stats = stats
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = False) -> Any:
+        return self.model.predict(self.stats.normalize_obs(observation), state=state, episode_start=episode_start, deterministic=deterministic)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.model, name)
