@@ -31,6 +31,10 @@ the size of the random set. ``morphenv train`` validates on seeds :data:`VALIDAT
 
 Per set and controller the scores are :func:`morphenv.statistics.summarize`'s, plus the
 per-episode records (a diverged episode's indices run up to its divergence).
+
+``morphenv score --episodes N`` no longer flies these sets: it scores the paper's cases and the
+first N scenarios of ``test-v0`` through :func:`morphenv.scoring.score_suites`
+(:func:`morphenv.scoring.held_out_suites`), since the seeds 10 000 + i lie inside ``train-v0``.
 """
 
 from __future__ import annotations
@@ -43,7 +47,7 @@ from morphenv._checks import check_int
 from morphenv.baselines import make_baseline
 from morphenv.envs import ENV_IDS, core_config, env_info
 from morphenv.errors import ParameterError
-from morphenv.policies import fly, resolve, resolve_baseline
+from morphenv.policies import ACTION_KWARGS, fly, resolve, resolve_baseline
 from morphenv.statistics import summarize
 
 __all__ = [
@@ -66,8 +70,10 @@ HELD_OUT_EPISODES = 20
 VALIDATION_SEED = 20_000
 #: Seed of the paper-scenario episodes (noise-free unless ``sensor_noise`` is set).
 PAPER_SEED = 0
-#: Env kwargs a policy's training config passes on to its evaluation (the rest define the episodes).
-CARRIED_KWARGS = ("actuator", "decision_interval", "residual_limit", "sensor_noise", "delay_steps", "reward_weights", "gains")
+#: Env kwargs a policy's training config passes on to these sets (the rest define the episodes): the
+#: action kwargs every evaluator carries (:data:`morphenv.policies.ACTION_KWARGS`) and, since these
+#: sets are also ``morphenv train``'s validation in the training conditions, its sensor noise and delay.
+CARRIED_KWARGS = (*ACTION_KWARGS, "sensor_noise", "delay_steps")
 
 _KIND_ONLY = {"actuator": "torque", "decision_interval": "gain_tuning", "residual_limit": "residual"}
 
