@@ -7,6 +7,7 @@ import argparse
 from morphenv.cli._common import print_json, recorded_command
 from morphenv.cli._errors import Guard
 from morphenv.errors import ParameterError
+from morphenv.policies import policy_kinds
 from morphenv.simulation import CASES
 
 
@@ -60,7 +61,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
             "two quantities (grid.csv, grid_atae.png, grid_success.png, delay margins). See docs/robustness.md."
         ),
     )
-    p.add_argument("--policy", action="append", required=True, metavar="P", help="mmfac, pd-mfac, a gains preset or a gains file (.json); repeat to compare")
+    p.add_argument("--policy", action="append", required=True, metavar="P", help="the policy: " + policy_kinds().replace("%", "%%") + "; repeat to compare")
     p.add_argument("--scenario", default="paper", choices=("paper",), help="the paper scenario (default)")
     p.add_argument("--case", type=int, choices=CASES, help="the paper case (default 2: with the eq. 43 disturbance)")
     p.add_argument("--suite", metavar="NAME", help="fly a scenario suite instead (run i: its scenario i mod size)")

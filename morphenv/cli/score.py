@@ -1,6 +1,6 @@
 """``morphenv score --policy P``: a policy beside MMFAC and PD-MFAC, on suites with confidence
-(:mod:`morphenv.scoring`) or, with ``--episodes``/``--seed``, on the paper cases and a held-out
-randomised set (:func:`morphenv.rollout.evaluate`)."""
+(:mod:`morphenv.scoring`): ``--suite``, or with ``--episodes``/``--seed`` the paper cases and the
+first N held-out scenarios (:func:`morphenv.scoring.held_out_suites`)."""
 
 from __future__ import annotations
 
@@ -9,12 +9,10 @@ import argparse
 from morphenv.baselines import BASELINES
 from morphenv.cli._common import json_arg, print_json
 from morphenv.cli._errors import Guard
-from morphenv.confidence import MissingScipy
 from morphenv.errors import ParameterError
 from morphenv.policies import policy_kinds
-from morphenv.report import format_report
-from morphenv.rollout import HELD_OUT_EPISODES, HELD_OUT_SEED, evaluate
-from morphenv.scoring import ACTION_KWARGS, DEFAULT_SUITES, format_suite_report, score_suites
+from morphenv.scoring import ACTION_KWARGS, DEFAULT_SUITES, HELD_OUT_EPISODES, HELD_OUT_SUITE, format_suite_report, held_out_suites, score_suites
+from morphenv.suites import SEED_RANGES
 
 #: Options of ``morphenv score`` besides ``--policy`` and ``--json`` (argparse dests).
 OPTIONS = ("suite", "baselines", "env", "env_kwargs", "episodes", "seed", "device")
@@ -51,9 +49,16 @@ def add_options(group, *, policy_required: bool) -> None:
         "--episodes",
         type=int,
         metavar="N",
-        help=f"score on the paper cases and a held-out randomised set of N episodes instead of suites (default {HELD_OUT_EPISODES}; 0 skips the set)",
+        help=f"score on the paper cases and the first N scenarios of {HELD_OUT_SUITE} (held out) instead of --suite "
+        f"(default {HELD_OUT_EPISODES}; 0: the paper cases only)",
     )
-    group.add_argument("--seed", type=int, metavar="S", help=f"first seed of that held-out set (default {HELD_OUT_SEED})")
+    group.add_argument(
+        "--seed",
+        type=int,
+        metavar="S",
+        help=f"with --episodes: reset seeds S + i instead, S in the held-out test range [{SEED_RANGES['test'].start}, {SEED_RANGES['test'].stop}) "
+        f"(default {SEED_RANGES['test'].start}: {HELD_OUT_SUITE}'s first)",
+    )
     group.add_argument("--device", metavar="DEV", help="torch device to load an SB3 model on (default cpu)")
 
 
@@ -66,14 +71,8 @@ def _baselines_arg(text: str | None) -> list[str] | None:
     return [name.lower() if name.lower() in BASELINES else name for name in names]
 
 
-def _missing(exc: ImportError) -> str:
-    if isinstance(exc, MissingScipy):
-        return f"{exc} (or score the held-out set without confidence statistics: --episodes N)"
-    return str(exc)
-
-
 def guard(args: argparse.Namespace) -> Guard:
-    return Guard(missing=_missing)
+    return Guard()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -83,24 +82,10 @@ def run(args: argparse.Namespace) -> int:
     held_out = args.episodes is not None or args.seed is not None
     if held_out and args.suite:
         raise ParameterError("--suite and --episodes/--seed choose the episodes two ways: give one (a suite fixes its own scenarios)")
-    if held_out:
-        result = evaluate(
-            args.policy,
-            env_id=args.env,
-            env_kwargs=env_kwargs,
-            episodes=HELD_OUT_EPISODES if args.episodes is None else args.episodes,
-            seed=HELD_OUT_SEED if args.seed is None else args.seed,
-            **({} if baselines is None else {"baselines": baselines}),
-            device=args.device or "cpu",
-        )
-        if args.json:
-            print_json(result)
-        else:
-            print(format_report(result))
-        return 0
+    suites = held_out_suites(HELD_OUT_EPISODES if args.episodes is None else args.episodes, args.seed) if held_out else args.suite or list(DEFAULT_SUITES)
     result = score_suites(
         args.policy,
-        args.suite or list(DEFAULT_SUITES),
+        suites,
         baselines=list(BASELINES) if baselines is None else baselines,
         env_id=args.env,
         env_kwargs=env_kwargs,
@@ -122,9 +107,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
             "scenarios, and prints per suite and controller the mean ASE, ATAE and TEC over the episodes that did not "
             "diverge with 95 %% bootstrap CIs, the failures with a Clopper-Pearson bound, per baseline the paired "
             "difference and relative change with CIs, and a verdict line whose rule (Holm over the comparisons) it "
-            "states (morphenv.scoring, morphenv.confidence). With --episodes or --seed instead: the paper's two cases and a "
-            f"held-out set of randomised scenarios ({HELD_OUT_EPISODES} episodes, episode i reset with seed {HELD_OUT_SEED} + i), "
-            "with the mean indices, the diverged episodes and the worst-decile ASE (morphenv.rollout). Kinds of policy "
+            "states (morphenv.scoring, morphenv.confidence). With --episodes N (or --seed) instead: the paper's two cases and "
+            f"the first N scenarios of the held-out {HELD_OUT_SUITE} (default {HELD_OUT_EPISODES}). Kinds of policy "
             "come from a registry of loaders (morphenv.policies.register_loader)."
         ),
     )
