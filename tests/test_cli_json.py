@@ -70,7 +70,7 @@ def test_tune_json_is_strict(tmp_path, capsys):
         ("morphenv.robustness.robustness", ["robustness", "--policy", "mmfac", "--out", "OUT", "--json"]),
         ("morphenv.rl_study.run_study", ["rl-study", "--out", "OUT"]),
         ("morphenv.cli.score.score_suites", ["score", "--policy", "mmfac", "--json"]),
-        ("morphenv.cli.score.evaluate", ["score", "--policy", "mmfac", "--episodes", "1", "--json"]),
+        ("morphenv.cli.score.score_suites", ["score", "--policy", "mmfac", "--episodes", "1", "--json"]),
     ],
 )
 def test_a_nan_in_any_command_s_result_is_written_as_null(target, argv, tmp_path, monkeypatch, capsys):
