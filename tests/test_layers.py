@@ -11,7 +11,10 @@ PACKAGE = pathlib.Path(__file__).resolve().parents[1] / "morphenv"
 
 #: Bottom to top. What each layer is for is in ARCHITECTURE.md.
 LAYERS = [
-    ("foundation", {"errors", "_checks", "_files", "_provenance", "algorithms", "trajectory", "schema", "rendering", "statistics", "confidence", "control", "backends"}),
+    (
+        "foundation",
+        {"errors", "_checks", "_files", "_provenance", "algorithms", "trajectory", "schema", "rendering", "statistics", "confidence", "control", "backends"},
+    ),
     ("model", {"gains", "vehicle", "simulation", "paper", "plots", "suites", "evaluation"}),
     ("envs", {"envs", "vector", "sb3", "baselines", "rllib"}),
     ("policies", {"policies", "hyperparams"}),
