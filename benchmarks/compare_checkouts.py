@@ -63,8 +63,10 @@ def main() -> None:
             print(f"round {k}: {label} wall {wall:.2f} s, cpu {cpu:.2f} s", flush=True)
         walls.append(times["new"][0] / times["old"][0])
         cpus.append(times["new"][1] / times["old"][1])
-    print(f"new / old, median of {args.repeats} rounds: wall {statistics.median(walls):.3f} ({', '.join(f'{r:.3f}' for r in walls)}), "
-          f"cpu {statistics.median(cpus):.3f} ({', '.join(f'{r:.3f}' for r in cpus)})")
+    print(
+        f"new / old, median of {args.repeats} rounds: wall {statistics.median(walls):.3f} ({', '.join(f'{r:.3f}' for r in walls)}), "
+        f"cpu {statistics.median(cpus):.3f} ({', '.join(f'{r:.3f}' for r in cpus)})"
+    )
     print("outputs: identical" if len(outputs) == 1 else f"outputs: {len(outputs)} different")
 
 
