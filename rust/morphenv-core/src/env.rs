@@ -72,9 +72,9 @@
 //! random scenario and its sensor-noise seed, so a sequence of resets after one seeded reset is
 //! reproducible bit for bit.
 
-use crate::control::Channel;
+use crate::channel::{Channel, PerChannel};
 use crate::error::{Error, Result};
-use crate::gains::{GainSet, MmfacGains, PerChannel};
+use crate::gains::{GainSet, MmfacGains};
 use crate::indices::Indices;
 use crate::randomize::{Randomization, draw_episode, random_scenario};
 use crate::rng::StableRng;

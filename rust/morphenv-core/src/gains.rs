@@ -11,60 +11,12 @@
 //! fields of [`MmfacGains`], [`PdMfacGains`] and [`RudderGains`]. The paper's Tables 3-5 are
 //! [`GainSet::paper`].
 
-use std::ops::{Index, IndexMut};
-
-use crate::control::{Channel, DEFAULT_EPS, PD_MFAC_DEFAULT_EPS};
+// `PerChannel` was first declared here: the path stays.
+use crate::channel::Channel;
+pub use crate::channel::PerChannel;
+use crate::control::{DEFAULT_EPS, PD_MFAC_DEFAULT_EPS};
 use crate::error::{Error, Result};
 use crate::schema::{Configurable, Field, FieldType, Kind, Valid, Value, unknown_field};
-
-/// One value per attitude channel, by name: the typed triple of every per-channel quantity.
-/// Arrays of it are in body-axis order x, y, z = roll, yaw, pitch ([`PerChannel::to_array`]).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct PerChannel<T> {
-    /// About the body x axis (`gamma`).
-    pub roll: T,
-    /// About the body y axis (`psi`).
-    pub yaw: T,
-    /// About the body z axis (`phi`).
-    pub pitch: T,
-}
-
-impl<T> PerChannel<T> {
-    /// `f(channel)` for each channel.
-    pub fn from_fn(mut f: impl FnMut(Channel) -> T) -> Self {
-        PerChannel {
-            roll: f(Channel::Roll),
-            yaw: f(Channel::Yaw),
-            pitch: f(Channel::Pitch),
-        }
-    }
-
-    /// As an array in body-axis order `[roll, yaw, pitch]`.
-    pub fn to_array(self) -> [T; 3] {
-        [self.roll, self.yaw, self.pitch]
-    }
-}
-
-impl<T> Index<Channel> for PerChannel<T> {
-    type Output = T;
-    fn index(&self, c: Channel) -> &T {
-        match c {
-            Channel::Roll => &self.roll,
-            Channel::Yaw => &self.yaw,
-            Channel::Pitch => &self.pitch,
-        }
-    }
-}
-
-impl<T> IndexMut<Channel> for PerChannel<T> {
-    fn index_mut(&mut self, c: Channel) -> &mut T {
-        match c {
-            Channel::Roll => &mut self.roll,
-            Channel::Yaw => &mut self.yaw,
-            Channel::Pitch => &mut self.pitch,
-        }
-    }
-}
 
 /// The paper's value per channel, written in body-axis order.
 const fn paper(roll: f64, yaw: f64, pitch: f64) -> PerChannel<f64> {

@@ -2,7 +2,8 @@
 //! family, its scenarios and performance indices. Pure Rust; the Python binding lives in
 //! `rust/morphenv-python`.
 //!
-//! Modules, bottom up: [`atmosphere`] (US76), [`vehicle`] (mass, inertia, coefficients),
+//! Modules, bottom up: [`channel`] (roll, yaw, pitch and a value per channel), [`atmosphere`]
+//! (US76), [`vehicle`] (mass, inertia, coefficients),
 //! [`dynamics`] (equations of motion, RK4), [`scenario`] (schedules, disturbances, sensors,
 //! actuators, presets), `schedule` (those schedules a chunk of steps at a time), [`control`] (CFDL-MFAC, PD-MFAC, MMFAC, rudder loop), [`sim`] (the closed
 //! loop and its trajectory), [`indices`] (ASE, ATAE, TEC), [`rng`] (a version-stable stream).
@@ -15,6 +16,7 @@ mod cpu;
 
 pub mod atmosphere;
 pub mod batch;
+pub mod channel;
 pub mod control;
 pub mod dynamics;
 pub mod env;

@@ -173,7 +173,7 @@ pub fn add_schemas(m: &Bound<'_, PyModule>) -> PyResult<()> {
     s.set_item("pd-mfac gains by channel", schema_of::<PdMfacGains>(py, None)?)?;
     s.set_item("rudder gains by channel", schema_of::<RudderGains>(py, None)?)?;
     m.add("SCHEMAS", s)?;
-    m.add("CHANNELS", morphenv_core::control::Channel::NAMES.to_vec())?;
+    m.add("CHANNELS", morphenv_core::channel::Channel::NAMES.to_vec())?;
     m.add("GAIN_LOOPS", GainSet::LOOPS.to_vec())?;
     Ok(())
 }

@@ -1,9 +1,9 @@
 //! The three channels of a loop stored lane by lane and stepped together: the closed loop's
 //! MMFAC and rudder loops, bit-identical to three scalar loops.
 
-use super::Channel;
 use super::params::{MmfacParams, RudderParams};
 use super::scalar::{CfdlMfac, Mmfac, cfdl_estimate, cfdl_input, mmfac_estimate, mmfac_torque};
+use crate::channel::Channel;
 use crate::error::Result;
 
 /// Lanes of a channel bank: the three channels and an idle fourth that repeats the first, so

@@ -17,41 +17,6 @@ pub(crate) use bank::{MmfacBank, RudderBank};
 pub use params::{CfdlParams, DEFAULT_EPS, MmfacParams, PAPER_TORQUE_LIMIT, PD_MFAC_DEFAULT_EPS, PdMfacParams, RudderParams};
 pub use scalar::{CfdlMfac, Mmfac, PdMfac, RudderMfac};
 
-use crate::error::{Error, Result};
-
-/// An attitude channel. The discriminant is the body axis: roll about x1, yaw about y1, pitch about z1.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Channel {
-    /// About the body axis x1 (angle `gamma`).
-    Roll = 0,
-    /// About the body axis y1 (angle `psi`).
-    Yaw = 1,
-    /// About the body axis z1 (angle `phi`).
-    Pitch = 2,
-}
-
-impl Channel {
-    /// In body-axis order x, y, z.
-    pub const ALL: [Channel; 3] = [Channel::Roll, Channel::Yaw, Channel::Pitch];
-    /// The names [`Channel::by_name`] accepts, in body-axis order like [`Channel::ALL`].
-    pub const NAMES: [&'static str; 3] = ["roll", "yaw", "pitch"];
-
-    /// The channel named `roll`, `yaw` or `pitch`; any other name is refused, listing those.
-    pub fn by_name(name: &str) -> Result<Self> {
-        match name {
-            "pitch" => Ok(Channel::Pitch),
-            "yaw" => Ok(Channel::Yaw),
-            "roll" => Ok(Channel::Roll),
-            other => Err(Error::unknown("channel", other, &Self::NAMES)),
-        }
-    }
-
-    /// The channel's name, as gains files and [`Channel::by_name`] spell it.
-    pub fn name(self) -> &'static str {
-        match self {
-            Channel::Pitch => "pitch",
-            Channel::Yaw => "yaw",
-            Channel::Roll => "roll",
-        }
-    }
-}
+// The channels are the ground floor every per-channel module stands on; re-exported where they
+// were first declared.
+pub use crate::channel::Channel;

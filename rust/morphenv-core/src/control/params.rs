@@ -1,7 +1,7 @@
 //! The controllers' parameter structs: ranges, validation, setting by name, and the paper's
 //! Tables 3-5 as presets per channel.
 
-use super::Channel;
+use crate::channel::Channel;
 use crate::error::{Error, Result, check};
 use crate::gains::{MmfacGains, PdMfacGains, RudderGains, validate_gain_fields};
 

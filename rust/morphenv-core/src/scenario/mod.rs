@@ -192,7 +192,7 @@ impl Scenario {
         for (c, b) in self.sensor_noise.angle_bias.iter().enumerate() {
             // The name is only formatted on failure: every run built is validated.
             if !actuator::SENSOR_BIAS_RANGE.contains(*b) {
-                let channel = crate::control::Channel::ALL[c].name();
+                let channel = crate::channel::Channel::ALL[c].name();
                 actuator::SENSOR_BIAS_RANGE.check(format_args!("sensor_bias.{channel}"), *b)?;
             }
         }

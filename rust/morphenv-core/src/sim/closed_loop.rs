@@ -512,7 +512,7 @@ pub fn integrate_open_loop(scenario: &Scenario, deflections: &[[f64; 3]]) -> Res
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::Channel;
+    use crate::channel::Channel;
 
     use crate::scenario::{BandLimitedNoise, DisturbanceTerm, SensorNoise};
 

@@ -1,8 +1,9 @@
 //! Which controllers fly a run, and their gains.
 
-use crate::control::{Channel, MmfacParams, PAPER_TORQUE_LIMIT, PdMfacParams, RudderParams};
+use crate::channel::{Channel, PerChannel};
+use crate::control::{MmfacParams, PAPER_TORQUE_LIMIT, PdMfacParams, RudderParams};
 use crate::error::{Error, Result, check};
-use crate::gains::{GainSet, PerChannel};
+use crate::gains::GainSet;
 use crate::schema::Named;
 
 /// Which attitude controller flies the vehicle.
