@@ -40,6 +40,21 @@ pub enum ScenarioRef {
 }
 
 impl ScenarioRef {
+    /// The scenario kinds [`ScenarioRef::by_name`] accepts, as the Python API spells them.
+    pub const KINDS: [&'static str; 2] = ["paper", "random"];
+
+    /// The scenario the user's words name: `("paper", case, seed)` is the paper's Case `case`
+    /// with sensor noise seeded `seed`, `("random", _, seed)` the random scenario of an env's
+    /// `reset(seed)` (the case is not read). Any other kind is refused as `scenario`, listing
+    /// [`ScenarioRef::KINDS`]; the case is checked when the scenario is built.
+    pub fn by_name(kind: &str, case: u32, seed: u64) -> Result<Self> {
+        match kind {
+            "paper" => Ok(ScenarioRef::Paper { case, seed }),
+            "random" => Ok(ScenarioRef::Random { seed }),
+            other => Err(Error::unknown("scenario", other, &Self::KINDS)),
+        }
+    }
+
     /// The scenario with `options` applied, its controller config for `law` and the noise seed.
     pub fn build(&self, options: &RunOptions, law: AttitudeLaw) -> Result<(Scenario, ControllerConfig, u64)> {
         match *self {
@@ -494,6 +509,18 @@ mod tests {
             let (s, c, seed) = runs[0].scenario.build(&short(), AttitudeLaw::PdMfac).unwrap();
             run_episode(s, c, seed).unwrap().indices
         });
+    }
+
+    #[test]
+    fn a_scenario_is_named_by_its_kind_and_an_unknown_kind_lists_the_valid_ones() {
+        assert_eq!(
+            ScenarioRef::by_name("paper", 2, 5).unwrap(),
+            ScenarioRef::Paper { case: 2, seed: 5 }
+        );
+        assert_eq!(ScenarioRef::by_name("random", 9, 5).unwrap(), ScenarioRef::Random { seed: 5 });
+        let err = ScenarioRef::by_name("moon", 1, 0).unwrap_err();
+        assert_eq!(err.name(), "scenario");
+        assert_eq!(err, Error::unknown("scenario", "moon", &["paper", "random"]));
     }
 
     #[test]

@@ -4,7 +4,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
 
-use morphenv_core::evaluate;
+use morphenv_core::evaluate::{self, ScenarioRef};
 use morphenv_core::scenario::termination_code;
 use morphenv_core::schema::Named;
 use morphenv_core::sim::{AttitudeLaw, RunOptions};
@@ -14,7 +14,7 @@ use pyo3::types::PyDict;
 
 use crate::errors::{panic_to_pyerr, to_pyerr};
 use crate::schema::config_from_py;
-use crate::sim::{gains_from_py, scenario_ref};
+use crate::sim::gains_from_py;
 use crate::utils::guard;
 
 /// How often the waiting thread looks for Ctrl-C while the episodes run.
@@ -48,7 +48,7 @@ pub fn evaluate_gains<'py>(
         let refs = scenarios
             .iter()
             .enumerate()
-            .map(|(s, (kind, case, seed))| scenario_ref(kind, *case, *seed).map_err(|e| e.within(&format!("scenarios[{s}]"))))
+            .map(|(s, (kind, case, seed))| ScenarioRef::by_name(kind, *case, *seed).map_err(|e| e.within(&format!("scenarios[{s}]"))))
             .collect::<morphenv_core::Result<Vec<_>>>()?;
         Ok((AttitudeLaw::by_name(controller)?, options, gains, refs))
     })?;
@@ -102,7 +102,7 @@ pub fn evaluate_runs<'py>(
             .map(|(r, ((kind, case, seed), options))| {
                 let scope = format!("runs[{r}]");
                 let options: RunOptions = config_from_py(options.as_ref(), |_| Ok(())).map_err(|e| e.within(&scope))?;
-                let scenario = scenario_ref(kind, *case, *seed).map_err(|e| e.within(&scope))?;
+                let scenario = ScenarioRef::by_name(kind, *case, *seed).map_err(|e| e.within(&scope))?;
                 Ok(evaluate::RunSpec { scenario, options })
             })
             .collect::<morphenv_core::Result<Vec<_>>>()?;
@@ -182,7 +182,7 @@ fn run_interruptibly<T: Send>(py: Python<'_>, f: impl FnOnce(&AtomicBool) -> mor
 pub fn scenario_fingerprint(py: Python<'_>, scenario: (String, u32, u64), options: Option<&Bound<'_, PyDict>>) -> PyResult<u64> {
     guard(py, || {
         let options: RunOptions = config_from_py(options, |_| Ok(()))?;
-        let (built, _, _) = scenario_ref(&scenario.0, scenario.1, scenario.2)?.build(&options, AttitudeLaw::Mmfac)?;
+        let (built, _, _) = ScenarioRef::by_name(&scenario.0, scenario.1, scenario.2)?.build(&options, AttitudeLaw::Mmfac)?;
         Ok(evaluate::scenario_fingerprint(&built))
     })
 }

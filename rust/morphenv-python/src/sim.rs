@@ -64,7 +64,11 @@ pub fn simulate<'py>(
 ) -> PyResult<SimulateOutput<'py>> {
     let (options, law, reference) = guard(py, || {
         let options: RunOptions = config_from_py(options, |_| Ok(()))?;
-        Ok((options, AttitudeLaw::by_name(controller)?, scenario_ref(scenario, case, seed)?))
+        Ok((
+            options,
+            AttitudeLaw::by_name(controller)?,
+            ScenarioRef::by_name(scenario, case, seed)?,
+        ))
     })?;
     let (data, rows, indices, termination) = enter_core(py, || {
         let (scenario, config, noise_seed) = reference.build(&options, law)?;
@@ -74,15 +78,6 @@ pub fn simulate<'py>(
     })?;
     let array = numpy::PyArray1::from_vec(py, data).reshape([sim::COLUMNS.len(), rows])?;
     Ok((array, indices, termination))
-}
-
-/// `("paper", case, seed)` or `("random", _, seed)` as the core's [`ScenarioRef`].
-pub fn scenario_ref(kind: &str, case: u32, seed: u64) -> morphenv_core::Result<ScenarioRef> {
-    match kind {
-        "paper" => Ok(ScenarioRef::Paper { case, seed }),
-        "random" => Ok(ScenarioRef::Random { seed }),
-        other => Err(Error::unknown("scenario", other, &["paper", "random"])),
-    }
 }
 
 /// States after each step of the paper scenario's plant with `deflections` `(N, 3)` held, no
