@@ -7,15 +7,18 @@
 //! others and is written to its own slot, so the result does not depend on the thread count or
 //! on the order in which threads pick episodes.
 
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::AtomicBool;
 
 use crate::error::{Error, Result};
 use crate::gains::GainSet;
 use crate::indices::Indices;
+use crate::pool::parallel_map;
 use crate::randomize::{Randomization, random_episode};
 use crate::scenario::{Scenario, Termination, attitude_error};
 use crate::sim::{AttitudeLaw, ControllerConfig, RunOptions, Simulation, TorqueInput};
+
+// The fingerprint was first declared here: the path stays.
+pub use crate::fingerprint::scenario_fingerprint;
 
 /// Most episodes (gain sets x scenarios) one call runs: bounds the result's allocation.
 pub const MAX_EPISODES: usize = 100_000_000;
@@ -246,123 +249,6 @@ fn check_threads(threads: usize) -> Result<()> {
     Ok(())
 }
 
-/// `f(i)` for `i` in `0..n` on `threads` threads (0: one per core), each result in its own slot:
-/// the output is in index order whatever the scheduling. Threads take the next index as they
-/// finish, so uneven items balance. `cancel` is read before every item; a cancelled call is a
-/// [`Error::State`] named `call`.
-fn parallel_map<T: Send>(
-    call: &str,
-    n: usize,
-    threads: usize,
-    cancel: &AtomicBool,
-    f: impl Fn(usize) -> Result<T> + Sync,
-) -> Result<Vec<T>> {
-    if n == 0 {
-        return Ok(Vec::new());
-    }
-    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
-    let threads = if threads == 0 { cores } else { threads }.clamp(1, n);
-    let slots: Vec<Mutex<Option<Result<T>>>> = (0..n).map(|_| Mutex::new(None)).collect();
-    let next = AtomicUsize::new(0);
-    let work = || {
-        loop {
-            if cancel.load(Ordering::Relaxed) {
-                return;
-            }
-            let i = next.fetch_add(1, Ordering::Relaxed);
-            if i >= n {
-                return;
-            }
-            let outcome = f(i);
-            *crate::pool::lock(&slots[i]) = Some(outcome);
-        }
-    };
-    let joined = std::thread::scope(|scope| {
-        // A thread that cannot be spawned leaves its share to the others: the result is the same.
-        let helpers: Vec<_> = (1..threads)
-            .filter_map(|t| {
-                std::thread::Builder::new()
-                    .name(format!("morphenv-evaluate-{t}"))
-                    .spawn_scoped(scope, work)
-                    .ok()
-            })
-            .collect();
-        let mine = std::panic::catch_unwind(std::panic::AssertUnwindSafe(work));
-        let mut panicked = mine.err();
-        for h in helpers {
-            if let Err(payload) = h.join() {
-                panicked.get_or_insert(payload);
-            }
-        }
-        match panicked {
-            Some(payload) => Err(Error::from_panic(&*payload)),
-            None => Ok(()),
-        }
-    });
-    joined?;
-    if cancel.load(Ordering::Relaxed) {
-        return Err(Error::state(call, "interrupted before every episode had run"));
-    }
-    slots
-        .into_iter()
-        .map(|slot| {
-            slot.into_inner().unwrap_or_else(|e| e.into_inner()).unwrap_or_else(|| {
-                Err(Error::Internal {
-                    message: "an episode was never run".into(),
-                })
-            })
-        })
-        .collect()
-}
-
-/// A digest of what `scenario` makes the vehicle meet: its length and steps, initial state,
-/// sensors, actuator, and at every control step the span, its rate, the disturbance and the
-/// reference. Two scenarios with the same fingerprint fly the same episode for the same
-/// controller; a change in the randomiser that changes any drawn scenario changes it. 64-bit
-/// FNV-1a over the values' IEEE bits, so it does not change with the crate's version.
-pub fn scenario_fingerprint(scenario: &Scenario) -> u64 {
-    let mut hash = Fnv1a::default();
-    hash.u64(scenario.steps as u64);
-    hash.u64(scenario.substeps as u64);
-    hash.u64(scenario.delay_steps as u64);
-    hash.f64(scenario.dt);
-    scenario.initial_state.iter().for_each(|&v| hash.f64(v));
-    hash.f64(scenario.sensor_noise.angle_std);
-    hash.f64(scenario.sensor_noise.rate_std);
-    hash.f64(scenario.actuator.limit);
-    hash.f64(scenario.actuator.time_constant);
-    hash.f64(scenario.actuator.rate_limit);
-    for k in 0..scenario.steps {
-        let t = scenario.time(k);
-        let inputs = scenario.stage_inputs(t);
-        hash.f64(inputs.span);
-        hash.f64(inputs.span_rate);
-        inputs.disturbance.iter().for_each(|&v| hash.f64(v));
-        scenario.reference.at(t).iter().for_each(|&v| hash.f64(v));
-    }
-    hash.0
-}
-
-struct Fnv1a(u64);
-
-impl Default for Fnv1a {
-    fn default() -> Self {
-        Fnv1a(0xcbf2_9ce4_8422_2325)
-    }
-}
-
-impl Fnv1a {
-    fn u64(&mut self, v: u64) {
-        for b in v.to_le_bytes() {
-            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    }
-
-    fn f64(&mut self, v: f64) {
-        self.u64(v.to_bits());
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -521,16 +407,5 @@ mod tests {
         let err = ScenarioRef::by_name("moon", 1, 0).unwrap_err();
         assert_eq!(err.name(), "scenario");
         assert_eq!(err, Error::unknown("scenario", "moon", &["paper", "random"]));
-    }
-
-    #[test]
-    fn fingerprints_tell_scenarios_apart() {
-        let build = |r: ScenarioRef| r.build(&RunOptions::default(), AttitudeLaw::Mmfac).unwrap().0;
-        let a = scenario_fingerprint(&build(ScenarioRef::Random { seed: 1 }));
-        let b = scenario_fingerprint(&build(ScenarioRef::Random { seed: 2 }));
-        let c = scenario_fingerprint(&build(ScenarioRef::Paper { case: 1, seed: 0 }));
-        let d = scenario_fingerprint(&build(ScenarioRef::Paper { case: 2, seed: 0 }));
-        assert_eq!(a, scenario_fingerprint(&build(ScenarioRef::Random { seed: 1 })));
-        assert!(a != b && b != c && c != d && a != c);
     }
 }

@@ -22,6 +22,7 @@ pub mod dynamics;
 pub mod env;
 pub mod error;
 pub mod evaluate;
+mod fingerprint;
 pub mod gains;
 pub mod indices;
 mod pool;

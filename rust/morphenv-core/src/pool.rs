@@ -1,10 +1,15 @@
-//! A persistent pool of worker threads for scoped jobs: one job at a time, split into chunks
-//! the workers and the calling thread run together. [`EnvBatch`](crate::batch::EnvBatch) steps
-//! its chunks of envs on it.
+//! All of the crate's threading, in two shapes:
+//! - [`Pool`], a persistent pool of worker threads for scoped jobs: one job at a time, split into
+//!   chunks the workers and the calling thread run together. [`EnvBatch`](crate::batch::EnvBatch)
+//!   steps its chunks of envs on it, step after step, so its threads are kept between calls;
+//! - [`parallel_map`], scoped threads for one call's independent, long items (the episodes of
+//!   [`evaluate`](crate::evaluate)), started and joined by that call, cancellable between items.
 
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
+
+use crate::error::{Error, Result};
 
 pub(crate) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|e| e.into_inner())
@@ -209,10 +214,78 @@ impl Drop for Pool {
     }
 }
 
+/// `f(i)` for `i` in `0..n` on `threads` threads (0: one per core), each result in its own slot:
+/// the output is in index order whatever the scheduling. Threads take the next index as they
+/// finish, so uneven items balance. `cancel` is read before every item; a cancelled call is a
+/// [`Error::State`] named `call`.
+pub(crate) fn parallel_map<T: Send>(
+    call: &str,
+    n: usize,
+    threads: usize,
+    cancel: &AtomicBool,
+    f: impl Fn(usize) -> Result<T> + Sync,
+) -> Result<Vec<T>> {
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+    let threads = if threads == 0 { cores } else { threads }.clamp(1, n);
+    let slots: Vec<Mutex<Option<Result<T>>>> = (0..n).map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    let work = || {
+        loop {
+            if cancel.load(Ordering::Relaxed) {
+                return;
+            }
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            if i >= n {
+                return;
+            }
+            let outcome = f(i);
+            *lock(&slots[i]) = Some(outcome);
+        }
+    };
+    let joined = std::thread::scope(|scope| {
+        // A thread that cannot be spawned leaves its share to the others: the result is the same.
+        let helpers: Vec<_> = (1..threads)
+            .filter_map(|t| {
+                std::thread::Builder::new()
+                    .name(format!("morphenv-evaluate-{t}"))
+                    .spawn_scoped(scope, work)
+                    .ok()
+            })
+            .collect();
+        let mine = std::panic::catch_unwind(std::panic::AssertUnwindSafe(work));
+        let mut panicked = mine.err();
+        for h in helpers {
+            if let Err(payload) = h.join() {
+                panicked.get_or_insert(payload);
+            }
+        }
+        match panicked {
+            Some(payload) => Err(Error::from_panic(&*payload)),
+            None => Ok(()),
+        }
+    });
+    joined?;
+    if cancel.load(Ordering::Relaxed) {
+        return Err(Error::state(call, "interrupted before every episode had run"));
+    }
+    slots
+        .into_iter()
+        .map(|slot| {
+            slot.into_inner().unwrap_or_else(|e| e.into_inner()).unwrap_or_else(|| {
+                Err(Error::Internal {
+                    message: "an episode was never run".into(),
+                })
+            })
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::error::Error;
 
     /// Runs one job of `workers + 1` chunks that counts the runs of each chunk and panics in chunk
     /// `panic_at`; the pool's verdict and the counts.
