@@ -71,51 +71,30 @@
 //! from the stream (the episode seed, [`Env::episode_seed`]), which determines the episode's
 //! random scenario and its sensor-noise seed, so a sequence of resets after one seeded reset is
 //! reproducible bit for bit.
+//!
+//! Files: `config` (the [`EnvConfig`] schema and where episodes come from), `action` (what an
+//! action of each kind does: torque, residual torque, gains), `observation` (the observation and
+//! its scales), `reward` (the [`RewardWeights`] and the bounded reward of a control step); the
+//! [`Env`] itself here.
 
-use crate::channel::{Channel, PerChannel};
+mod action;
+mod config;
+mod observation;
+mod reward;
+
+pub use action::{GAIN_TUNING_SPANS, gain_tuning_gains};
+pub use config::{EnvConfig, ScenarioKind};
+pub use observation::{ERROR_SCALE, MORPH_RATE_SCALE, OBS_CLIP, OBS_DIM, OBS_NAMES, RATE_SCALE, REFERENCE_RATE_SCALE};
+pub use reward::RewardWeights;
+
+use crate::channel::PerChannel;
 use crate::error::{Error, Result};
-use crate::gains::{GainSet, MmfacGains};
 use crate::indices::Indices;
-use crate::randomize::{Randomization, draw_episode, random_scenario};
+use crate::randomize::{draw_episode, random_scenario};
 use crate::rng::StableRng;
-use crate::scenario::{MAX_STEPS, Scenario, SensorBias, SensorNoise, Termination};
-use crate::schema::{Configurable, Named, Valid};
-use crate::sim::{Actuation, AttitudeLaw, ControllerConfig, Simulation, TorqueInput};
-use crate::vehicle::VehicleScale;
-
-/// Number of observation values.
-pub const OBS_DIM: usize = 18;
-/// Every observation value is clipped to `[-OBS_CLIP, OBS_CLIP]`.
-pub const OBS_CLIP: f32 = 10.0;
-/// Observation values by index; see the module docs.
-pub const OBS_NAMES: [&str; OBS_DIM] = [
-    "error_roll",
-    "error_yaw",
-    "error_pitch",
-    "rate_roll",
-    "rate_yaw",
-    "rate_pitch",
-    "ref_rate_roll",
-    "ref_rate_yaw",
-    "ref_rate_pitch",
-    "morph",
-    "morph_rate",
-    "torque_roll",
-    "torque_yaw",
-    "torque_pitch",
-    "deflection_roll",
-    "deflection_yaw",
-    "deflection_pitch",
-    "time_left",
-];
-/// Attitude errors are divided by this, rad.
-pub const ERROR_SCALE: f64 = 0.1;
-/// Euler-angle rates are divided by this, rad/s.
-pub const RATE_SCALE: f64 = 0.5;
-/// Reference rates are divided by this, rad/s.
-pub const REFERENCE_RATE_SCALE: f64 = 0.1;
-/// The span rate is divided by this, 1/s: the mean rate of the paper's 3 s, 50 % extension.
-pub const MORPH_RATE_SCALE: f64 = 0.5 / 3.0;
+use crate::scenario::{Scenario, Termination};
+use crate::schema::Named;
+use crate::sim::{Simulation, TorqueInput};
 
 /// Which environment: what the action means (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -182,31 +161,6 @@ impl EnvKind {
     }
 }
 
-/// Where each episode's scenario comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ScenarioKind {
-    /// A fresh random scenario per episode, drawn from [`EnvConfig::randomization`].
-    Random,
-    /// The paper's Case 1 or 2 every episode (only the sensor-noise seed changes).
-    Paper,
-}
-
-impl Named for ScenarioKind {
-    const NAMES: &'static [&'static str] = &["random", "paper"];
-
-    fn by_name(name: &str) -> Result<Self> {
-        match name {
-            "random" => Ok(ScenarioKind::Random),
-            "paper" => Ok(ScenarioKind::Paper),
-            other => Err(Error::unknown("scenario", other, Self::NAMES)),
-        }
-    }
-
-    fn name(self) -> &'static str {
-        Self::NAMES[self as usize]
-    }
-}
-
 impl Named for EnvKind {
     const NAMES: &'static [&'static str] = &EnvKind::NAMES;
 
@@ -216,203 +170,6 @@ impl Named for EnvKind {
 
     fn name(self) -> &'static str {
         EnvKind::name(self)
-    }
-}
-
-crate::config_struct! {
-    /// The reward's weights and scales (see the module docs). The weights must sum to at most 1
-    /// ([`RewardWeights::validate`]), so that a step that does not crash never earns less than 0.
-    #[derive(Debug, Clone, Copy, PartialEq)]
-    pub struct RewardWeights: "reward_weights" {
-        /// `w_t`: weight of the tracking cost. With `w_e` it sets the trade-off between error and
-        /// effort: 0.35 and 0.65 is where the best fixed gains keep TEC within the paper's +5 %
-        /// (a CMA-ES over GainTuning's constant action around `tuned-mmfac-v0`, scored on
-        /// `val-v0`: `w_e` 0.5 gave TEC +8.6 %, 0.7 gave +2.5 %, ATAE -37 % and -31 %).
-        tracking: f64 = 0.35; "1"; Valid::closed(0.0, 1.0),
-        /// `s_t`: summed absolute attitude error at which the tracking cost reaches `1 - 1/e` of
-        /// its weight; below ~0.03 rad the cost is within 15 % of linear (ATAE's shape).
-        tracking_scale: f64 = 0.1; "rad"; Valid::positive(),
-        /// `w_e`: weight of the effort (deflection) cost.
-        effort: f64 = 0.65; "1"; Valid::closed(0.0, 1.0),
-        /// `s_e`: summed absolute deflection at which the effort cost reaches `1 - 1/e` of its
-        /// weight (the three rudders' limits sum to 1.57 rad).
-        effort_scale: f64 = 1.0; "rad"; Valid::positive(),
-        /// The reward of a step in which the run diverges is `-crash`: below the 0 that every
-        /// other step earns at least, so crashing never pays.
-        crash: f64 = 1.0; "1"; Valid::left_open(0.0, 1.0),
-    }
-}
-
-impl RewardWeights {
-    /// Checks the rule between fields: `tracking + effort <= 1`.
-    pub fn validate(&self) -> Result<()> {
-        let sum = self.tracking + self.effort;
-        if sum > 1.0 {
-            return Err(Error::invalid(
-                "reward_weights",
-                format!("tracking + effort = {} + {} = {sum}", self.tracking, self.effort),
-                "tracking + effort <= 1, so that no step that does not crash earns less than 0",
-            ));
-        }
-        Ok(())
-    }
-
-    /// The reward of a control step that does not crash: summed absolute attitude error
-    /// `abs_error` and summed absolute deflection `abs_deflection`, rad.
-    #[inline]
-    pub fn step_reward(&self, abs_error: f64, abs_deflection: f64) -> f64 {
-        let tracking = -(-abs_error / self.tracking_scale).exp_m1();
-        let effort = -(-abs_deflection / self.effort_scale).exp_m1();
-        1.0 - self.tracking * tracking - self.effort * effort
-    }
-}
-
-crate::config_struct! {
-    /// Everything that defines an environment. `Default`: a Torque env on random scenarios of 36 s
-    /// (3600 control steps), the rudder loop, the paper's gains, no sensor noise or delay, the
-    /// default reward weights.
-    #[derive(Debug, Clone, PartialEq)]
-    pub struct EnvConfig: "env config" {
-        /// What the action means: `torque`, `gain_tuning` or `residual` (see the module docs).
-        kind: EnvKind = EnvKind::Torque; ""; Valid::Any,
-        /// Where each episode's scenario comes from: `random` (a fresh one per episode, drawn
-        /// from `randomization`) or `paper` (the paper's Section 4 scenario, case `case`).
-        scenario: ScenarioKind = ScenarioKind::Random; ""; Valid::Any,
-        /// The paper's case with `scenario="paper"`: 1 (no disturbance) or 2 (eq. 43's
-        /// disturbance); None means 1. Refused with `scenario="random"`.
-        case: Option<u32> = None; ""; Valid::closed(1.0, 2.0),
-        /// The ranges random scenarios are drawn from; refused with `scenario="paper"` unless
-        /// left at the defaults.
-        randomization: Randomization = Randomization::default(); ""; Valid::Any,
-        /// The episode's own length in env steps: its scenario's duration and the denominator
-        /// of the `time_left` observation. A GainTuning env step is `decision_interval` control
-        /// steps, every other env step one. None: 36 s, the paper's length (3600 control steps).
-        episode_steps: Option<usize> = None; "env steps"; Valid::closed(1.0, MAX_STEPS as f64),
-        /// Gymnasium's `max_episode_steps`: truncate after this many env steps without changing
-        /// the episode's own length (what Gymnasium's `TimeLimit` wrapper does). None: no
-        /// limit beyond the episode's length.
-        max_episode_steps: Option<usize> = None; "env steps"; Valid::closed(1.0, MAX_STEPS as f64),
-        /// Control steps per GainTuning action (ignored by the other kinds). The last action of
-        /// an episode may run fewer.
-        decision_interval: usize = 10; "control steps"; Valid::closed(1.0, MAX_STEPS as f64),
-        /// How torque commands become moments: `mfac` (the paper's rudder MFAC loop) or
-        /// `ideal` (the command acts directly as a moment; the rudders stay at 0).
-        actuator: Actuation = Actuation::RudderMfac; ""; Valid::Any,
-        /// Standard deviation of the Gaussian noise on each measured Euler angle.
-        sensor_angle_std: f64 = 0.0; "rad"; Valid::at_least(0.0),
-        /// Standard deviation of the Gaussian noise on each measured body rate.
-        sensor_rate_std: f64 = 0.0; "rad/s"; Valid::at_least(0.0),
-        /// Measurement delay: the controllers and the agent see the state of this many control
-        /// steps ago.
-        delay_steps: usize = 0; "control steps"; Valid::closed(0.0, crate::scenario::MAX_DELAY_STEPS as f64),
-        /// Input delay: the torque command (the agent's, or MMFAC's) reaches the rudder loop this
-        /// many control steps after it is issued; the observation shows it as issued.
-        input_delay_steps: usize = 0; "control steps"; Valid::closed(0.0, crate::scenario::MAX_DELAY_STEPS as f64),
-        /// A constant bias on each measured Euler angle.
-        sensor_bias: SensorBias = SensorBias::default(); ""; Valid::Any,
-        /// Multiplicative uncertainty on the vehicle, applied to the nominal vehicle at every
-        /// episode (1: nominal; see `morphenv.vehicle.PARAMETERS`).
-        vehicle_scale: VehicleScale = VehicleScale::default(); ""; Valid::Any,
-        /// The reward's weights.
-        reward_weights: RewardWeights = RewardWeights::default(); ""; Valid::Any,
-        /// Residual's torque at action 1.
-        residual_limit: f64 = 50.0; "N m"; Valid::positive(),
-        /// The controllers' gains: MMFAC's are the base of GainTuning's action 0 and fly under
-        /// Residual; the rudder loop's realise every torque command.
-        gains: GainSet = GainSet::paper(); ""; Valid::Any,
-    }
-}
-
-impl EnvConfig {
-    /// Checks the rules between fields (each field's own range is checked when it is set).
-    pub fn validate(&self) -> Result<()> {
-        // A config built in Rust, not through `set`, may hold anything: every field through its
-        // schema check, on one probe.
-        let mut probe = Self::default();
-        for f in Self::FIELDS {
-            probe.set(f.name, &self.get(f.name)?)?;
-        }
-        match self.scenario {
-            ScenarioKind::Random => {
-                if self.case.is_some() {
-                    return Err(Error::invalid_value("case", "applies only to scenario=\"paper\""));
-                }
-                self.randomization.validate().map_err(|e| e.within("randomization"))?;
-            }
-            ScenarioKind::Paper => {
-                if self.randomization != Randomization::default() {
-                    return Err(Error::invalid_value("randomization", "applies only to scenario=\"random\""));
-                }
-            }
-        }
-        self.gains.validate().map_err(|e| e.within("gains"))?;
-        self.reward_weights.validate()?;
-        self.episode_control_steps()?;
-        // Noise, delay and the length are checked again by the scenario they go into.
-        self.apply(Scenario::default()).validate()
-    }
-
-    /// Control steps per episode, from [`EnvConfig::episode_steps`]; refused when above
-    /// [`MAX_STEPS`] (an episode is one run).
-    pub fn episode_control_steps(&self) -> Result<usize> {
-        let per_env_step = self.control_steps_per_env_step();
-        let steps = match self.episode_steps {
-            None => crate::scenario::PAPER_STEPS,
-            Some(n) => n.saturating_mul(per_env_step),
-        };
-        if steps > MAX_STEPS {
-            return Err(Error::invalid(
-                "episode_steps",
-                self.episode_steps.unwrap_or(0),
-                format!(
-                    "[1, {}]: at most {MAX_STEPS} control steps of {per_env_step} per env step",
-                    MAX_STEPS / per_env_step
-                ),
-            ));
-        }
-        Ok(steps)
-    }
-
-    /// Control steps one env step runs: `decision_interval` for GainTuning, 1 otherwise.
-    pub fn control_steps_per_env_step(&self) -> usize {
-        match self.kind {
-            EnvKind::GainTuning => self.decision_interval,
-            _ => 1,
-        }
-    }
-
-    /// Env steps in an episode that runs to its end (the last GainTuning step may be short).
-    pub fn env_steps_per_episode(&self) -> usize {
-        let control = self.episode_control_steps().expect("validated");
-        let limit = control.div_ceil(self.control_steps_per_env_step());
-        self.max_episode_steps.map_or(limit, |m| m.min(limit))
-    }
-
-    /// `base` with this config's episode length, sensor noise and delay.
-    fn apply(&self, base: Scenario) -> Scenario {
-        Scenario {
-            steps: self.episode_control_steps().unwrap_or(crate::scenario::PAPER_STEPS),
-            sensor_noise: SensorNoise {
-                angle_std: self.sensor_angle_std,
-                rate_std: self.sensor_rate_std,
-                angle_bias: self.sensor_bias.to_array(),
-            },
-            delay_steps: self.delay_steps,
-            input_delay_steps: self.input_delay_steps,
-            plant: crate::dynamics::Plant {
-                vehicle: self.vehicle_scale.apply(&base.plant.vehicle),
-                ..base.plant.clone()
-            },
-            ..base
-        }
-    }
-
-    fn controller(&self) -> ControllerConfig {
-        ControllerConfig {
-            actuation: self.actuator,
-            gains: self.gains,
-            ..ControllerConfig::paper(AttitudeLaw::Mmfac)
-        }
     }
 }
 
@@ -427,40 +184,6 @@ pub struct StepResult {
     pub truncated: bool,
     /// [`Termination::None`] unless `terminated`.
     pub termination: Termination,
-}
-
-/// GainTuning's action, per channel: which MMFAC gain each value moves and over what factor.
-/// Value `a` in `[-1, 1]` sets the gain to `base * span^a`, log-scaled around the base gains
-/// [`EnvConfig::gains`] (the paper's, or a gains file's, so that an agent can learn a schedule
-/// around the best fixed gains), and then into the gain's valid range (`rho1`, `rho2` and `eta`
-/// at most 1). The spans cover what the tuners find from the paper's gains (`tuned-mmfac-v0`:
-/// `rho2` 0.11 from 0.9, `mu` 16 and 0.02 from 1, roll `lam` 2e-11 from 1e-8):
-///
-/// | value | gain | span | range at the paper's gains (roll, yaw, pitch) |
-/// |---|---|---|---|
-/// | 0 | `rho1` | 10 | 8e-4-0.08, 1e-3-0.1, 1e-3-0.1 |
-/// | 1 | `rho2` | 10 | 0.09-1, 0.09-1, 0.08-1 |
-/// | 2 | `lam` | 1000 | 1e-11-1e-5, 1.2e-13-1.2e-7, 8e-14-8e-8 |
-/// | 3 | `eta` | 10 | 0.005-0.5, 0.005-0.5, 0.001-0.1 |
-/// | 4 | `mu` | 100 | 0.01-100 on every channel |
-pub const GAIN_TUNING_SPANS: [(&str, f64); 5] = [("rho1", 10.0), ("rho2", 10.0), ("lam", 1000.0), ("eta", 10.0), ("mu", 100.0)];
-
-/// MMFAC gains for one GainTuning action (one channel's values, in the order of
-/// [`GAIN_TUNING_SPANS`], each clipped to `[-1, 1]`) around `base`. `a = 0` gives exactly
-/// `base`; the other gains are kept.
-pub fn gain_tuning_gains(base: &MmfacGains, a: [f64; 5]) -> MmfacGains {
-    let [rho1, rho2, lam, eta, mu] = std::array::from_fn(|i| {
-        let (_, span) = GAIN_TUNING_SPANS[i];
-        span.powf(a[i].clamp(-1.0, 1.0))
-    });
-    MmfacGains {
-        rho1: (base.rho1 * rho1).min(1.0),
-        rho2: (base.rho2 * rho2).min(1.0),
-        lam: base.lam * lam,
-        eta: (base.eta * eta).min(1.0),
-        mu: base.mu * mu,
-        ..*base
-    }
 }
 
 /// One environment; see the module docs.
@@ -519,24 +242,6 @@ impl Env {
         Ok(env)
     }
 
-    /// The factors of [`Env::observe`], from this episode's scenario and the config.
-    fn observation_scale(&self) -> [f64; OBS_DIM] {
-        let scenario = self.sim.scenario();
-        let torque_limit = self.torque_limit.to_array();
-        let mut scale = [0.0; OBS_DIM];
-        for c in 0..3 {
-            scale[c] = 1.0 / ERROR_SCALE;
-            scale[3 + c] = 1.0 / RATE_SCALE;
-            scale[6 + c] = 1.0 / (scenario.dt * REFERENCE_RATE_SCALE);
-            scale[11 + c] = 1.0 / torque_limit[c];
-            scale[14 + c] = 1.0 / scenario.actuator.limit;
-        }
-        scale[9] = 1.0 / (scenario.plant.vehicle.span_max - 1.0);
-        scale[10] = 1.0 / MORPH_RATE_SCALE;
-        scale[17] = 1.0 / scenario.steps as f64;
-        scale
-    }
-
     /// Takes the next episode seed from `stream`: `(episode seed, noise seed, scenario)`.
     fn draw_episode(config: &EnvConfig, stream: &mut StableRng) -> (u64, u64, Scenario) {
         let episode = draw_episode(stream, |g| match config.scenario {
@@ -588,7 +293,7 @@ impl Env {
 
     /// Checks an action: length and finiteness. Out-of-range finite values are accepted (clipped later).
     pub fn check_action(&self, action: &[f64]) -> Result<()> {
-        check_action(self.config.kind, action, "action")
+        action::check_action(self.config.kind, action, "action")
     }
 
     /// Applies `action` (see the module docs) and advances the episode. Refused, with nothing
@@ -599,24 +304,18 @@ impl Env {
             return Err(Error::state("step", "the episode has ended or not started: call reset first"));
         }
         self.check_action(action)?;
-        let a = |i: usize| action[i].clamp(-1.0, 1.0);
         let reward = match self.config.kind {
             EnvKind::Torque => {
-                let limit = self.torque_limit.to_array();
-                let u = [0, 1, 2].map(|c| a(c) * limit[c]);
+                let u = action::torque_command(action, self.torque_limit.to_array());
                 self.control_step(TorqueInput::Direct(u))
             }
             EnvKind::Residual => {
-                let r = [0, 1, 2].map(|c| a(c) * self.config.residual_limit);
+                let r = action::residual_torque(action, self.config.residual_limit);
                 self.control_step(TorqueInput::Residual(r))
             }
             EnvKind::GainTuning => {
                 // Always scaled from the base gains, so actions never compound.
-                let mut gains = *self.sim.base_gains();
-                let per_channel = GAIN_TUNING_SPANS.len();
-                for (i, c) in Channel::ALL.into_iter().enumerate() {
-                    gains.mmfac[c] = gain_tuning_gains(&gains.mmfac[c], std::array::from_fn(|j| a(per_channel * i + j)));
-                }
+                let gains = action::gain_tuning_set(self.sim.base_gains(), action);
                 self.sim.set_gains(gains)?;
                 let mut sum = 0.0;
                 let mut steps = 0;
@@ -671,47 +370,6 @@ impl Env {
             }
         };
         end.saturating_sub(self.sim.step_index())
-    }
-
-    /// Writes the current observation (see the module docs) into `out`, which must hold
-    /// [`OBS_DIM`] values.
-    pub fn observe(&self, out: &mut [f32]) {
-        assert_eq!(out.len(), OBS_DIM, "observation buffer must hold OBS_DIM values");
-        let sim = &self.sim;
-        let scenario = sim.scenario();
-        let k = sim.step_index();
-        let m = sim.measurement();
-        // Every triple, here and in the core, is in body-axis order (roll, yaw, pitch).
-        let next = sim.reference_at(k + 1);
-        let now = sim.reference_at(k);
-        let (span, span_rate) = scenario.morphing.at(sim.time());
-        let deflection = sim.deflection();
-        let mut v = [0.0f64; OBS_DIM];
-        for c in 0..3 {
-            v[c] = next[c] - m.attitude[c];
-            v[3 + c] = m.attitude_rate[c];
-            v[6 + c] = next[c] - now[c];
-            v[11 + c] = self.last_torque[c];
-            v[14 + c] = deflection[c];
-        }
-        v[9] = span - 1.0;
-        v[10] = span_rate;
-        // The episode's own length, whatever time limit truncates it earlier.
-        v[17] = scenario.steps.saturating_sub(k) as f64;
-        for (x, scale) in v.iter_mut().zip(&self.obs_scale) {
-            *x *= scale;
-        }
-        let clip = OBS_CLIP as f64;
-        for (o, x) in out.iter_mut().zip(v) {
-            *o = if x.is_nan() { 0.0 } else { x.clamp(-clip, clip) as f32 };
-        }
-    }
-
-    /// The current observation.
-    pub fn observation(&self) -> [f32; OBS_DIM] {
-        let mut obs = [0.0; OBS_DIM];
-        self.observe(&mut obs);
-        obs
     }
 
     /// The config the env was built from.
@@ -774,24 +432,4 @@ impl Env {
     pub fn needs_reset(&self) -> bool {
         self.needs_reset
     }
-}
-
-/// Length and finiteness of one action of `kind`; `name` prefixes the errors.
-pub(crate) fn check_action(kind: EnvKind, action: &[f64], name: &str) -> Result<()> {
-    let n = kind.act_dim();
-    if action.len() != n {
-        return Err(Error::invalid_value(
-            name,
-            format!("must hold {n} values for the {} env, got {}", kind.name(), action.len()),
-        ));
-    }
-    for (i, v) in action.iter().enumerate() {
-        if !v.is_finite() {
-            return Err(Error::NonFinite {
-                name: format!("{name}[{i}]"),
-                value: *v,
-            });
-        }
-    }
-    Ok(())
 }
