@@ -6,113 +6,20 @@
 //! default. Unknown keys, values of the wrong type and out-of-range values raise
 //! `ParameterError` naming the key.
 
+use morphenv_core::Result;
 use morphenv_core::batch::{AutoReset, EnvBatch, TERMINATIONS, termination_code};
 use morphenv_core::env::{Env, EnvConfig, OBS_DIM};
-use morphenv_core::{Error, Result};
-use numpy::{PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
-use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBool, PyDict, PyList, PyTuple};
 
+use crate::convert::{config_from_py, config_to_py, indices_dict, matrix, seed_arg, with_f64_slice};
 use crate::errors::to_pyerr;
-use crate::schema::{config_from_py, config_to_py};
 use crate::utils::{enter_core, guard};
-
-fn wrong_type(key: &str, expected: &str, v: &Bound<'_, PyAny>) -> Error {
-    let ty = v.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".into());
-    Error::invalid_value(key, format!("expected {expected}, got {ty}"))
-}
 
 /// Parses a config dict (see the module docs) into an [`EnvConfig`] and validates it.
 fn parse_config(config: Option<&Bound<'_, PyDict>>) -> Result<EnvConfig> {
     config_from_py(config, EnvConfig::validate)
-}
-
-/// The full config dict of `c` (every key; it parses back to `c`).
-fn config_dict<'py>(py: Python<'py>, c: &EnvConfig) -> PyResult<Bound<'py, PyDict>> {
-    config_to_py(py, c)
-}
-
-fn indices_dict<'py>(py: Python<'py>, i: morphenv_core::indices::Indices) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("ase", i.ase)?;
-    d.set_item("atae", i.atae)?;
-    d.set_item("tec", i.tec)?;
-    Ok(d)
-}
-
-fn seed_arg(seed: Option<&Bound<'_, PyAny>>) -> Result<Option<u64>> {
-    match seed {
-        None => Ok(None),
-        Some(s) if s.is_none() => Ok(None),
-        Some(s) => {
-            if s.is_instance_of::<PyBool>() {
-                return Err(wrong_type("seed", "None or an integer in [0, 2**64)", s));
-            }
-            s.extract::<u64>()
-                .map(Some)
-                .map_err(|_| Error::invalid_value("seed", "must be None or an integer in [0, 2**64)"))
-        }
-    }
-}
-
-/// `numpy.asarray(x, dtype=numpy.float64)`.
-fn as_f64_array<'py>(name: &str, x: &Bound<'py, PyAny>) -> Result<Bound<'py, PyArrayDyn<f64>>> {
-    static ASARRAY: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
-    let py = x.py();
-    let convert = || -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        let asarray = ASARRAY.get_or_try_init(py, || py.import("numpy")?.getattr("asarray").map(Bound::unbind))?;
-        let kwargs = PyDict::new(py);
-        kwargs.set_item("dtype", "float64")?;
-        Ok(asarray.bind(py).call((x,), Some(&kwargs))?.cast_into::<PyArrayDyn<f64>>()?)
-    };
-    convert().map_err(|e| Error::invalid_value(name, format!("could not convert to a float64 array: {e}")))
-}
-
-fn shape_error(name: &str, expected: &[usize], got: &[usize]) -> Error {
-    let fmt = |s: &[usize]| {
-        format!(
-            "({})",
-            s.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", ") + if s.len() == 1 { "," } else { "" }
-        )
-    };
-    Error::invalid_value(name, format!("must have shape {}, got {}", fmt(expected), fmt(got)))
-}
-
-/// Runs `f` on `x` as a contiguous `f64` slice of the given shape, without a copy when `x` is a
-/// C-contiguous float64 array; float32 arrays (what most agents emit) are widened directly; other
-/// inputs go through `numpy.asarray(x, dtype=float64)`.
-fn with_f64_slice<T>(name: &str, x: &Bound<'_, PyAny>, shape: &[usize], f: impl FnOnce(&[f64]) -> PyResult<T>) -> PyResult<T> {
-    let py = x.py();
-    let err = |e: Error| to_pyerr(py, e);
-    let borrow_error = |e: numpy::BorrowError| err(Error::invalid_value(name, e.to_string()));
-    if let Ok(a) = x.cast::<PyArrayDyn<f32>>() {
-        if a.shape() != shape {
-            return Err(err(shape_error(name, shape, a.shape())));
-        }
-        let ro = a.try_readonly().map_err(borrow_error)?;
-        let wide: Vec<f64> = match ro.as_slice() {
-            Ok(s) => s.iter().map(|v| *v as f64).collect(),
-            Err(_) => ro.as_array().iter().map(|v| *v as f64).collect(),
-        };
-        return f(&wide);
-    }
-    let owned;
-    let array = match x.cast::<PyArrayDyn<f64>>() {
-        Ok(a) => a,
-        Err(_) => {
-            owned = as_f64_array(name, x).map_err(err)?;
-            &owned
-        }
-    };
-    if array.shape() != shape {
-        return Err(err(shape_error(name, shape, array.shape())));
-    }
-    let ro = array.try_readonly().map_err(borrow_error)?;
-    match ro.as_slice() {
-        Ok(s) => f(s),
-        Err(_) => f(&ro.as_array().iter().copied().collect::<Vec<f64>>()),
-    }
 }
 
 /// One environment of the paper's vehicle. `config`: see the module docs.
@@ -291,7 +198,7 @@ impl PyEnv {
     /// The full config (every key), which `Env(config)` accepts back.
     #[getter]
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        config_dict(py, self.inner.config())
+        config_to_py(py, self.inner.config())
     }
 
     fn __repr__(&self) -> String {
@@ -317,16 +224,6 @@ impl PyEnvBatch {
     fn obs_array<'py>(&self, py: Python<'py>, data: &[f32]) -> PyResult<Bound<'py, PyArray2<f32>>> {
         matrix(py, data, OBS_DIM)
     }
-}
-
-/// A new C-contiguous `(data.len() / cols, cols)` array holding a copy of `data` (numpy copies a
-/// contiguous view with one `memcpy`).
-fn matrix<'py, T: numpy::Element + Copy>(py: Python<'py>, data: &[T], cols: usize) -> PyResult<Bound<'py, PyArray2<T>>> {
-    let view = numpy::ndarray::ArrayView2::from_shape((data.len() / cols, cols), data).map_err(|e| {
-        let message = format!("a buffer of {} values is not rows of {cols}: {e}", data.len());
-        to_pyerr(py, Error::Internal { message })
-    })?;
-    Ok(PyArray2::from_array(py, &view))
 }
 
 #[pymethods]
@@ -490,7 +387,7 @@ impl PyEnvBatch {
     /// The full config (every key), which `EnvBatch(config, ...)` accepts back.
     #[getter]
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        config_dict(py, self.inner.config())
+        config_to_py(py, self.inner.config())
     }
 
     fn __repr__(&self) -> String {
@@ -513,7 +410,7 @@ impl PyEnvBatch {
 pub fn env_info<'py>(py: Python<'py>, config: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyDict>> {
     let c = guard(py, || parse_config(config))?;
     let d = PyDict::new(py);
-    d.set_item("config", config_dict(py, &c)?)?;
+    d.set_item("config", config_to_py(py, &c)?)?;
     d.set_item("act_dim", c.kind.act_dim())?;
     d.set_item("action_names", c.kind.action_names().to_vec())?;
     d.set_item("episode_control_steps", guard(py, || c.episode_control_steps())?)?;

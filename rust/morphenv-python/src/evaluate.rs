@@ -1,9 +1,5 @@
 //! `morphenv._core.evaluate_gains` and `scenario_fingerprint`: batches of episodes, indices only.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc;
-use std::time::Duration;
-
 use morphenv_core::evaluate::{self, ScenarioRef};
 use morphenv_core::scenario::termination_code;
 use morphenv_core::schema::Named;
@@ -12,13 +8,8 @@ use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::errors::{panic_to_pyerr, to_pyerr};
-use crate::schema::config_from_py;
-use crate::sim::gains_from_py;
-use crate::utils::guard;
-
-/// How often the waiting thread looks for Ctrl-C while the episodes run.
-const SIGNAL_POLL: Duration = Duration::from_millis(50);
+use crate::convert::{config_from_py, gains_from_py};
+use crate::utils::{enter_core_interruptibly, guard};
 
 /// What [`evaluate_gains`] returns: indices `(G, S, 3)`, termination codes `(G, S)`, steps `(G, S)`.
 type EvaluateOutput<'py> = (Bound<'py, PyArray3<f64>>, Bound<'py, PyArray2<u8>>, Bound<'py, PyArray2<u64>>);
@@ -52,7 +43,7 @@ pub fn evaluate_gains<'py>(
             .collect::<morphenv_core::Result<Vec<_>>>()?;
         Ok((AttitudeLaw::by_name(controller)?, options, gains, refs))
     })?;
-    let outcomes = run_interruptibly(py, |cancel| evaluate::evaluate_gains(law, &options, &gains, &refs, threads, cancel))?;
+    let outcomes = enter_core_interruptibly(py, |cancel| evaluate::evaluate_gains(law, &options, &gains, &refs, threads, cancel))?;
     let (g, s) = (gains.len(), refs.len());
     let indices: Vec<f64> = outcomes
         .iter()
@@ -108,7 +99,7 @@ pub fn evaluate_runs<'py>(
             .collect::<morphenv_core::Result<Vec<_>>>()?;
         Ok((AttitudeLaw::by_name(controller)?, specs))
     })?;
-    let outcomes = run_interruptibly(py, |cancel| evaluate::evaluate_runs(law, &specs, threads, record_every, cancel))?;
+    let outcomes = enter_core_interruptibly(py, |cancel| evaluate::evaluate_runs(law, &specs, threads, record_every, cancel))?;
     let r = outcomes.len();
     let indices: Vec<f64> = outcomes
         .iter()
@@ -136,43 +127,6 @@ pub fn evaluate_runs<'py>(
         PyArray1::from_vec(py, peak).reshape([r, 3])?,
         errors,
     ))
-}
-
-/// Runs `f` on its own thread with the GIL released while this thread waits, looking for
-/// Ctrl-C every [`SIGNAL_POLL`]: a pending signal sets the cancel flag `f` reads between
-/// episodes, and its exception (KeyboardInterrupt) is what the call raises once `f` returns.
-fn run_interruptibly<T: Send>(py: Python<'_>, f: impl FnOnce(&AtomicBool) -> morphenv_core::Result<T> + Send) -> PyResult<T> {
-    let cancel = AtomicBool::new(false);
-    let (result, interrupted) = py.detach(|| {
-        std::thread::scope(|scope| {
-            let (done, finished) = mpsc::channel();
-            let cancel = &cancel;
-            let worker = scope.spawn(move || {
-                let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(cancel)));
-                // The receiver lives until this thread is joined.
-                let _ = done.send(());
-                r
-            });
-            let mut interrupted = None;
-            while let Err(mpsc::RecvTimeoutError::Timeout) = finished.recv_timeout(SIGNAL_POLL) {
-                if interrupted.is_none()
-                    && let Err(e) = Python::attach(|py| py.check_signals())
-                {
-                    cancel.store(true, Ordering::Relaxed);
-                    interrupted = Some(e);
-                }
-            }
-            (worker.join(), interrupted)
-        })
-    });
-    if let Some(e) = interrupted {
-        return Err(e);
-    }
-    match result {
-        Ok(Ok(Ok(v))) => Ok(v),
-        Ok(Ok(Err(e))) => Err(to_pyerr(py, e)),
-        Ok(Err(payload)) | Err(payload) => Err(panic_to_pyerr(py, payload)),
-    }
 }
 
 /// A 64-bit digest of the scenario `(kind, case, seed)` with the run `options` (see the core's

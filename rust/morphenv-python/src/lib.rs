@@ -1,7 +1,9 @@
 //! `morphenv._core`: the Python face of `morphenv-core`. One file per core module it exposes;
-//! wrappers only convert arguments and results, the work happens in the core.
+//! wrappers only convert arguments and results (`convert`), the work happens in the core, and
+//! every call into it goes through the choke points of `utils` (errors, panics, the GIL, Ctrl-C).
 
 mod control;
+mod convert;
 mod env;
 mod errors;
 mod evaluate;

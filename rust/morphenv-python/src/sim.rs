@@ -2,15 +2,14 @@
 
 use morphenv_core::Error;
 use morphenv_core::evaluate::ScenarioRef;
-use morphenv_core::gains::GainSet;
 use morphenv_core::scenario::Scenario;
-use morphenv_core::schema::{Configurable, Named, Value};
+use morphenv_core::schema::Named;
 use morphenv_core::sim::{self, AttitudeLaw, RunOptions, Simulation};
 use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::schema::{config_from_py, value_from_py, value_to_py};
+use crate::convert::{config_from_py, gains_from_py, value_to_py};
 use crate::utils::{enter_core, guard};
 
 /// The paper's gains with `overrides` (a gains table `{loop: {channel: {gain: value}}}`, any
@@ -20,30 +19,6 @@ use crate::utils::{enter_core, guard};
 pub fn gain_set<'py>(py: Python<'py>, overrides: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyAny>> {
     let gains = guard(py, || gains_from_py("gains", overrides))?;
     value_to_py(py, &morphenv_core::schema::FieldType::to_value(&gains))
-}
-
-/// The paper's gains with the table `overrides` (None: none) applied, validated. A value that is
-/// not a table is refused under `name`; a bad gain under its own dotted name.
-pub fn gains_from_py(name: &str, overrides: Option<&Bound<'_, PyAny>>) -> morphenv_core::Result<GainSet> {
-    let mut g = GainSet::paper();
-    if let Some(o) = overrides {
-        match value_from_py(name, o)? {
-            Value::None => {}
-            Value::Table(entries) => {
-                for (k, v) in &entries {
-                    g.set(k, v)?;
-                }
-            }
-            other => {
-                return Err(Error::invalid_value(
-                    name,
-                    format!("expected a table {{loop: {{channel: {{gain: value}}}}}}, got {}", other.type_name()),
-                ));
-            }
-        }
-    }
-    g.validate()?;
-    Ok(g)
 }
 
 /// What [`simulate`] returns: `(data, (ase, atae, tec), termination)`.
