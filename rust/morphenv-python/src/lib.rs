@@ -34,22 +34,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("STATE_NAMES", morphenv_core::dynamics::STATE_NAMES.to_vec())?;
     m.add("DEFAULT_SUBSTEPS", morphenv_core::scenario::DEFAULT_SUBSTEPS)?;
     m.add("TORQUE_LIMIT", morphenv_core::control::PAPER_TORQUE_LIMIT)?;
-    m.add("DIVERGENCE_LIMITS", {
-        let l = morphenv_core::scenario::DivergenceLimits::default();
-        let d = pyo3::types::PyDict::new(m.py());
-        for (k, v) in [
-            ("alpha_max", l.alpha_max),
-            ("beta_max", l.beta_max),
-            ("psi_max", l.psi_max),
-            ("altitude_min", l.altitude_min),
-            ("altitude_max", l.altitude_max),
-            ("attitude_error_max", l.attitude_error_max),
-            ("body_rate_max", l.body_rate_max),
-        ] {
-            d.set_item(k, v)?;
-        }
-        d
-    })?;
+    // From the schema, so the names and values have one home.
+    let limits = morphenv_core::scenario::DivergenceLimits::default();
+    m.add("DIVERGENCE_LIMITS", convert::config_to_py(m.py(), &limits)?)?;
     m.add("CONTROL_STEP", morphenv_core::scenario::PAPER_DT)?;
     m.add("MAX_STEPS", morphenv_core::scenario::MAX_STEPS)?;
     m.add("MAX_SUBSTEPS", morphenv_core::scenario::MAX_SUBSTEPS)?;

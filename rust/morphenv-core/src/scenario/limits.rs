@@ -1,46 +1,35 @@
 //! When a run counts as diverged, and how a run ended.
 
 use crate::dynamics::{State, idx};
+use crate::schema::Valid;
 
-/// When a run counts as diverged. A diverged run ends with the reason; nothing non-finite is
-/// ever integrated further.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DivergenceLimits {
-    /// Largest `|alpha|`, rad. Default 0.7 (about 40 deg).
-    pub alpha_max: f64,
-    /// Largest `|beta|`, rad. Default 0.5 (about 29 deg).
-    pub beta_max: f64,
-    /// Largest `|psi|`, rad: the Euler kinematics are singular at 90 deg. Default 1.48 (about 85 deg).
-    pub psi_max: f64,
-    /// Altitude band, m: the atmosphere model covers 0 to 86 km. Defaults 0 and 86 000.
-    pub altitude_min: f64,
-    /// Upper end of the altitude band, m.
-    pub altitude_max: f64,
-    /// Largest `|reference - attitude|` of any channel ([`attitude_error`]), rad. Default `pi`
-    /// (half a turn): roll and pitch have no limit of their own, so without this a vehicle
-    /// tumbling round and round flew its episode to the end. The paper's runs stay within
-    /// 11 deg, random scenarios of the default ranges under MMFAC or PD-MFAC within 31 deg,
-    /// and completed runs whose references step across the whole valid range (160 deg) within
-    /// 128 deg: an error past half a turn is no transient.
-    pub attitude_error_max: f64,
-    /// Largest `|omega|` about any body axis, rad/s. Default `pi` (half a turn a second). The
-    /// paper's runs stay within 13 deg/s, random scenarios under MMFAC, PD-MFAC or random
-    /// GainTuning actions within 25 deg/s, completed runs with the widest references within
-    /// 135 deg/s; a full torque held on the roll channel passes 180 deg/s within a second.
-    pub body_rate_max: f64,
-}
-
-impl Default for DivergenceLimits {
-    fn default() -> Self {
-        DivergenceLimits {
-            alpha_max: 0.7,
-            beta_max: 0.5,
-            psi_max: 1.48,
-            altitude_min: 0.0,
-            altitude_max: crate::atmosphere::MAX_ALTITUDE,
-            attitude_error_max: std::f64::consts::PI,
-            body_rate_max: std::f64::consts::PI,
-        }
+crate::config_struct! {
+    /// When a run counts as diverged. A diverged run ends with the reason; nothing non-finite is
+    /// ever integrated further.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct DivergenceLimits: "divergence_limits" {
+        /// Largest `|alpha|`. Default 0.7 (about 40 deg).
+        alpha_max: f64 = 0.7; "rad"; Valid::positive(),
+        /// Largest `|beta|`. Default 0.5 (about 29 deg).
+        beta_max: f64 = 0.5; "rad"; Valid::positive(),
+        /// Largest `|psi|`: the Euler kinematics are singular at 90 deg. Default 1.48 (about 85 deg).
+        psi_max: f64 = 1.48; "rad"; Valid::open(0.0, std::f64::consts::FRAC_PI_2),
+        /// Altitude band: the atmosphere model covers 0 to 86 km. Defaults 0 and 86 000.
+        altitude_min: f64 = 0.0; "m"; Valid::closed(crate::atmosphere::MIN_ALTITUDE, crate::atmosphere::MAX_ALTITUDE),
+        /// Upper end of the altitude band.
+        altitude_max: f64 = crate::atmosphere::MAX_ALTITUDE; "m"; Valid::closed(crate::atmosphere::MIN_ALTITUDE, crate::atmosphere::MAX_ALTITUDE),
+        /// Largest `|reference - attitude|` of any channel ([`attitude_error`]). Default `pi`
+        /// (half a turn): roll and pitch have no limit of their own, so without this a vehicle
+        /// tumbling round and round flew its episode to the end. The paper's runs stay within
+        /// 11 deg, random scenarios of the default ranges under MMFAC or PD-MFAC within 31 deg,
+        /// and completed runs whose references step across the whole valid range (160 deg) within
+        /// 128 deg: an error past half a turn is no transient.
+        attitude_error_max: f64 = std::f64::consts::PI; "rad"; Valid::positive(),
+        /// Largest `|omega|` about any body axis. Default `pi` (half a turn a second). The
+        /// paper's runs stay within 13 deg/s, random scenarios under MMFAC, PD-MFAC or random
+        /// GainTuning actions within 25 deg/s, completed runs with the widest references within
+        /// 135 deg/s; a full torque held on the roll channel passes 180 deg/s within a second.
+        body_rate_max: f64 = std::f64::consts::PI; "rad/s"; Valid::positive(),
     }
 }
 
