@@ -53,7 +53,8 @@ macro_rules! with_x86_64_v3 {
             }
             #[cfg(target_arch = "x86_64")]
             if $crate::cpu::has_x86_64_v3() {
-                // SAFETY: the CPU has every feature `v3` is compiled for.
+                // SAFETY: `v3` only needs its target features to exist, and `has_x86_64_v3`
+                // has detected every one of them (the same list) on this CPU.
                 return unsafe { v3 $(::<$($generic),*>)? ($($arg),*) };
             }
             body $(::<$($generic),*>)? ($($arg),*)
@@ -84,7 +85,8 @@ macro_rules! with_x86_64_v3 {
             }
             #[cfg(target_arch = "x86_64")]
             if $crate::cpu::has_x86_64_v3() {
-                // SAFETY: the CPU has every feature `v3` is compiled for.
+                // SAFETY: `v3` only needs its target features to exist, and `has_x86_64_v3`
+                // has detected every one of them (the same list) on this CPU.
                 return unsafe { v3($self, $($arg),*) };
             }
             $self.$body($($arg),*)

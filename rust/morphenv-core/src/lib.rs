@@ -10,6 +10,8 @@
 
 // Every public item says what it means (unit, valid range): CI denies this through clippy -D warnings.
 #![warn(missing_docs)]
+// Every `unsafe` block says, in a `// SAFETY:` comment, why it is sound.
+#![deny(clippy::undocumented_unsafe_blocks)]
 
 #[macro_use]
 mod cpu;

@@ -2,6 +2,9 @@
 //! wrappers only convert arguments and results (`convert`), the work happens in the core, and
 //! every call into it goes through the choke points of `utils` (errors, panics, the GIL, Ctrl-C).
 
+// Every `unsafe` block says, in a `// SAFETY:` comment, why it is sound.
+#![deny(clippy::undocumented_unsafe_blocks)]
+
 mod control;
 mod convert;
 mod env;

@@ -141,8 +141,9 @@ impl Trajectory {
         let slots = self.data.as_mut_ptr();
         for (c, v) in row.values().into_iter().enumerate() {
             // SAFETY: `c < COLUMN_COUNT` and `rows < capacity <= data.len() / COLUMN_COUNT`, so
-            // `c * capacity + rows < data.len()`: the slot is inside `data` (asserted above). A plain index re-checked its bound and walked a chunk iterator
-            // for each of the columns, a twentieth of a recorded step.
+            // `c * capacity + rows < data.len()`: the slot is inside `data` (asserted above).
+            // (Why not a plain index: it re-checked its bound and walked a chunk iterator for
+            // each of the columns, a twentieth of a recorded step.)
             unsafe { (*slots.add(c * capacity + rows)).write(v) };
         }
         self.rows += 1;
