@@ -4,7 +4,7 @@
 //!
 //! Start-up (docs/model.md section 11): at the first step there is no history, so every difference is 0, no
 //! estimate update happens and the previous input is 0. A `step` whose inputs are not finite is
-//! refused with [`Error::NonFinite`] and changes nothing.
+//! refused with [`Error::NonFinite`](crate::Error::NonFinite) and changes nothing.
 //!
 //! Files: `scalar` (the loops and their laws), `params` (their parameters, the paper's tables and
 //! constants), `bank` (the three channels lane by lane, for the closed loop).

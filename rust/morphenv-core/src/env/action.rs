@@ -39,9 +39,9 @@ pub(super) fn gain_tuning_set(base: &GainSet, action: &[f64]) -> GainSet {
 
 /// GainTuning's action, per channel: which MMFAC gain each value moves and over what factor.
 /// Value `a` in `[-1, 1]` sets the gain to `base * span^a`, log-scaled around the base gains
-/// [`EnvConfig::gains`] (the paper's, or a gains file's, so that an agent can learn a schedule
-/// around the best fixed gains), and then into the gain's valid range (`rho1`, `rho2` and `eta`
-/// at most 1). The spans cover what the tuners find from the paper's gains (`tuned-mmfac-v0`:
+/// [`EnvConfig::gains`](super::EnvConfig::gains) (the paper's, or a gains file's, so that an
+/// agent can learn a schedule around the best fixed gains), and then into the gain's valid range
+/// (`rho1`, `rho2` and `eta` at most 1). The spans cover what the tuners find from the paper's gains (`tuned-mmfac-v0`:
 /// `rho2` 0.11 from 0.9, `mu` 16 and 0.02 from 1, roll `lam` 2e-11 from 1e-8):
 ///
 /// | value | gain | span | range at the paper's gains (roll, yaw, pitch) |

@@ -16,8 +16,10 @@
 //! | [`EnvKind::Residual`] | 3 | torque added to MMFAC's command, same order, times [`EnvConfig::residual_limit`]; the sum is clipped to the torque limit | 1 control step |
 //! | [`EnvKind::GainTuning`] | 15 | per channel, in the order roll, yaw, pitch: `[rho1, rho2, lam, eta, mu]`, log-scaled around the base gains [`EnvConfig::gains`] ([`GAIN_TUNING_SPANS`]) | [`EnvConfig::decision_interval`] control steps of MMFAC with those gains |
 //!
-//! With [`Actuation::RudderMfac`] (the default) the torque command goes through the paper's rudder
-//! MFAC loop; with [`Actuation::Ideal`] it acts directly as a moment and the rudders stay at 0.
+//! With [`Actuation::RudderMfac`](crate::sim::Actuation::RudderMfac) (the default) the torque
+//! command goes through the paper's rudder MFAC loop; with
+//! [`Actuation::Ideal`](crate::sim::Actuation::Ideal) it acts directly as a moment and the rudders
+//! stay at 0.
 //!
 //! # Observation
 //! `OBS_DIM = 18` values, `f32`, each clipped to `[-OBS_CLIP, OBS_CLIP] = [-10, 10]` (finite
