@@ -14,7 +14,6 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyList, PyTuple};
 
 use crate::convert::{config_from_py, config_to_py, indices_dict, matrix, seed_arg, with_f64_slice};
-use crate::errors::to_pyerr;
 use crate::utils::{enter_core, guard};
 
 /// Parses a config dict (see the module docs) into an [`EnvConfig`] and validates it.
@@ -302,7 +301,7 @@ impl PyEnvBatch {
     /// next control step, float64 `(num_envs, 3)`: what `evaluate_runs` records before that step.
     fn attitude_errors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let mut out = vec![0.0; 3 * self.inner.len()];
-        self.inner.attitude_errors(&mut out).map_err(|e| to_pyerr(py, e))?;
+        guard(py, || self.inner.attitude_errors(&mut out))?;
         matrix(py, &out, 3)
     }
 
