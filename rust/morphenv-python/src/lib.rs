@@ -1,7 +1,12 @@
 //! `morphenv._core`: the Python face of `morphenv-core`. One file per core module it exposes;
-//! wrappers only convert arguments and results, the work happens in the core.
+//! wrappers only convert arguments and results (`convert`), the work happens in the core, and
+//! every call into it goes through the choke points of `utils` (errors, panics, the GIL, Ctrl-C).
+
+// Every `unsafe` block says, in a `// SAFETY:` comment, why it is sound.
+#![deny(clippy::undocumented_unsafe_blocks)]
 
 mod control;
+mod convert;
 mod env;
 mod errors;
 mod evaluate;
@@ -32,22 +37,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("STATE_NAMES", morphenv_core::dynamics::STATE_NAMES.to_vec())?;
     m.add("DEFAULT_SUBSTEPS", morphenv_core::scenario::DEFAULT_SUBSTEPS)?;
     m.add("TORQUE_LIMIT", morphenv_core::control::PAPER_TORQUE_LIMIT)?;
-    m.add("DIVERGENCE_LIMITS", {
-        let l = morphenv_core::scenario::DivergenceLimits::default();
-        let d = pyo3::types::PyDict::new(m.py());
-        for (k, v) in [
-            ("alpha_max", l.alpha_max),
-            ("beta_max", l.beta_max),
-            ("psi_max", l.psi_max),
-            ("altitude_min", l.altitude_min),
-            ("altitude_max", l.altitude_max),
-            ("attitude_error_max", l.attitude_error_max),
-            ("body_rate_max", l.body_rate_max),
-        ] {
-            d.set_item(k, v)?;
-        }
-        d
-    })?;
+    // From the schema, so the names and values have one home.
+    let limits = morphenv_core::scenario::DivergenceLimits::default();
+    m.add("DIVERGENCE_LIMITS", convert::config_to_py(m.py(), &limits)?)?;
     m.add("CONTROL_STEP", morphenv_core::scenario::PAPER_DT)?;
     m.add("MAX_STEPS", morphenv_core::scenario::MAX_STEPS)?;
     m.add("MAX_SUBSTEPS", morphenv_core::scenario::MAX_SUBSTEPS)?;
