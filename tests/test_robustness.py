@@ -517,3 +517,19 @@ def test_bad_study_arguments_are_refused_naming_them_and_write_nothing(tmp_path,
         study(tmp_path / "o", **kw)
     assert e.value.name == name
     assert not (tmp_path / "o" / "runs.csv").exists()
+
+
+def test_recorded_errors_of_chunks_that_diverged_early_are_padded_not_truncated(tmp_path):
+    """A chunk whose runs all diverged records fewer samples: its runs are NaN past their end,
+    and the envelope draws (a chunk of a model diverging before the others crashed the figure)."""
+    from morphenv.robustness import figures
+    from morphenv.robustness.study import _load_errors
+
+    (tmp_path / "errors").mkdir()
+    short, long_ = np.ones((2, 4, 3), dtype=np.float32), np.full((2, 9, 3), 2.0, dtype=np.float32)
+    np.savez(tmp_path / "errors" / "p0_0000.npz", runs=np.array([0, 1]), errors=short, times=np.arange(4) * 0.1)
+    np.savez(tmp_path / "errors" / "p0_0002.npz", runs=np.array([2, 3]), errors=long_, times=np.arange(9) * 0.1)
+    times, per = _load_errors(tmp_path, ["mmfac"], 4)
+    assert len(times) == 9 and per["mmfac"].shape == (4, 9, 3)
+    assert np.all(per["mmfac"][:2, :4] == 1.0) and np.isnan(per["mmfac"][:2, 4:]).all() and np.all(per["mmfac"][2:] == 2.0)
+    assert figures.envelope(times, per, 4)[:4] == b"\x89PNG"

@@ -667,17 +667,22 @@ def robustness(
 
 def _load_errors(out: Path, labels: Sequence[str], runs: int) -> tuple[np.ndarray, dict[str, np.ndarray]] | None:
     """The recorded attitude errors of every run, per policy ``(runs, T, 3)``, and their times."""
-    per: dict[str, np.ndarray] = {}
+    chunks = []
     times = None
     for path in sorted((out / "errors").glob("p*_*.npz")):
         p = int(path.name[1:].split("_")[0])
         if p >= len(labels):
             continue
         with np.load(path) as z:
-            idx, err = z["runs"], z["errors"]
+            chunks.append((labels[p], z["runs"], z["errors"]))
             times = z["times"] if times is None or len(z["times"]) > len(times) else times
-            arr = per.setdefault(labels[p], np.full((runs, err.shape[1], 3), np.nan, dtype=np.float32))
-            arr[idx[idx < runs]] = err[idx < runs]
     if times is None:
         return None
+    # A chunk whose runs all diverged early records fewer samples than the longest: the rest of
+    # each of its runs is NaN, never a shorter array (a policy's first chunk sets no length).
+    per: dict[str, np.ndarray] = {}
+    for label, idx, err in chunks:
+        arr = per.setdefault(label, np.full((runs, len(times), 3), np.nan, dtype=np.float32))
+        keep = idx < runs
+        arr[idx[keep], : err.shape[1]] = err[keep]
     return times, per
