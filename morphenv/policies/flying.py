@@ -64,32 +64,39 @@ def fly(
     """
     env_id = resolve_env_id(env_id if env_id is not None else policy.env_id)
     batches = [make_batch(env_id, kwargs, len(seeds), threads) for kwargs, seeds in groups]
-    bounds = np.cumsum([0, *(len(seeds) for _, seeds in groups)])
+    bounds = np.cumsum([0, *(len(seeds) for _, seeds in groups)]).tolist()  # Python ints: cheaper slicing per step
     total = int(bounds[-1])
     obs = np.empty((total, *_obs_shape(batches[0])), dtype=np.float32) if batches else np.empty((0, 0), dtype=np.float32)
     for g, (batch, (_, seeds)) in enumerate(zip(batches, groups, strict=True)):
         obs[bounds[g] : bounds[g + 1]] = batch.reset_each([int(s) for s in seeds])
     act_shape = (total, *_act_shape(batches[0])) if batches else (0, 0)
     starts = np.ones(total, dtype=bool)
-    lengths = np.zeros(total, dtype=np.int64)
     done = np.zeros(total, dtype=bool)
+    # Views into ``done`` (live as it changes), made once: the hot loop allocates nothing per group
+    # beyond what the batch returns, which matters with hundreds of one-run groups.
+    done_of = [done[bounds[g] : bounds[g + 1]] for g in range(len(batches))]
     records: list[dict[str, Any] | None] = [None] * total
+    flying = list(range(len(batches)))  # groups with an episode still running
     state = None
-    while not done.all():
+    steps = 0
+    while flying:
         if before_step is not None:
-            before_step(batches, [done[bounds[g] : bounds[g + 1]] for g in range(len(batches))])
+            before_step(batches, done_of)
         actions, state = policy.predict(obs, state=state, episode_start=starts, deterministic=deterministic)
         actions = np.asarray(actions, dtype=np.float32).reshape(act_shape)
-        starts = np.zeros(total, dtype=bool)
-        for g, batch in enumerate(batches):
-            lo, hi = bounds[g], bounds[g + 1]
-            if done[lo:hi].all():
-                continue
+        if starts.any():
+            starts[:] = False
+        steps += 1
+        finished = []
+        for g in flying:
+            batch, lo, hi = batches[g], bounds[g], bounds[g + 1]
             o, _, term, trunc = batch.step(actions[lo:hi])
             obs[lo:hi] = o
+            if not (np.count_nonzero(term) or np.count_nonzero(trunc)):  # (cheaper than any() on small arrays)
+                continue
             ended = term | trunc
-            lengths[lo:hi] += ~done[lo:hi]
-            first = np.flatnonzero(ended & ~done[lo:hi])
+            was_done = done_of[g]
+            first = np.flatnonzero(ended & ~was_done)
             if first.size:
                 indices, returns = batch.episode_indices(), batch.episode_returns()
                 reasons = dict(zip(np.flatnonzero(ended).tolist(), batch.terminations(), strict=True))
@@ -102,12 +109,16 @@ def fly(
                         "tec": tec,
                         "termination": reasons[i],
                         "diverged": bool(term[i]),
-                        "length": int(lengths[lo + i]),
+                        "length": steps,  # every sub-env started at step 0: its first end is at this step
                         "return": float(returns[i]),
                         **(extra(batch, i) if extra is not None else {}),
                     }
             starts[lo:hi] = ended
-            done[lo:hi] |= ended
+            was_done |= ended
+            if was_done.all():
+                finished.append(g)
+        if finished:
+            flying = [g for g in flying if g not in finished]
     return [records[bounds[g] : bounds[g + 1]] for g in range(len(groups))]  # type: ignore[misc]
 
 

@@ -196,12 +196,11 @@ def fly_model(policy: Policy, runs: Sequence[tuple[Mapping[str, Any], int]], rec
 
     def observe(batches: Sequence[Any], done: Sequence[np.ndarray]) -> None:
         k = control_steps[0]
-        for i, (batch, ended) in enumerate(zip(batches, done, strict=True)):
-            if ended[0]:
-                continue
-            e = batch.attitude_errors()[0]
+        record = record_every and k % record_every == 0
+        for i in np.flatnonzero(~np.concatenate(done)).tolist():  # the runs still flying (one sub-env a batch)
+            e = batches[i].attitude_errors()[0]
             np.maximum(peak[i], np.abs(e), out=peak[i])
-            if record_every and k % record_every == 0:
+            if record:
                 errors[i, k // record_every] = e
         control_steps[0] = k + per
 
