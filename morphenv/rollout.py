@@ -18,7 +18,8 @@ set                 episodes
 ``paper case 1``    the paper's scenario, no disturbance (1 episode, 36 s, seed 0)
 ``paper case 2``    the paper's scenario with the eq. 43 disturbance (1 episode, seed 0)
 ``held-out random`` :data:`HELD_OUT_EPISODES` = 20 randomised scenarios (default ranges),
-                    episode ``i`` reset with seed :data:`HELD_OUT_SEED` + ``i`` = 10 000 + i
+                    episode ``i`` reset with seed :data:`HELD_OUT_SEED` + ``i``: ``test-v0``'s
+                    first seeds (the held-out test range of :data:`morphenv.suites.SEED_RANGES`)
 =================== =====================================================================
 
 each through the policy's env (``Torque-v2``, ``GainTuning-v2`` or ``Residual-v2``), and MMFAC and
@@ -27,14 +28,17 @@ seed and episode length, not on the env kind). Every episode is the default 36 s
 training env kwargs only those that change the vehicle, the sensors or the action's meaning
 (:data:`CARRIED_KWARGS`) carry over, so every policy meets the same benchmark. Each set is flown as one
 batch (one ``predict`` per step for all its episodes), so a paper case's score does not depend on
-the size of the random set. ``morphenv train`` validates on seeds :data:`VALIDATION_SEED` + i (20 000 + i), disjoint from the held-out set.
+the size of the random set. ``morphenv train`` validates on ``val-v0``'s first scenarios
+(:func:`morphenv.train.validation_suite`); :data:`VALIDATION_SEED` is where it validated before
+(20 000 + i, inside ``train-v0``), kept for old learning curves.
 
 Per set and controller the scores are :func:`morphenv.statistics.summarize`'s, plus the
 per-episode records (a diverged episode's indices run up to its divergence).
 
 ``morphenv score --episodes N`` no longer flies these sets: it scores the paper's cases and the
 first N scenarios of ``test-v0`` through :func:`morphenv.scoring.score_suites`
-(:func:`morphenv.scoring.held_out_suites`), since the seeds 10 000 + i lie inside ``train-v0``.
+(:func:`morphenv.scoring.held_out_suites`), with confidence intervals; these sets were seeded
+10 000 + i, inside ``train-v0``, until they moved to the test range too.
 """
 
 from __future__ import annotations
@@ -49,6 +53,7 @@ from morphenv.envs import ENV_IDS, core_config, env_info
 from morphenv.errors import ParameterError
 from morphenv.policies import ACTION_KWARGS, fly, resolve, resolve_baseline
 from morphenv.statistics import summarize
+from morphenv.suites import SEED_RANGES
 
 __all__ = [
     "CARRIED_KWARGS",
@@ -62,11 +67,13 @@ __all__ = [
     "rollout",
 ]
 
-#: First seed of the held-out randomised set: episode ``i`` is reset with ``HELD_OUT_SEED + i``.
-HELD_OUT_SEED = 10_000
+#: First seed of the held-out randomised set: episode ``i`` is reset with ``HELD_OUT_SEED + i``,
+#: the first seeds of the test range (``test-v0``'s), never a training or validation seed.
+HELD_OUT_SEED = SEED_RANGES["test"].start
 #: Number of episodes of the held-out randomised set.
 HELD_OUT_EPISODES = 20
-#: First seed of the validation set ``morphenv train`` evaluates on (disjoint from the held-out set).
+#: First seed of the validation set ``morphenv train`` evaluated on before it moved onto ``val-v0``
+#: (inside ``train-v0``); old runs' learning curves were flown there.
 VALIDATION_SEED = 20_000
 #: Seed of the paper-scenario episodes (noise-free unless ``sensor_noise`` is set).
 PAPER_SEED = 0

@@ -131,7 +131,7 @@ def test_evaluate_baseline_structure_and_report():
     paper1 = result["sets"][0]["scores"]["mmfac"]
     assert paper1["ase"] == pytest.approx(morphenv.simulate(case=1, controller="mmfac").indices["ase"], rel=1e-7)
     text = format_report(result)
-    for label in ("PD-MFAC", "MMFAC *", "paper case 2", "held-out random (3)", "ASE (rad^2)", "worst-10% ASE", "seed 10000 + i"):
+    for label in ("PD-MFAC", "MMFAC *", "paper case 2", "held-out random (3)", "ASE (rad^2)", "worst-10% ASE", f"seed {HELD_OUT_SEED} + i"):
         assert label in text
 
 

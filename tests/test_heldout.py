@@ -218,3 +218,14 @@ def test_a_val_v0_episode_is_never_one_of_the_first_reset_episodes_of_training()
     held_out = _episode_seeds(_random_seeds(suites.get("val-v0")))
     first = _episode_seeds(np.arange(0, 2000))
     assert not first & held_out
+
+
+def test_rollout_evaluates_held_out_set_lies_in_the_test_range():
+    """``morphenv.rollout.evaluate``'s randomised set (its default seeds) is held out too."""
+    from morphenv.rollout import HELD_OUT_EPISODES, HELD_OUT_SEED, evaluation_sets
+    from morphenv.suites import Suite
+
+    (random_set,) = [s for s in evaluation_sets({}) if s["key"] == "random"]
+    assert random_set["seeds"] == list(range(HELD_OUT_SEED, HELD_OUT_SEED + HELD_OUT_EPISODES))
+    assert all(s in suites.SEED_RANGES["test"] for s in random_set["seeds"])
+    _assert_held_out("rollout.evaluate's held-out set", Suite("held-out", "test", "rollout.evaluate's randomised set", seeds=random_set["seeds"]))
