@@ -17,6 +17,12 @@ from pathlib import Path
 from morphenv.benchmark import BASELINES, rescore_baselines_dir
 
 
+def interval(a: dict) -> str:
+    """``IQM [low, high]``; a single seed has no CI."""
+    ci = "" if a["low"] is None else f" [{a['low']:.4f}, {a['high']:.4f}]"
+    return f"{a['iqm']:.4f}{ci}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("folders", nargs="+", type=Path)
@@ -29,7 +35,7 @@ def main() -> None:
         for b in BASELINES:
             for k in ("atae", "ase", "tec"):
                 old, new = before["aggregate"][b][k], after["aggregate"][b][k]
-                print(f"  {b:15s} {k:4s}  IQM {old['iqm']:.4f} [{old['low']:.4f}, {old['high']:.4f}] -> {new['iqm']:.4f} [{new['low']:.4f}, {new['high']:.4f}]")
+                print(f"  {b:15s} {k:4s}  IQM {interval(old)} -> {interval(new)}")
             print(f"  {b:15s} verdict: {after['verdicts'][b]['line']}")
 
 

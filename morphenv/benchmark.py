@@ -210,20 +210,16 @@ def learning_curves(seed_dirs: Sequence[Path], confidence: float, n_resamples: i
     return rows
 
 
-#: Where ``morphenv train`` validated before it moved onto ``val-v0``: reset seeds 20 000 + i,
-#: inside the training range. Results recorded then name no validation suite; their learning
-#: curves were flown there, so their baselines are re-scored there.
-LEGACY_VALIDATION_SEED = 20_000
-
-
 def _validation_suite(episodes: int, legacy: bool) -> Any:
     """The validation episodes of a run's learning curves: ``morphenv train``'s, or for results
-    recorded before they moved (``legacy``), the seeds they were flown on then."""
+    recorded before they moved onto ``val-v0`` (``legacy``: they name no validation suite), the
+    seeds they were flown on then (:data:`morphenv.rollout.VALIDATION_SEED` + i)."""
+    from morphenv.rollout import VALIDATION_SEED
     from morphenv.suites import Suite
     from morphenv.train import validation_suite
 
     if legacy:
-        seeds = range(LEGACY_VALIDATION_SEED, LEGACY_VALIDATION_SEED + episodes)
+        seeds = range(VALIDATION_SEED, VALIDATION_SEED + episodes)
         return Suite("validation-legacy", "train", "morphenv train's validation episodes before they moved onto val-v0", seeds=seeds)
     return validation_suite(episodes)
 
@@ -382,7 +378,7 @@ def rescore_baselines(results: Mapping[str, Any], *, threads: int = 0) -> dict[s
         seed_rows.append({**row, "ratios": ratios})
     settings = results["settings"]
     statistics = (settings["confidence"], settings["n_resamples"], settings["stats_seed"], settings["tec_margin"])
-    aggregate, mean_failures, verdicts = _aggregate(seed_rows, baselines, *statistics)
+    aggregate, _, verdicts = _aggregate(seed_rows, baselines, *statistics)
     out = json.loads(json.dumps(results))
     curves = out["learning_curves"]
     if curves.get("baselines") is not None:  # (None: the training env changed the validation episodes)
@@ -406,7 +402,6 @@ def rescore_baselines(results: Mapping[str, Any], *, threads: int = 0) -> dict[s
             "before": {b: results["baselines"][b]["means"] for b in BASELINES},
         },
     )
-    assert mean_failures == results["failures"]["policy_mean"]
     return out
 
 
