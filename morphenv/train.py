@@ -153,6 +153,7 @@ def _callbacks(
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
     from morphenv.policies import NormalizedObservations, normalization_file
+    from morphenv.policies.sb3 import fast_predictor
     from morphenv.rollout import eval_kwargs, evaluation_sets, rollout
     from morphenv.statistics import summarize
 
@@ -191,7 +192,8 @@ def _callbacks(
         def evaluate(self) -> dict[str, Any]:
             t0 = time.time()
             # One batch per set, as morphenv score does (so the paper cases score identically there).
-            policy = self.model if normalizer is None else NormalizedObservations(self.model, normalizer)
+            policy = fast_predictor(self.model)
+            policy = policy if normalizer is None else NormalizedObservations(policy, normalizer)
             results = [rollout(policy, env_id, [(s["kwargs"], s["seeds"])], deterministic=True)[0] for s in self.sets]
             entry: dict[str, Any] = {"timesteps": int(self.num_timesteps), "time": time.time()}
             for s, records in zip(self.sets, results, strict=True):

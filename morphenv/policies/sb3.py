@@ -11,6 +11,8 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from morphenv import _core
 from morphenv.algorithms import LOADED_BY_SCORE
 from morphenv.baselines import BASELINES
@@ -18,7 +20,7 @@ from morphenv.envs import ENV_IDS, env_info, resolve_env_id
 from morphenv.errors import ParameterError
 from morphenv.policies import Policy
 
-__all__ = ["ALGOS", "NormalizedObservations", "env_id_for_action_dim", "load", "matches", "normalization_file"]
+__all__ = ["ALGOS", "DeterministicActions", "NormalizedObservations", "env_id_for_action_dim", "fast_predictor", "load", "matches", "normalization_file"]
 
 #: SB3 algorithms the ``sb3`` loader recognises, by the name ``morphenv train`` records.
 ALGOS = LOADED_BY_SCORE
@@ -101,7 +103,7 @@ def load(spec: str | Path, *, env_id: str | None, device: str) -> Policy:
         import stable_baselines3 as sb3
     except ImportError:
         raise ParameterError("scoring an SB3 model needs stable-baselines3: pip install 'morphenv[sb3]'") from None
-    model = getattr(sb3, ALGOS[algo]).load(str(model_path), device=device)
+    model = fast_predictor(getattr(sb3, ALGOS[algo]).load(str(model_path), device=device))
     if env_id is None and config.get("env_id"):
         env_id = resolve_env_id(config["env_id"])
     if env_id is None:
@@ -151,3 +153,78 @@ class NormalizedObservations:
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.model, name)
+
+
+class DeterministicActions:
+    """A torch SB3 model whose deterministic ``predict`` on a batch of observations skips SB3's
+    per-call overhead: ``set_training_mode`` on every module, the action distribution object
+    and ``obs_to_tensor``'s checks, three quarters of a call's time for morphenv's small MLPs
+    (an evaluation of 3600-step episodes makes one call a step). It runs the same modules on the
+    same float32 tensor and the same clip or rescale as ``BasePolicy.predict``, so its actions are
+    SB3's bit for bit (tests/test_policies.py); anything else (stochastic actions, a single
+    observation, recurrent state) is SB3's own ``predict``. Every other attribute is the model's.
+    """
+
+    def __init__(self, model: Any, actions: Any) -> None:
+        self.model = model
+        self._actions = actions  # obs tensor -> action tensor, before the clip or rescale
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = False) -> Any:
+        policy = self.model.policy
+        if not deterministic or state is not None or getattr(observation, "ndim", 0) != 2:
+            return self.model.predict(observation, state=state, episode_start=episode_start, deterministic=deterministic)
+        import torch
+
+        if policy.training:  # SB3's predict does this on every call; learning turns it back on
+            policy.set_training_mode(False)
+        with torch.no_grad():
+            # preprocess_obs of a Box space: .float() (a float64 array from VecNormalize becomes float32 there too)
+            actions = self._actions(torch.as_tensor(observation, device=policy.device).float())
+        actions = actions.cpu().numpy().reshape((-1, *policy.action_space.shape))
+        if policy.squash_output:
+            return policy.unscale_action(actions), None
+        return np.clip(actions, policy.action_space.low, policy.action_space.high), None
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.model, name)
+
+
+def fast_predictor(model: Any) -> Any:
+    """``model`` wrapped in :class:`DeterministicActions` when its policy is one whose deterministic
+    action is a plain forward pass (PPO/A2C's Gaussian MLP, SAC's squashed Gaussian actor
+    without gSDE, TD3/DDPG's actor, on a Box observation); else ``model`` itself."""
+    try:
+        from gymnasium import spaces
+        from stable_baselines3.common.distributions import DiagGaussianDistribution
+        from stable_baselines3.common.policies import ActorCriticPolicy
+        from stable_baselines3.sac.policies import SACPolicy
+        from stable_baselines3.td3.policies import TD3Policy
+    except ImportError:
+        return model
+    policy = getattr(model, "policy", None)
+    if not isinstance(getattr(policy, "observation_space", None), spaces.Box) or not isinstance(getattr(policy, "action_space", None), spaces.Box):
+        return model
+    if isinstance(policy, ActorCriticPolicy) and type(policy.action_dist) is DiagGaussianDistribution:
+
+        def actions(obs: Any) -> Any:
+            # ActorCriticPolicy.get_distribution(obs).get_actions(deterministic=True): the mean
+            features = super(ActorCriticPolicy, policy).extract_features(obs, policy.pi_features_extractor)
+            return policy.action_net(policy.mlp_extractor.forward_actor(features))
+
+    elif isinstance(policy, SACPolicy) and not policy.actor.use_sde:
+        import torch
+
+        def actions(obs: Any) -> Any:
+            # Actor.forward(obs, deterministic=True): the squashed Gaussian's mode, tanh(mean)
+            actor = policy.actor
+            return torch.tanh(actor.mu(actor.latent_pi(actor.extract_features(obs, actor.features_extractor))))
+
+    elif isinstance(policy, TD3Policy):
+
+        def actions(obs: Any) -> Any:
+            actor = policy.actor
+            return actor.mu(actor.extract_features(obs, actor.features_extractor))
+
+    else:
+        return model
+    return DeterministicActions(model, actions)
