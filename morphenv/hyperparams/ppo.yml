@@ -3,21 +3,26 @@
 # normalize; morphenv/hyperparams/__init__.py documents them). `--algo-kwargs` overrides keys,
 # `--hyperparams FILE` reads another file of this form.
 #
-# PLACEHOLDERS, not tuned: the documented Optuna study (issue 12) replaces them; each entry says
-# where its values came from.
+# Each entry says where its values came from. Issue 19 (training at the env's pace) changed the
+# rollout shapes: `python benchmarks/bench_train.py` measures them against 5ff5767's.
 
 morphenv/Torque-v2:
-  # placeholder: SB3's PPO defaults but n_steps (1024 x 8 envs per rollout), observations
-  # normalised (VecNormalize, as the RL Zoo does for continuous control); not tuned here.
-  n_envs: 8
+  # issue 19, training at the env's pace: 256 envs stepped together in Rust and minibatches of
+  # 2 048, so that the learner's per-update overhead stops setting the pace (5ff5767's 8 envs x
+  # 1024 steps in minibatches of 256 for 10 epochs spent most of its time in 320 small updates
+  # per rollout of 8 192). Six epochs over each rollout of 32 768 and a learning rate of 1e-3:
+  # at 300 000 steps on one seed, fewer or larger updates learned visibly less on val-v0's first
+  # 10 scenarios (8 to 10 of 10 diverged), ten epochs as well at a third less speed (docs/rl.md
+  # lists the candidates).
+  n_envs: 256
   n_timesteps: 1000000
   normalize: {norm_obs: true, norm_reward: false}
-  n_steps: 1024
-  batch_size: 256
-  n_epochs: 10
+  n_steps: 128
+  batch_size: 2048
+  n_epochs: 6
   gamma: 0.99
   gae_lambda: 0.95
-  learning_rate: 0.0003
+  learning_rate: 0.001
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: {net_arch: [64, 64]}
@@ -29,13 +34,17 @@ morphenv/GainTuning-v2:
   # val-v0's first 30 scenarios. It sampled learning_rate, log_std_init, gamma, n_steps,
   # n_epochs and clip_range around hand-picked values (six exploratory runs): the winners keep
   # exploration small and steps gentle, because the zero action (the tuned gains) is already good.
+  # Issue 19: the same rollout of 4 096 decisions, now 128 envs x 32 steps stepped together,
+  # in minibatches of 2 048 for 5 epochs (was 8 x 512 in 256s for 20): the study's exploration,
+  # discount and step size kept; the policy moves less per rollout, which costs nothing here
+  # (the zero action is the optimum the study found its way back to).
   env_kwargs: {gains: tuned-mmfac-v0}
-  n_envs: 8
+  n_envs: 128
   n_timesteps: 600000
   normalize: {norm_obs: true, norm_reward: false}
-  n_steps: 512
-  batch_size: 256
-  n_epochs: 20
+  n_steps: 32
+  batch_size: 2048
+  n_epochs: 5
   gamma: 0.962
   gae_lambda: 0.95
   learning_rate: 2.1e-05
@@ -45,15 +54,17 @@ morphenv/GainTuning-v2:
 
 morphenv/Residual-v2:
   # not tuned: the GainTuning study's lesson carried over by hand (a residual on MMFAC with the
-  # tuned gains, small exploration and gentle updates; the zero action is already good), with
-  # Torque-v2's rollout length (the same control rate).
+  # tuned gains, small exploration and gentle updates; the zero action is already good). Issue
+  # 19: 256 envs x 64 steps a rollout, minibatches of 4 096, 5 epochs (was 8 x 1024 in 256s for
+  # 10): far fewer, larger updates, so the residual drifts less from the zero action, which on
+  # this task is what scores best (SB3's ortho init starts the action head at gain 0.01).
   env_kwargs: {gains: tuned-mmfac-v0}
-  n_envs: 8
+  n_envs: 256
   n_timesteps: 1000000
   normalize: {norm_obs: true, norm_reward: false}
-  n_steps: 1024
-  batch_size: 256
-  n_epochs: 10
+  n_steps: 64
+  batch_size: 4096
+  n_epochs: 5
   gamma: 0.99
   gae_lambda: 0.95
   learning_rate: 0.0001
