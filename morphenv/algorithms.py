@@ -1,6 +1,7 @@
 """The one table of RL algorithms: each declared once, with its stable-baselines3 class, whether
 ``morphenv score`` loads the models it saves, whether ``morphenv train`` trains it (with SB3 and
-with RLlib) and its shipped hyperparameters file (:mod:`morphenv.hyperparams`).
+with RLlib), the libraries of SB3's interface that train it (:data:`LIBRARIES`: SB3 itself, or
+sbx, SB3 in JAX) and its shipped hyperparameters file (:mod:`morphenv.hyperparams`).
 
 The per-use tables below are read from it; :mod:`morphenv.policies`, :mod:`morphenv.train`,
 :mod:`morphenv.hyperparams`, :mod:`morphenv.rllib` and the command line's ``--algo`` choices
@@ -10,13 +11,58 @@ read those, so adding an algorithm is one line of :data:`ALGORITHMS`.
 {'ppo': 'PPO', 'sac': 'SAC', 'td3': 'TD3'}
 >>> TRAINED_BY_RLLIB
 ('ppo',)
+>>> {name: a.libraries for name, a in BY_NAME.items() if a.trains}
+{'ppo': ('sb3',), 'sac': ('sb3', 'sbx'), 'td3': ('sb3', 'sbx')}
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["ALGORITHMS", "BY_NAME", "LOADED_BY_SCORE", "TRAINED_BY_RLLIB", "TRAINED_BY_SB3", "WITH_HYPERPARAMS", "Algorithm"]
+__all__ = [
+    "ALGORITHMS",
+    "BY_NAME",
+    "DEFAULT_LIBRARY",
+    "LIBRARIES",
+    "LOADED_BY_SCORE",
+    "TRAINED_BY_RLLIB",
+    "TRAINED_BY_SB3",
+    "WITH_HYPERPARAMS",
+    "Algorithm",
+    "Library",
+    "library_of_module",
+]
+
+
+@dataclass(frozen=True)
+class Library:
+    """A library with stable-baselines3's interface (``Algo("MlpPolicy", env, ...)``, ``learn``,
+    ``save`` / ``Algo.load``, ``predict``) that ``morphenv train`` can train with.
+
+    Attributes:
+        name: the name the hyperparameters' ``library`` key and ``config.json`` give (``"sbx"``).
+        module: the importable module holding the algorithm classes (``"sbx"``).
+        distribution: its package on PyPI (``"sbx-rl"``), for ``config.json``'s versions.
+        extra: the morphenv extra that installs it (``pip install 'morphenv[sbx]'``).
+        deps: the other distributions whose versions a run records (its numerical back end).
+    """
+
+    name: str
+    module: str
+    distribution: str
+    extra: str
+    deps: tuple[str, ...] = ()
+
+
+#: The libraries, by the name the hyperparameters' ``library`` key takes. sbx is SB3's SAC/TD3
+#: in JAX: the same interface and replay buffer, its updates JIT-compiled (issue 19: SB3's torch
+#: SAC is bound by per-gradient-step dispatch, which sbx compiles away).
+LIBRARIES: dict[str, Library] = {
+    "sb3": Library("sb3", "stable_baselines3", "stable-baselines3", "sb3", ("torch",)),
+    "sbx": Library("sbx", "sbx", "sbx-rl", "sbx", ("jax", "jaxlib", "flax", "optax")),
+}
+#: The library of a hyperparameters entry without a ``library`` key (and of every run before it).
+DEFAULT_LIBRARY = "sb3"
 
 
 @dataclass(frozen=True)
@@ -30,6 +76,8 @@ class Algorithm:
         trains: ``morphenv train`` (SB3) trains it.
         rllib: ``morphenv train --framework rllib`` trains it.
         hyperparams: its shipped hyperparameters file in ``morphenv/hyperparams/``, or None.
+        libraries: the :data:`LIBRARIES` that train it and whose models ``morphenv score`` loads
+            (its class has the same name in each).
     """
 
     name: str
@@ -38,13 +86,14 @@ class Algorithm:
     trains: bool = False
     rllib: bool = False
     hyperparams: str | None = None
+    libraries: tuple[str, ...] = (DEFAULT_LIBRARY,)
 
 
 #: Every algorithm, in the order the choices and messages list them.
 ALGORITHMS: tuple[Algorithm, ...] = (
     Algorithm("ppo", "PPO", trains=True, rllib=True, hyperparams="ppo.yml"),
-    Algorithm("sac", "SAC", trains=True, hyperparams="sac.yml"),
-    Algorithm("td3", "TD3", trains=True, hyperparams="td3.yml"),
+    Algorithm("sac", "SAC", trains=True, hyperparams="sac.yml", libraries=("sb3", "sbx")),
+    Algorithm("td3", "TD3", trains=True, hyperparams="td3.yml", libraries=("sb3", "sbx")),
     # Loaded only: models saved by RL Zoo or by hand.
     Algorithm("a2c", "A2C"),
     Algorithm("ddpg", "DDPG"),
@@ -60,3 +109,10 @@ TRAINED_BY_SB3: dict[str, str] = {a.name: a.sb3_class for a in ALGORITHMS if a.t
 WITH_HYPERPARAMS: dict[str, str] = {a.name: a.sb3_class for a in ALGORITHMS if a.hyperparams is not None}
 #: What ``morphenv train --framework rllib`` trains.
 TRAINED_BY_RLLIB: tuple[str, ...] = tuple(a.name for a in ALGORITHMS if a.rllib)
+
+
+def library_of_module(module: str) -> str:
+    """The library whose package holds ``module`` (a saved policy class's, e.g.
+    ``"sbx.sac.policies"``); :data:`DEFAULT_LIBRARY` for any other."""
+    top = module.split(".", 1)[0]
+    return next((lib.name for lib in LIBRARIES.values() if lib.module == top), DEFAULT_LIBRARY)

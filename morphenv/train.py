@@ -37,8 +37,14 @@ conditions (:func:`morphenv.rollout.eval_kwargs`), 36 s each, and logs ``eval/as
 and ``eval/paper_case{1,2}_{ase,atae,tec}``; ``best_model.zip`` is the model of the best
 validation mean return (the validation set is for choosing a model, never for reporting one).
 
-stable-baselines3 and torch are imported only inside :func:`train`; without them it raises
-:class:`MissingDependency` (``pip install 'morphenv[sb3]'``).
+SAC and TD3 train with stable-baselines3 (torch) unless the hyperparameters say ``library: sbx``:
+sbx, the same algorithms with SB3's interface in JAX, their gradient steps JIT-compiled
+(:data:`morphenv.algorithms.LIBRARIES`); ``config.json`` records the library, and everything
+above (checkpoints, ``--resume``, the evaluations, ``morphenv score``) works alike for both.
+
+stable-baselines3 and torch (and sbx with JAX, for ``library: sbx``) are imported only inside
+:func:`train`; without them it raises :class:`MissingDependency` naming the extra to install
+(``pip install 'morphenv[sb3]'``, ``'morphenv[sbx]'``).
 """
 
 from __future__ import annotations
@@ -60,7 +66,7 @@ from typing import Any
 
 from morphenv._checks import check_float, check_int
 from morphenv._files import write_atomic
-from morphenv.algorithms import TRAINED_BY_SB3
+from morphenv.algorithms import DEFAULT_LIBRARY, LIBRARIES, TRAINED_BY_SB3
 from morphenv.envs import ENV_IDS
 from morphenv.errors import MorphenvError, ParameterError
 
@@ -77,7 +83,7 @@ INSTALL_HINT = "pip install 'morphenv[sb3]'"
 
 
 class MissingDependency(MorphenvError, ImportError):
-    """stable-baselines3 (or torch) is not installed."""
+    """stable-baselines3 (or torch), or the library the hyperparameters name, is not installed."""
 
 
 def _require_sb3():
@@ -89,18 +95,34 @@ def _require_sb3():
     return stable_baselines3
 
 
+def _require_library(name: str):
+    """The module of library ``name`` (:data:`~morphenv.algorithms.LIBRARIES`), or
+    MissingDependency naming the extra that installs it."""
+    import importlib
+
+    library = LIBRARIES[name]
+    try:
+        return importlib.import_module(library.module)
+    except ImportError as exc:
+        raise MissingDependency(
+            f"library: {name} needs {library.distribution} ({exc.name or exc} is not installed): pip install 'morphenv[{library.extra}]'"
+        ) from None
+
+
 def _has(module: str) -> bool:
     import importlib.util
 
     return importlib.util.find_spec(module) is not None
 
 
-def versions() -> dict[str, str]:
-    """Versions of everything a run depends on, for ``config.json``."""
+def versions(library: str = DEFAULT_LIBRARY) -> dict[str, str]:
+    """Versions of everything a run depends on, for ``config.json`` (and those of ``library``
+    beyond SB3's: sbx-rl, jax, ...)."""
     import importlib.metadata as md
 
     out = {"python": platform.python_version(), "platform": platform.platform()}
-    for dist in ("morphenv", "stable-baselines3", "torch", "gymnasium", "numpy"):
+    extra = () if library == DEFAULT_LIBRARY else (LIBRARIES[library].distribution, *LIBRARIES[library].deps)
+    for dist in ("morphenv", "stable-baselines3", "torch", "gymnasium", "numpy", *extra):
         try:
             out[dist] = md.version(dist)
         except md.PackageNotFoundError:
@@ -311,6 +333,7 @@ CHECKPOINT_DIR = "checkpoints"
 #: What a resumed run must share with the run it continues (``config.json``'s keys).
 RUN_KEYS = (
     "algo",
+    "library",
     "env_id",
     "env_kwargs",
     "algo_kwargs",
@@ -323,6 +346,8 @@ RUN_KEYS = (
     "validation_suite",
     "checkpoint_freq",
 )
+#: A ``RUN_KEYS`` key a run's ``config.json`` may lack (written before the key was), and its value then.
+RUN_KEY_DEFAULTS = {"library": DEFAULT_LIBRARY}
 #: The suite the periodic evaluation validates on (its first ``eval_episodes`` scenarios), and
 #: ``best_model.zip`` is chosen on: validation scenarios, outside the training seed range.
 VALIDATION_SUITE = "val-v0"
@@ -354,7 +379,11 @@ def _hyperparams(algo: str, env_id: str, hyperparams: Any, overrides: Mapping[st
         if key in overrides:
             flag = {"n_envs": "n_envs (--n-envs)", "n_timesteps": "timesteps (--timesteps)", "env_kwargs": "env_kwargs (--env-kwargs)"}[key]
             raise ParameterError(f"algo_kwargs: {key!r} is set with {flag}, not in the algorithm kwargs", name=f"algo_kwargs.{key}")
-    hp.check_entry(algo, env_id, overrides, "algo_kwargs")
+    # the overrides' keys are those of the library the merged entry trains with
+    library = hp.library({**found, **overrides})
+    hp.check_entry(algo, env_id, overrides, "algo_kwargs", library_=library)
+    if "library" in overrides:  # the entry's keys were checked against its own library
+        hp.check_entry(algo, env_id, {k: v for k, v in found.items() if k not in overrides}, source, library_=library)
     provenance = {"source": source, "file": f"morphenv/hyperparams/{algo}.yml" if source == "shipped" else None, "entry": copy.deepcopy(found)}
     provenance["overrides"] = copy.deepcopy(dict(overrides))
     return {**found, **copy.deepcopy(dict(overrides))}, provenance
@@ -376,12 +405,23 @@ def _rng_state(model: Any) -> dict[str, Any]:
     import numpy as np
     import torch
 
-    return {
+    state = {
         "python": random.getstate(),
         "numpy": np.random.get_state(),
         "torch": torch.get_rng_state(),
         "action_space": model.action_space.np_random.bit_generator.state,
     }
+    if _is_jax(model):
+        # sbx's update key lives on the model, and its load reseeds it (PRNGKey(seed)); the
+        # policy's exploration keys are saved with the policy in model.zip
+        state["jax_key"] = np.asarray(model.key)
+    return state
+
+
+def _is_jax(model: Any) -> bool:
+    from morphenv.algorithms import library_of_module
+
+    return library_of_module(type(model).__module__) == "sbx"
 
 
 def _set_rng_state(model: Any, state: Mapping[str, Any]) -> None:
@@ -394,6 +434,10 @@ def _set_rng_state(model: Any, state: Mapping[str, Any]) -> None:
     np.random.set_state(state["numpy"])
     torch.set_rng_state(state["torch"])
     model.action_space.np_random.bit_generator.state = state["action_space"]
+    if "jax_key" in state:
+        import jax.numpy as jnp
+
+        model.key = jnp.asarray(state["jax_key"])
 
 
 def _write_checkpoint(out: Path, model: Any, normalizer: Any, callbacks: Mapping[str, Any]) -> Path:
@@ -552,6 +596,8 @@ def train(
         raise ParameterError(f"algo_kwargs must be a mapping, got {type(algo_kwargs).__name__}", name="algo_kwargs")
     merged, provenance = _hyperparams(algo, env_id, hyperparams, algo_kwargs or {})
     own, algo_kwargs = hp.split(merged)
+    library = hp.library(own)
+    lib = sb3 if library == DEFAULT_LIBRARY else _require_library(library)
     if timesteps is None:
         timesteps = own.get("n_timesteps", DEFAULT_TIMESTEPS)
         timesteps = int(timesteps) if isinstance(timesteps, float) and timesteps.is_integer() else timesteps  # YAML's 1e6
@@ -594,6 +640,7 @@ def train(
     out = Path(out)
     run = {
         "algo": algo,
+        "library": library,
         "env_id": env_id,
         "env_kwargs": env_kwargs,
         "algo_kwargs": recorded_kwargs,
@@ -611,11 +658,12 @@ def train(
     previous = _previous_run(config_path) if resume else None
     if previous is not None:
         # JSON round trip: what config.json holds (tuples as lists)
-        mismatched = [k for k in RUN_KEYS if json.loads(json.dumps(run[k])) != previous.get(k)]
+        before = {k: previous.get(k, RUN_KEY_DEFAULTS.get(k)) for k in RUN_KEYS}
+        mismatched = [k for k in RUN_KEYS if json.loads(json.dumps(run[k])) != before[k]]
         if mismatched:
             k = mismatched[0]
             raise ParameterError(
-                f"cannot resume {out}: its run has {k} = {json.dumps(previous.get(k))}, this one {json.dumps(run[k])} (choose another --out, or --overwrite)",
+                f"cannot resume {out}: its run has {k} = {json.dumps(before[k])}, this one {json.dumps(run[k])} (choose another --out, or --overwrite)",
                 name=k,
             )
         if previous.get("status") == "finished" and (out / "model.zip").is_file():
@@ -638,7 +686,7 @@ def train(
 
         act_dim = venv.action_space.shape[0]
         algo_kwargs["action_noise"] = NormalActionNoise(np.zeros(act_dim), float(recorded_kwargs["action_noise"]) * np.ones(act_dim))
-    algo_kwargs = hp.with_torch_objects(algo_kwargs)
+    algo_kwargs = hp.with_objects(algo_kwargs, library)
 
     tensorboard = _has("tensorboard")
     formats = ["csv"] + (["tensorboard"] if tensorboard else []) + (["stdout"] if verbose else [])
@@ -654,12 +702,12 @@ def train(
         "torch_threads": torch_threads,
         "validation_seed": suites.get(VALIDATION_SUITE).seeds[0],
         "held_out_seed": HELD_OUT_SEED,
-        "versions": versions(),
+        "versions": versions(library),
         "logging": {"formats": formats, "progress": progress_mode},
         "status": "running",
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
-    Algo = getattr(sb3, ALGOS[algo])
+    Algo = getattr(lib, ALGOS[algo])
     resumed = None
     if checkpoint is not None:
         state = pickle.loads((checkpoint / "state.pkl").read_bytes())
@@ -681,7 +729,7 @@ def train(
         try:
             model = Algo("MlpPolicy", env, seed=int(seed), device=device, verbose=verbose, **algo_kwargs)
         except (TypeError, ValueError, AssertionError) as exc:
-            raise ParameterError(f"bad algo kwargs for {ALGOS[algo]}: {exc}") from None
+            raise ParameterError(f"bad algo kwargs for {lib.__name__}.{ALGOS[algo]}: {exc}") from None
     write_atomic(config_path, json.dumps(_finite(config), indent=2) + "\n")
     normalizer = env if normalize is not None else None
     wall_before = float(resumed.get("wall_s", 0.0)) if resumed else 0.0  # the cut-off run's time up to its checkpoint

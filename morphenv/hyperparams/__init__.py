@@ -14,9 +14,13 @@ key                 meaning
 ``env_kwargs``      the env's keyword arguments the entry was found with (e.g. ``gains`` to centre
                     GainTuning on a gains file); ``--env-kwargs`` overrides keys
 ``policy``          only ``MlpPolicy``
+``library``         SAC/TD3: ``sb3`` (default: stable-baselines3, torch) or ``sbx`` (the same
+                    algorithm in JAX, its updates JIT-compiled: the ``sbx`` extra); the
+                    algorithm's keyword arguments are then that library's
 ``action_noise``    SAC/TD3: Gaussian exploration noise, std as a fraction of the action range
 ``policy_kwargs``   a mapping (not the Zoo's Python string: nothing here is ``eval``-ed);
-                    ``activation_fn`` by name (``relu``, ``tanh``, ``elu``, ``leaky_relu``)
+                    ``activation_fn`` by name (``relu``, ``tanh``, ``elu``, ``leaky_relu``: the
+                    torch module, or with ``sbx`` the flax function, of that name)
 anything else       a keyword argument of the algorithm's constructor (checked against it)
 =================== ===========================================================================
 
@@ -36,20 +40,21 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from morphenv.algorithms import BY_NAME, WITH_HYPERPARAMS
+from morphenv.algorithms import BY_NAME, DEFAULT_LIBRARY, LIBRARIES, WITH_HYPERPARAMS
 from morphenv.errors import ParameterError
 
-__all__ = ["ALGOS", "HYPERPARAMS_DIR", "MORPHENV_KEYS", "NORMALIZE_KEYS", "entry", "load_file", "shipped_file", "split"]
+__all__ = ["ALGOS", "HYPERPARAMS_DIR", "MORPHENV_KEYS", "NORMALIZE_KEYS", "entry", "library", "load_file", "shipped_file", "split"]
 
 #: Where the shipped files live.
 HYPERPARAMS_DIR = Path(__file__).parent
 #: The algorithms with a shipped file, and their SB3 class names.
 ALGOS = WITH_HYPERPARAMS
 #: Keys ``morphenv train`` reads itself (the rest go to the algorithm).
-MORPHENV_KEYS = ("n_envs", "n_timesteps", "normalize", "policy", "action_noise", "env_kwargs")
+MORPHENV_KEYS = ("n_envs", "n_timesteps", "normalize", "policy", "action_noise", "env_kwargs", "library")
 #: ``VecNormalize`` keyword arguments a ``normalize`` mapping may set.
 NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
-#: ``policy_kwargs.activation_fn`` names and their torch modules.
+#: ``policy_kwargs.activation_fn`` names and their torch modules (sbx: the flax.linen function
+#: of the name itself).
 ACTIVATIONS = {"relu": "ReLU", "tanh": "Tanh", "elu": "ELU", "leaky_relu": "LeakyReLU"}
 
 
@@ -114,31 +119,54 @@ def load_file(path: str | Path) -> tuple[dict[str, Any], dict[tuple[str, ...], i
     return content, lines
 
 
-def _algo_params(algo: str) -> set[str] | None:
-    """The constructor's keyword arguments (None when SB3 is not installed: then unchecked here,
-    the constructor refuses them)."""
+def library(entry_: Mapping[str, Any]) -> str:
+    """The library an entry trains with (its ``library`` key, else :data:`DEFAULT_LIBRARY`)."""
+    return entry_.get("library", DEFAULT_LIBRARY)
+
+
+def _algo_params(algo: str, library_: str = DEFAULT_LIBRARY) -> set[str] | None:
+    """The constructor's keyword arguments (None when the library is not installed: then
+    unchecked here, the constructor refuses them)."""
+    import importlib
+
     try:
-        import stable_baselines3 as sb3
+        module = importlib.import_module(LIBRARIES[library_].module)
     except ImportError:
         return None
-    params = inspect.signature(getattr(sb3, ALGOS[algo]).__init__).parameters
-    return {p for p in params if p not in ("self", "policy", "env")}
+    params = inspect.signature(getattr(module, ALGOS[algo]).__init__).parameters
+    return {p for p in params if p not in ("self", "policy", "env", "_init_setup_model")}
 
 
-def check_entry(algo: str, env_id: str, entry_: Mapping[str, Any], where: str, lines: Mapping[tuple[str, ...], int] | None = None) -> None:
-    """Refuses a key the algorithm does not take (or a malformed ``normalize`` / ``policy``),
-    naming it, with its file and line when ``lines`` has them."""
+def check_entry(
+    algo: str,
+    env_id: str,
+    entry_: Mapping[str, Any],
+    where: str,
+    lines: Mapping[tuple[str, ...], int] | None = None,
+    *,
+    library_: str | None = None,
+) -> None:
+    """Refuses a key the algorithm does not take (or a malformed ``normalize`` / ``policy`` /
+    ``library``), naming it, with its file and line when ``lines`` has them. ``library_``: the
+    library whose keyword arguments the keys are checked against (default the entry's own)."""
     lines = lines or {}
 
     def refuse(key: tuple[str, ...], message: str, valid: str | None = None) -> None:
         line = lines.get((env_id, *key))
         raise ParameterError(f"{where}{f':{line}' if line else ''}: {env_id} ({algo}): {message}", name=".".join(key), valid=valid)
 
-    params = _algo_params(algo)
+    libraries = BY_NAME[algo].libraries
+    if "library" in entry_ and entry_["library"] not in libraries:
+        refuse(("library",), f"library {entry_['library']!r}: {algo} trains with {', '.join(libraries)}", ", ".join(libraries))
+    library_ = library_ if library_ is not None else library(entry_)
+    params = _algo_params(algo, library_) if library_ in libraries else None
     for key in entry_:
         if key in MORPHENV_KEYS or params is None or key in params:
             continue
-        refuse((key,), f"unknown hyperparameter {key!r}: valid keys are {', '.join(MORPHENV_KEYS)} and {ALGOS[algo]}'s keyword arguments")
+        refuse(
+            (key,),
+            f"unknown hyperparameter {key!r}: valid keys are {', '.join(MORPHENV_KEYS)} and {LIBRARIES[library_].module}.{ALGOS[algo]}'s keyword arguments",
+        )
     if entry_.get("policy", "MlpPolicy") != "MlpPolicy":
         refuse(("policy",), f"policy {entry_['policy']!r}: only MlpPolicy", "MlpPolicy")
     normalize = entry_.get("normalize", False)
@@ -186,13 +214,20 @@ def split(hyperparams: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any
     return own, {k: v for k, v in hyperparams.items() if k not in MORPHENV_KEYS}
 
 
-def with_torch_objects(algo_kwargs: Mapping[str, Any]) -> dict[str, Any]:
-    """``algo_kwargs`` with ``policy_kwargs.activation_fn`` as the torch module it names."""
+def with_objects(algo_kwargs: Mapping[str, Any], library_: str = DEFAULT_LIBRARY) -> dict[str, Any]:
+    """``algo_kwargs`` with ``policy_kwargs.activation_fn`` as the object it names in ``library_``:
+    the torch module (sb3) or the flax.linen function (sbx)."""
     out = dict(algo_kwargs)
     policy_kwargs = dict(out.get("policy_kwargs") or {})
-    if isinstance(policy_kwargs.get("activation_fn"), str):
-        import torch
+    name = policy_kwargs.get("activation_fn")
+    if isinstance(name, str):
+        if library_ == "sbx":
+            import flax.linen
 
-        policy_kwargs["activation_fn"] = getattr(torch.nn, ACTIVATIONS[policy_kwargs["activation_fn"]])
+            policy_kwargs["activation_fn"] = getattr(flax.linen, name)
+        else:
+            import torch
+
+            policy_kwargs["activation_fn"] = getattr(torch.nn, ACTIVATIONS[name])
         out["policy_kwargs"] = policy_kwargs
     return out
