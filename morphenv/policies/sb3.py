@@ -1,18 +1,21 @@
 """The ``sb3`` loader: a stable-baselines3 model ``.zip`` or the directory ``morphenv train``
-wrote (its ``config.json`` gives the algorithm, env id and training env kwargs; a
-``vecnormalize.pkl`` beside it normalises the observations as in training). stable-baselines3 is
-imported only to load a model.
+wrote (its ``config.json`` gives the algorithm, library, env id and training env kwargs; a
+``vecnormalize.pkl`` beside it normalises the observations as in training). A model of another
+library with SB3's interface (:data:`~morphenv.algorithms.LIBRARIES`: sbx) loads alike, told by
+``config.json``'s ``library`` or by the module of the zip's policy class (``sbx.sac.policies``).
+The library is imported only to load a model.
 """
 
 from __future__ import annotations
 
 import json
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from morphenv import _core
-from morphenv.algorithms import LOADED_BY_SCORE
+from morphenv.algorithms import BY_NAME, LIBRARIES, LOADED_BY_SCORE, library_of_module
 from morphenv.baselines import BASELINES
 from morphenv.envs import ENV_IDS, env_info, resolve_env_id
 from morphenv.errors import ParameterError
@@ -56,14 +59,27 @@ def _model_files(path: Path) -> tuple[Path, Path | None]:
     return path, (config if config.is_file() else None)
 
 
-def _zip_algo(path: Path) -> str | None:
-    """The algorithm of an SB3 zip, from its policy class's module (``stable_baselines3.sac.policies``)."""
+def _zip_data(path: Path) -> dict[str, Any]:
     try:
         with zipfile.ZipFile(path) as z:
-            data = json.loads(z.read("data"))
+            return json.loads(z.read("data"))
     except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
         raise ParameterError(f"{path} is not a stable-baselines3 model .zip: {exc}") from None
-    module = str(data.get("policy_class", {}).get("__module__", ""))
+
+
+def _policy_module(data: Mapping[str, Any]) -> str:
+    return str(data.get("policy_class", {}).get("__module__", ""))
+
+
+def _zip_library(path: Path) -> str:
+    """The library of an SB3-interface zip, from its policy class's module (``sbx.sac.policies``: sbx)."""
+    return library_of_module(_policy_module(_zip_data(path)))
+
+
+def _zip_algo(path: Path) -> str | None:
+    """The algorithm of an SB3 zip, from its policy class's module (``stable_baselines3.sac.policies``)."""
+    data = _zip_data(path)
+    module = _policy_module(data)
     for name in ALGOS:
         if f".{name}." in f".{module}.":
             return name
@@ -97,11 +113,19 @@ def load(spec: str | Path, *, env_id: str | None, device: str) -> Policy:
     algo = str(config.get("algo") or _zip_algo(model_path) or "")
     if algo not in ALGOS:
         raise ParameterError(f'cannot tell which SB3 algorithm saved {model_path}: give a config.json with "algo" (one of {", ".join(ALGOS)})')
+    library = str(config.get("library") or _zip_library(model_path))
+    if library not in BY_NAME[algo].libraries:
+        raise ParameterError(f"{model_path}: {algo} models of library {library!r} are not loaded (only {', '.join(BY_NAME[algo].libraries)})")
     try:
-        import stable_baselines3 as sb3
+        import importlib
+
+        import stable_baselines3  # noqa: F401  (every library here has SB3's interface and builds on it)
+
+        module = importlib.import_module(LIBRARIES[library].module)
     except ImportError:
-        raise ParameterError("scoring an SB3 model needs stable-baselines3: pip install 'morphenv[sb3]'") from None
-    model = getattr(sb3, ALGOS[algo]).load(str(model_path), device=device)
+        what = LIBRARIES[library]
+        raise ParameterError(f"scoring a {what.distribution} model needs {what.distribution}: pip install 'morphenv[{what.extra}]'") from None
+    model = getattr(module, ALGOS[algo]).load(str(model_path), device=device)
     if env_id is None and config.get("env_id"):
         env_id = resolve_env_id(config["env_id"])
     if env_id is None:
