@@ -23,10 +23,14 @@ morphenv/Torque-v2:
   policy_kwargs: {net_arch: [256, 256]}
 
 morphenv/GainTuning-v2:
-  # placeholder: SB3's SAC defaults with 4 envs and a 2 000-decision warm-up (GainTuning
-  # episodes are 360 decisions), centred on the tuned gains as PPO's entry is; not tuned here.
+  # placeholder: SB3's SAC defaults with a 2 000-decision warm-up (GainTuning episodes are 360
+  # decisions), centred on the tuned gains as PPO's entry is; not tuned here. The throughput
+  # configuration of issue 19, measured by benchmarks/bench_train.py against 5ff5767's (4 envs,
+  # gradient_steps 1, [256, 256], SB3): sbx (JAX, its updates JIT-compiled), 32 envs and 8
+  # gradient steps a round, the same 0.25 gradient steps per env step, a [64, 64] net.
+  library: sbx
   env_kwargs: {gains: tuned-mmfac-v0}
-  n_envs: 4
+  n_envs: 32
   n_timesteps: 100000
   normalize: false
   learning_starts: 2000
@@ -36,8 +40,8 @@ morphenv/GainTuning-v2:
   gamma: 0.99
   tau: 0.005
   train_freq: 1
-  gradient_steps: 1
-  policy_kwargs: {net_arch: [256, 256]}
+  gradient_steps: 8
+  policy_kwargs: {net_arch: [64, 64]}
 
 morphenv/Residual-v2:
   # placeholder: as Torque-v2 (the same control rate and observation); not tuned here.
