@@ -475,6 +475,7 @@ def benchmark(
     from morphenv import hyperparams as hp
     from morphenv.envs import resolve_env_id
     from morphenv.scoring import score_suites
+    from morphenv.algorithms import DEFAULT_LIBRARY
     from morphenv.train import DEFAULT_N_ENVS, train, versions
 
     env_id = resolve_env_id(env_id)
@@ -523,6 +524,7 @@ def benchmark(
             progress=progress,
         )
         train_call_s = time.time() - t0
+        library = config.get("library")  # the constant action's runs have none
         finished_before = before is not None and before.get("status") == "finished"
         status = "done earlier" if finished_before else ("resumed" if before is not None and config.get("resumed") else "trained")
         score_path = seed_dir / "score.json"
@@ -574,6 +576,7 @@ def benchmark(
         "command": shlex.join(command) if command else None,
         "env_id": env_id,
         "algo": algo,
+        "library": library,
         "seeds": int(seeds),
         "timesteps": timesteps,
         "n_envs": n_envs,
@@ -594,7 +597,7 @@ def benchmark(
             "ci": "percentile bootstrap over seeds (rliable's stratified bootstrap with one task, method='percentile')",
             "score_ci_resamples": SCORE_RESAMPLES,
         },
-        "versions": {**versions(), **_more_versions()},
+        "versions": {**versions(library or DEFAULT_LIBRARY), **_more_versions()},
         "wall_s": round(time.time() - started, 3),
         "files": {"curves_csv": "curves.csv", "curves_png": "curves.png", "seeds": [r["dir"] for r in seed_rows]},
     }
