@@ -98,9 +98,9 @@ def test_train_with_sbx_writes_a_run_that_score_loads(tmp_path, capsys):
     from morphenv.policies.sb3 import _zip_algo, _zip_library
 
     out = tmp_path / "sbx"
-    config = tiny_train(out, timesteps=384, eval_freq=192, eval_episodes=1)
+    config = tiny_train(out, eval_freq=256, eval_episodes=1)  # one evaluation: it writes best_model.zip
     assert config["library"] == "sbx" and config["algo"] == "sac" and config["status"] == "finished"
-    assert config["num_timesteps"] == 384 and {"sbx-rl", "jax", "jaxlib", "flax"} <= set(config["versions"])
+    assert config["num_timesteps"] == 256 and {"sbx-rl", "jax", "jaxlib", "flax"} <= set(config["versions"])
     assert config["files"]["best_model"] == "best_model.zip" and (out / "best_model.zip").is_file()
     assert (_zip_algo(out / "model.zip"), _zip_library(out / "model.zip")) == ("sac", "sbx")
 
@@ -158,6 +158,13 @@ def test_a_cut_off_sbx_run_resumes_from_its_checkpoint_the_same_way_twice(tmp_pa
     state = pickle.loads((checkpoint / "state.pkl").read_bytes())
     assert state["num_timesteps"] == 128 and state["rng"]["jax_key"].shape == (2,)
     assert (checkpoint / "replay_buffer.pkl").is_file() and (checkpoint / "vecnormalize.pkl").is_file()
+    # sbx's load reseeds the model's update key; resuming puts the run's back
+    import sbx
+
+    model = sbx.SAC.load(checkpoint / "model.zip", device="cpu")
+    assert not np.array_equal(np.asarray(model.key), state["rng"]["jax_key"])
+    morphenv.train._set_rng_state(model, state["rng"])
+    np.testing.assert_array_equal(np.asarray(model.key), state["rng"]["jax_key"])
 
     shutil.copytree(out, tmp_path / "twin")
     for where in (out, tmp_path / "twin"):
