@@ -111,7 +111,7 @@ def main() -> None:
     parser.add_argument("--baseline", default="5ff5767", help="git commit whose hyperparameters are the baseline")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--rollouts", type=int, default=4, help="PPO: rollouts (n_envs * n_steps) per run")
-    parser.add_argument("--off-policy-steps", type=int, default=4096, help="SAC/TD3: env steps per run")
+    parser.add_argument("--off-policy-steps", type=int, default=8192, help="SAC/TD3: env steps per run")
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default morphenv train's)")
     parser.add_argument("--torch-threads", default="", help="instead: the shipped configuration by torch threads (e.g. 1,2)")
     parser.add_argument("--n-envs", default="", help="instead: the shipped configuration by n_envs (e.g. 64,128,256)")

@@ -102,11 +102,30 @@ def _require_library(name: str):
 
     library = LIBRARIES[name]
     try:
-        return importlib.import_module(library.module)
+        module = importlib.import_module(library.module)
     except ImportError as exc:
         raise MissingDependency(
             f"library: {name} needs {library.distribution} ({exc.name or exc} is not installed): pip install 'morphenv[{library.extra}]'"
         ) from None
+    if name == "sbx":
+        _persist_jax_compilations()
+    return module
+
+
+#: Where JAX keeps its compiled updates between models and processes unless the user set
+#: ``JAX_COMPILATION_CACHE_DIR`` (or jax's ``jax_compilation_cache_dir``) already.
+JAX_CACHE_DIR = Path.home() / ".cache" / "morphenv" / "jax"
+
+
+def _persist_jax_compilations() -> None:
+    """sbx compiles its updates afresh for every model (its jitted functions are keyed on the
+    model object): 13 of a 28-second SAC run on GainTuning-v2 went to compiling. JAX's
+    persistent cache, keyed on the computation, serves every later model of the same shapes,
+    the next seed of a benchmark or the next run; compiled code changes no result."""
+    import jax
+
+    if not jax.config.jax_compilation_cache_dir:
+        jax.config.update("jax_compilation_cache_dir", str(JAX_CACHE_DIR))
 
 
 def _has(module: str) -> bool:
