@@ -20,6 +20,7 @@ says so.
 from __future__ import annotations
 
 import argparse
+import functools
 import statistics
 import subprocess
 import tempfile
@@ -96,7 +97,7 @@ def compare(title: str, contenders: dict[str, Any], rounds: int) -> None:
     base = names[0]
     print(title)
     for name in names:
-        ratios = [r / b for r, b in zip(rates[name], rates[base])]
+        ratios = [r / b for r, b in zip(rates[name], rates[base], strict=True)]
         print(
             f"  {name:<34} {statistics.median(rates[name]):9.0f} steps/s (median of {rounds}), "
             f"{statistics.median(ratios):5.2f}x {base} (rounds {', '.join(f'{r:.2f}' for r in ratios)})",
@@ -125,7 +126,7 @@ def main() -> None:
             for env_id in envs:
                 if args.torch_threads or args.n_envs:
                     key, values = ("torch_threads", args.torch_threads) if args.torch_threads else ("n_envs", args.n_envs)
-                    contenders = {f"shipped, {key} {v}": (lambda v=int(v): run(env_id, algo, None, args, **{key: v})) for v in values.split(",")}
+                    contenders = {f"shipped, {key} {v}": functools.partial(run, env_id, algo, None, args, **{key: int(v)}) for v in values.split(",")}
                     compare(f"{env_id} {algo}, the shipped configuration by {key}", contenders, args.rounds)
                     continue
                 old = baseline_file(args.baseline, algo, Path(tmp))
@@ -136,7 +137,7 @@ def main() -> None:
                     line += f"; gradient steps per env step {ratios[0]} and {ratios[1]}"
                     if ratios[0] != ratios[1]:
                         line += " (NOT the same: not a like-for-like speed-up)"
-                contenders = {args.baseline: lambda: run(env_id, algo, old, args), "shipped": lambda: run(env_id, algo, None, args)}
+                contenders = {args.baseline: functools.partial(run, env_id, algo, old, args), "shipped": functools.partial(run, env_id, algo, None, args)}
                 compare(line, contenders, args.rounds)
 
 

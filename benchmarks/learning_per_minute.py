@@ -62,7 +62,7 @@ def main() -> None:
     args = parser.parse_args()
     if len(args.pairs) % 2:
         raise SystemExit("give results.json files in OLD NEW pairs")
-    for old_path, new_path in zip(args.pairs[::2], args.pairs[1::2]):
+    for old_path, new_path in zip(args.pairs[::2], args.pairs[1::2], strict=True):
         old, new = json.loads(old_path.read_text()), json.loads(new_path.read_text())
         if old["env_id"] != new["env_id"] or old["algo"] != new["algo"] or old["suite"]["fingerprint"] != new["suite"]["fingerprint"]:
             raise SystemExit(f"{old_path} and {new_path} are not the same row (env, algo, suite)")

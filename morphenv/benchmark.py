@@ -473,9 +473,9 @@ def benchmark(
         The ``results.json`` contents.
     """
     from morphenv import hyperparams as hp
+    from morphenv.algorithms import DEFAULT_LIBRARY
     from morphenv.envs import resolve_env_id
     from morphenv.scoring import score_suites
-    from morphenv.algorithms import DEFAULT_LIBRARY
     from morphenv.train import DEFAULT_N_ENVS, train, versions
 
     env_id = resolve_env_id(env_id)
