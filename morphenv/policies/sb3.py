@@ -213,11 +213,61 @@ class DeterministicActions:
         return getattr(self.model, name)
 
 
+def _plain_layers(module: Any) -> list[Any] | None:
+    """``module``'s forward pass as the torch functions it calls on its own parameters (Linear's
+    ``F.linear(x, weight, bias)``, Tanh's ``torch.tanh``, ...), in order, without nn.Module's
+    per-call machinery: the same operations, so the same bits. None for a module it does not
+    know (the caller then calls the modules themselves)."""
+    import torch
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+    from torch import nn
+
+    kind = type(module)
+    if kind is nn.Sequential:
+        layers: list[Any] = []
+        for child in module:
+            inner = _plain_layers(child)
+            if inner is None:
+                return None
+            layers += inner
+        return layers
+    if kind is nn.Linear:
+        return [lambda x, m=module: torch.nn.functional.linear(x, m.weight, m.bias)]
+    if kind is nn.Tanh:
+        return [torch.tanh]
+    if kind is nn.ReLU and not module.inplace:
+        return [torch.relu]
+    if kind is nn.Identity:
+        return []
+    if kind is nn.Flatten:
+        return [lambda x, m=module: x.flatten(m.start_dim, m.end_dim)]
+    if kind is FlattenExtractor:
+        return _plain_layers(module.flatten)
+    return None
+
+
+def _chain(*parts: Any) -> Any:
+    """One function applying ``parts`` (modules or torch functions) in order; each module as its
+    plain layers where :func:`_plain_layers` knows them all."""
+    layers: list[Any] = []
+    for part in parts:
+        plain = _plain_layers(part) if hasattr(part, "parameters") else [part]
+        layers += plain if plain is not None else [part]
+
+    def run(x: Any) -> Any:
+        for layer in layers:
+            x = layer(x)
+        return x
+
+    return run
+
+
 def fast_predictor(model: Any) -> Any:
     """``model`` wrapped in :class:`DeterministicActions` when its policy is one whose deterministic
     action is a plain forward pass (PPO/A2C's Gaussian MLP, SAC's squashed Gaussian actor
     without gSDE, TD3/DDPG's actor, on a Box observation); else ``model`` itself."""
     try:
+        import torch
         from gymnasium import spaces
         from stable_baselines3.common.distributions import DiagGaussianDistribution
         from stable_baselines3.common.policies import ActorCriticPolicy
@@ -229,26 +279,16 @@ def fast_predictor(model: Any) -> Any:
     if not isinstance(getattr(policy, "observation_space", None), spaces.Box) or not isinstance(getattr(policy, "action_space", None), spaces.Box):
         return model
     if isinstance(policy, ActorCriticPolicy) and type(policy.action_dist) is DiagGaussianDistribution:
-
-        def actions(obs: Any) -> Any:
-            # ActorCriticPolicy.get_distribution(obs).get_actions(deterministic=True): the mean
-            features = super(ActorCriticPolicy, policy).extract_features(obs, policy.pi_features_extractor)
-            return policy.action_net(policy.mlp_extractor.forward_actor(features))
-
+        # ActorCriticPolicy.get_distribution(obs).get_actions(deterministic=True): the mean,
+        # action_net(mlp_extractor.forward_actor(features)); forward_actor is policy_net
+        actions = _chain(policy.pi_features_extractor, policy.mlp_extractor.policy_net, policy.action_net)
     elif isinstance(policy, SACPolicy) and not policy.actor.use_sde:
-        import torch
-
-        def actions(obs: Any) -> Any:
-            # Actor.forward(obs, deterministic=True): the squashed Gaussian's mode, tanh(mean)
-            actor = policy.actor
-            return torch.tanh(actor.mu(actor.latent_pi(actor.extract_features(obs, actor.features_extractor))))
-
+        # Actor.forward(obs, deterministic=True): the squashed Gaussian's mode, tanh(mu(latent_pi))
+        actor = policy.actor
+        actions = _chain(actor.features_extractor, actor.latent_pi, actor.mu, torch.tanh)
     elif isinstance(policy, TD3Policy):
-
-        def actions(obs: Any) -> Any:
-            actor = policy.actor
-            return actor.mu(actor.extract_features(obs, actor.features_extractor))
-
+        actor = policy.actor
+        actions = _chain(actor.features_extractor, actor.mu)
     else:
         return model
     return DeterministicActions(model, actions)
