@@ -4,6 +4,10 @@ reference baseline on each index, and each seed's training wall clock (``train_w
 collection, updates and the periodic evaluations, what ``morphenv train`` reports as ``wall_s``).
 
     python benchmarks/learning_per_minute.py OLD/results.json NEW/results.json [OLD2 NEW2 ...]
+    python benchmarks/learning_per_minute.py e4410fa:docs/results/ppo-residual/results.json docs/results/ppo-residual/results.json
+
+A file given as ``COMMIT:PATH`` is read from git (``git show COMMIT:PATH``): the results a
+reference row had at that commit.
 
 It checks issue 19's criterion per pair: at the same ``n_timesteps``, the new IQM ratio's CI upper
 bound at most the old IQM + 0.01 on each index where lower is better (ATAE, ASE), in at most a
@@ -16,11 +20,23 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import subprocess
 from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
 
 MARGIN = 0.01
 WALL_FRACTION = 1 / 3
 INDICES = ("atae", "ase")
+
+
+def read(spec: str) -> dict:
+    """A results.json by path, or as ``COMMIT:PATH`` from git."""
+    if not Path(spec).exists() and ":" in spec:
+        text = subprocess.run(["git", "show", spec], cwd=ROOT, check=True, capture_output=True, text=True).stdout
+    else:
+        text = Path(spec).read_text()
+    return json.loads(text)
 
 
 def walls(results: dict) -> list[float]:
@@ -57,13 +73,13 @@ def compare(old: dict, new: dict, baseline: str) -> list[str]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("pairs", nargs="+", type=Path, help="OLD NEW results.json pairs")
+    parser.add_argument("pairs", nargs="+", help="OLD NEW results.json pairs (a path, or COMMIT:PATH)")
     parser.add_argument("--baseline", default=None, help="the baseline of the ratios (default each file's reference)")
     args = parser.parse_args()
     if len(args.pairs) % 2:
         raise SystemExit("give results.json files in OLD NEW pairs")
     for old_path, new_path in zip(args.pairs[::2], args.pairs[1::2], strict=True):
-        old, new = json.loads(old_path.read_text()), json.loads(new_path.read_text())
+        old, new = read(old_path), read(new_path)
         if old["env_id"] != new["env_id"] or old["algo"] != new["algo"] or old["suite"]["fingerprint"] != new["suite"]["fingerprint"]:
             raise SystemExit(f"{old_path} and {new_path} are not the same row (env, algo, suite)")
         for line in compare(old, new, args.baseline or new["reference"]):
