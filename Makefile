@@ -10,48 +10,70 @@ LINT_PATHS := morphenv tests benchmarks examples
 
 .PHONY: setup setup-sb3 setup-rllib setup-lint eval test lint test-rust test-python test-rllib bench fmt
 
-$(PY):
-	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
+# uv installs the packages: from one cache inside the clone, hardlinked into both virtualenvs, so
+# PyTorch is downloaded and stored once for .venv and .venv-rllib (pip unpacked a copy into each).
+# The cache sits beside the virtualenvs because a hardlink cannot cross filesystems (uv would copy);
+# set UV_CACHE_DIR to share one between clones. uv comes from PyPI into a virtualenv of its own,
+# which needs nothing but $(PYTHON) and its pip (a --user install is refused inside a virtualenv
+# and by an externally managed Python). Pinned to one minor release: uv is 0.x, and a minor
+# release may change what it resolves or how it links.
+UV_VENV := .cache/uv-venv
+UV := $(UV_VENV)/bin/uv
+UV_VERSION := uv>=0.13.15,<0.14
+export UV_CACHE_DIR ?= $(abspath .cache/uv)
+export UV_LINK_MODE := hardlink
+# pip compiled every module of every package at install (a minute and 0.3 GB per virtualenv for
+# the training stack); uv does not, and Python caches the bytecode of what it imports on first use,
+# unless PYTHONDONTWRITEBYTECODE is set: then every process (each test's subprocess, each Ray
+# worker) compiles torch's modules again. So the commands make runs may cache bytecode.
+unexport PYTHONDONTWRITEBYTECODE
+UV_PIP = $(UV) pip install --python
 
-# Editable install: maturin builds morphenv._core in release mode into morphenv/.
-# Re-run after changing Rust code (cargo's incremental build keeps it quick).
+$(UV):
+	$(PYTHON) -m venv $(UV_VENV)
+	$(UV_VENV)/bin/python -m pip install --quiet '$(UV_VERSION)'
+
+$(PY): | $(UV)
+	$(PYTHON) -m venv $(VENV)
+
+# Editable install: maturin builds morphenv._core in release mode into morphenv/. uv rebuilds a
+# local package on every install, so re-running after a Rust change rebuilds the extension
+# (cargo's incremental build keeps it quick); every virtualenv shares that one build in target/.
 setup: $(PY)
-	$(PY) -m pip install --quiet -e '.[test]'
+	$(UV_PIP) $(PY) --quiet -e '.[test]'
 
 # The training stack (stable-baselines3, PyTorch) is only needed for RL training and its tests.
-# PyPI's torch for Linux is the CUDA build: with its nvidia-* wheels 3.0 GB to download and 5.5 GB
-# installed (torch 2.15), once per virtualenv. Said before it starts, and pip shows its progress;
+# PyPI's torch for Linux is the CUDA build: with its nvidia-* wheels 3.1 GB to download and 5.5 GB
+# installed (torch 2.16), kept once in the uv cache for both virtualenvs. Said before it starts;
 # once the stack is there, a quiet reinstall of the package (the extension rebuilt) is all it does.
 SB3_NOTE := make: installing the training stack into $(VENV): stable-baselines3 and PyTorch from PyPI, \
-whose Linux wheel is the CUDA build (about 3 GB to download with its nvidia-* libraries, 5.5 GB installed). \
-Only RL training and its tests need it; 'make eval' does not.
+whose Linux wheel is the CUDA build (about 3 GB to download with its nvidia-* libraries, 5.5 GB installed, \
+once for both virtualenvs). Only RL training and its tests need it; 'make eval' does not.
 
 setup-sb3: $(PY)
-	@if $(PY) -c 'import stable_baselines3, torch' 2>/dev/null; then \
-		echo "$(PY) -m pip install --quiet -e '.[test,sb3,tune,distributed]'"; \
-		$(PY) -m pip install --quiet -e '.[test,sb3,tune,distributed]'; \
+	@if $(PY) -c 'import importlib.util as u, sys; sys.exit(not (u.find_spec("torch") and u.find_spec("stable_baselines3")))'; then \
+		echo "$(UV_PIP) $(PY) --quiet -e '.[test,sb3,tune,distributed]'"; \
+		$(UV_PIP) $(PY) --quiet -e '.[test,sb3,tune,distributed]'; \
 	else \
 		echo "$(SB3_NOTE)"; \
-		echo "$(PY) -m pip install -e '.[test,sb3,tune,distributed]'"; \
-		$(PY) -m pip install -e '.[test,sb3,tune,distributed]'; \
+		echo "$(UV_PIP) $(PY) -e '.[test,sb3,tune,distributed]'"; \
+		$(UV_PIP) $(PY) -e '.[test,sb3,tune,distributed]'; \
 	fi
 
 # RLlib pins gymnasium==1.2.2 (pyproject's [rllib] extra says why), so it gets a virtualenv of its
-# own, the package installed editable there as in .venv (the same maturin build of morphenv._core).
-# Its torch is the same wheel as .venv's: pip's cache serves the second install.
+# own, the package installed editable there as in .venv (the same build of morphenv._core). Its
+# torch is the same wheel as .venv's: the uv cache serves it, hardlinked, no second copy.
 RLLIB_VENV ?= .venv-rllib
 RLLIB_PY := $(RLLIB_VENV)/bin/python
 
-$(RLLIB_PY):
+$(RLLIB_PY): | $(UV)
 	$(PYTHON) -m venv $(RLLIB_VENV)
-	$(RLLIB_PY) -m pip install --quiet --upgrade pip
 
 setup-rllib: $(RLLIB_PY)
-	$(RLLIB_PY) -m pip install --quiet -e '.[test,rllib]'
+	$(UV_PIP) $(RLLIB_PY) --quiet -e '.[test,rllib]'
 
 setup-lint: setup
-	$(PY) -m pip install --quiet -e '.[test,lint]'
+	$(UV_PIP) $(PY) --quiet -e '.[test,lint]'
 
 eval: setup
 	$(VENV)/bin/morphenv eval --plot $(OUT)/figures --export $(OUT)/trajectories
@@ -61,7 +83,7 @@ lint: setup-lint
 	PYO3_PYTHON=$(abspath $(PY)) cargo clippy --workspace --all-targets -- -D warnings
 	$(VENV)/bin/ruff check $(LINT_PATHS)
 	$(VENV)/bin/ruff format --check $(LINT_PATHS)
-	$(PY) -m mypy.stubtest morphenv._core
+	$(PY) -m mypy.stubtest --mypy-config-file pyproject.toml morphenv._core
 
 # The tests build without fat LTO and with 16 codegen units (cargo's own release defaults):
 # linking each test binary and example with fat LTO, one codegen unit, was most of a first run,
@@ -83,7 +105,7 @@ test-rllib: setup-rllib
 test: setup-sb3 lint test-rust test-python test-rllib
 
 bench: setup
-	$(PY) -m pip install --quiet -r benchmarks/requirements.txt
+	$(UV_PIP) $(PY) --quiet -r benchmarks/requirements.txt
 	cargo bench -p morphenv-core --bench plant
 	$(PY) benchmarks/bench_simulate.py
 	$(PY) benchmarks/bench_evaluate.py
