@@ -22,10 +22,10 @@ UV := $(UV_VENV)/bin/uv
 UV_VERSION := uv>=0.13.15,<0.14
 export UV_CACHE_DIR ?= $(abspath .cache/uv)
 export UV_LINK_MODE := hardlink
-# pip compiled every module of every package at install (a minute and 0.3 GB per virtualenv for
-# the training stack); uv does not, and Python caches the bytecode of what it imports on first use,
-# unless PYTHONDONTWRITEBYTECODE is set: then every process (each test's subprocess, each Ray
-# worker) compiles torch's modules again. So the commands make runs may cache bytecode.
+# pip compiled every module of every package at install; uv does not (--compile-bytecode would, at
+# a cost in time and disk in each virtualenv), and Python caches the bytecode of what it imports on
+# first use, unless PYTHONDONTWRITEBYTECODE is set: then every process (each test's subprocess,
+# each Ray worker) compiles torch's modules again. So the commands make runs may cache bytecode.
 unexport PYTHONDONTWRITEBYTECODE
 UV_PIP = $(UV) pip install --python
 
@@ -43,11 +43,12 @@ setup: $(PY)
 	$(UV_PIP) $(PY) --quiet -e '.[test]'
 
 # The training stack (stable-baselines3, PyTorch) is only needed for RL training and its tests.
-# PyPI's torch for Linux is the CUDA build: with its nvidia-* wheels 3.1 GB to download and 5.5 GB
-# installed (torch 2.16), kept once in the uv cache for both virtualenvs. Said before it starts;
-# once the stack is there, a quiet reinstall of the package (the extension rebuilt) is all it does.
+# PyPI's torch for Linux is the CUDA build: with its nvidia-* wheels most of the 3.6 GB make test
+# downloads and of .venv's 6.2 GB (README, Quick start), kept once in the uv cache for both
+# virtualenvs. Said before it starts; once the stack is there, a quiet reinstall of the package
+# (the extension rebuilt) is all it does.
 SB3_NOTE := make: installing the training stack into $(VENV): stable-baselines3 and PyTorch from PyPI, \
-whose Linux wheel is the CUDA build (about 3 GB to download with its nvidia-* libraries, 5.5 GB installed, \
+whose Linux wheel is the CUDA build (about 3.5 GB to download with its nvidia-* libraries, 6 GB installed, \
 once for both virtualenvs). Only RL training and its tests need it; 'make eval' does not.
 
 setup-sb3: $(PY)
