@@ -42,23 +42,25 @@ $(PY): | $(UV)
 setup: $(PY)
 	$(UV_PIP) $(PY) --quiet -e '.[test]'
 
-# The training stack (stable-baselines3, PyTorch) is only needed for RL training and its tests.
+# The training stack (stable-baselines3, PyTorch; sbx with JAX, which the shipped GainTuning-v2 SAC
+# entry trains with: about 120 MB to download, 0.6 GB installed) is only needed for RL training and
+# its tests.
 # PyPI's torch for Linux is the CUDA build: with its nvidia-* wheels most of the 3.6 GB make test
 # downloads and of .venv's 6.2 GB (README, Quick start), kept once in the uv cache for both
 # virtualenvs. Said before it starts; once the stack is there, a quiet reinstall of the package
 # (the extension rebuilt) is all it does.
 SB3_NOTE := make: installing the training stack into $(VENV): stable-baselines3 and PyTorch from PyPI, \
 whose Linux wheel is the CUDA build (about 3.5 GB to download with its nvidia-* libraries, 6 GB installed, \
-once for both virtualenvs). Only RL training and its tests need it; 'make eval' does not.
+once for both virtualenvs), and sbx with JAX (0.1 GB to download, 0.6 GB installed). Only RL training and its tests need it; 'make eval' does not.
 
 setup-sb3: $(PY)
 	@if $(PY) -c 'import importlib.util as u, sys; sys.exit(not (u.find_spec("torch") and u.find_spec("stable_baselines3")))'; then \
-		echo "$(UV_PIP) $(PY) --quiet -e '.[test,sb3,tune,distributed]'"; \
-		$(UV_PIP) $(PY) --quiet -e '.[test,sb3,tune,distributed]'; \
+		echo "$(UV_PIP) $(PY) --quiet -e '.[test,sb3,sbx,tune,distributed]'"; \
+		$(UV_PIP) $(PY) --quiet -e '.[test,sb3,sbx,tune,distributed]'; \
 	else \
 		echo "$(SB3_NOTE)"; \
-		echo "$(UV_PIP) $(PY) -e '.[test,sb3,tune,distributed]'"; \
-		$(UV_PIP) $(PY) -e '.[test,sb3,tune,distributed]'; \
+		echo "$(UV_PIP) $(PY) -e '.[test,sb3,sbx,tune,distributed]'"; \
+		$(UV_PIP) $(PY) -e '.[test,sb3,sbx,tune,distributed]'; \
 	fi
 
 # RLlib pins gymnasium==1.2.2 (pyproject's [rllib] extra says why), so it gets a virtualenv of its
