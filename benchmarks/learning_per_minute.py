@@ -43,6 +43,11 @@ def walls(results: dict) -> list[float]:
     return [float(s["train_wall_s"]) for s in results["per_seed"]]
 
 
+def fmt(value: float | None) -> str:
+    """A ratio; None where the IQM is not finite (seeds whose policies diverged everywhere)."""
+    return "inf" if value is None else f"{value:.3f}"
+
+
 def compare(old: dict, new: dict, baseline: str) -> list[str]:
     lines = []
     name = f"{new['env_id'].split('/')[-1]} {new['algo']}"
@@ -51,11 +56,11 @@ def compare(old: dict, new: dict, baseline: str) -> list[str]:
     ok = True
     for index in INDICES:
         o, n = old["aggregate"][baseline][index], new["aggregate"][baseline][index]
-        within = n["high"] is not None and n["high"] <= o["iqm"] + MARGIN
+        within = n["high"] is not None and o["iqm"] is not None and n["high"] <= o["iqm"] + MARGIN
         improves = n["high"] is not None and o["low"] is not None and n["high"] < o["low"]
         ok &= within
         lines.append(
-            f"  {index.upper():<4} old {o['iqm']:.3f} [{o['low']:.3f}, {o['high']:.3f}]  new {n['iqm']:.3f} [{n['low']:.3f}, {n['high']:.3f}]"
+            f"  {index.upper():<4} old {fmt(o['iqm'])} [{fmt(o['low'])}, {fmt(o['high'])}]  new {fmt(n['iqm'])} [{fmt(n['low'])}, {fmt(n['high'])}]"
             f"  new upper <= old + {MARGIN}: {'yes' if within else 'NO'}{'; improves (CIs apart)' if improves else ''}"
         )
     wo, wn = walls(old), walls(new)
