@@ -342,6 +342,17 @@ pub fn draw_episode(stream: &mut StableRng, scenario: impl FnOnce(&mut StableRng
 /// gamma); sinusoid (gate, scale, frequency, phase); noise (gate, three stds, then the tones).
 pub fn random_scenario(r: &Randomization, steps: usize, rng: &mut StableRng) -> Result<Scenario> {
     r.validate()?;
+    let scenario = draw_scenario(r, steps, rng)?;
+    scenario.validate()?;
+    Ok(scenario)
+}
+
+/// [`random_scenario`]'s draw, for ranges `r` already validated, returning the scenario
+/// unvalidated: for an env's reset, whose ranges were checked when the env was built and whose
+/// scenario [`Simulation::reset_with_scenario`](crate::sim::Simulation::reset_with_scenario)
+/// checks. Those checks cost more than the draw itself (measured: two thirds of a reset); the
+/// scenario is the same, bit for bit.
+pub(crate) fn draw_scenario(r: &Randomization, steps: usize, rng: &mut StableRng) -> Result<Scenario> {
     // Before the reference's segments, whose number grows with the episode, are allocated.
     crate::scenario::check_steps("steps", steps)?;
     let base = StableRng::seed_from_u64(rng.next_u64());
@@ -399,7 +410,6 @@ pub fn random_scenario(r: &Randomization, steps: usize, rng: &mut StableRng) -> 
         let scale = random_vehicle_scale(r, &mut base.fork(TAG_VEHICLE));
         scenario.plant.vehicle = scale.apply(&scenario.plant.vehicle);
     }
-    scenario.validate()?;
     Ok(scenario)
 }
 

@@ -80,6 +80,42 @@ fn same_seed_same_rollout_different_seed_different() {
     }
 }
 
+/// Bit patterns of one episode of `env` from its current state: observations, rewards, flags.
+fn episode_bits(env: &mut Env, kind: EnvKind, i: usize) -> Vec<u64> {
+    let mut bits: Vec<u64> = env.observation().iter().map(|v| v.to_bits() as u64).collect();
+    for t in 0.. {
+        let r = env.step(&action(kind, i, t)).unwrap();
+        bits.extend([r.reward.to_bits(), r.terminated as u64 * 2 + r.truncated as u64]);
+        bits.extend(env.observation().iter().map(|v| v.to_bits() as u64));
+        if r.terminated || r.truncated {
+            return bits;
+        }
+    }
+    unreachable!()
+}
+
+/// A reset reuses the env's simulation for the new scenario (see `Simulation::reset_with_scenario`):
+/// nothing of the episodes before may leak into the next, which must fly as in a fresh env.
+#[test]
+fn a_reset_after_other_episodes_flies_as_a_fresh_env() {
+    for kind in KINDS {
+        for i in [0, 2] {
+            let mut fresh = Env::new(config(kind, 200)).unwrap();
+            fresh.reset(Some(41));
+            let want = episode_bits(&mut fresh, kind, i);
+            let mut used = Env::new(config(kind, 200)).unwrap();
+            used.reset(Some(7));
+            episode_bits(&mut used, kind, 2); // an episode that diverges, to its end
+            used.reset(None);
+            for t in 0..5 {
+                used.step(&action(kind, 1, t)).unwrap(); // and one left in the middle
+            }
+            used.reset(Some(41));
+            assert_eq!(episode_bits(&mut used, kind, i), want, "{kind:?} env {i}");
+        }
+    }
+}
+
 #[test]
 fn episodes_of_one_stream_differ_and_replay() {
     let mut env = Env::new(config(EnvKind::Torque, 100)).unwrap();

@@ -92,7 +92,7 @@ pub use reward::RewardWeights;
 use crate::channel::PerChannel;
 use crate::error::{Error, Result};
 use crate::indices::Indices;
-use crate::randomize::{draw_episode, random_scenario};
+use crate::randomize::{draw_episode, draw_scenario};
 use crate::rng::StableRng;
 use crate::scenario::{Scenario, Termination};
 use crate::schema::Named;
@@ -247,7 +247,9 @@ impl Env {
     /// Takes the next episode seed from `stream`: `(episode seed, noise seed, scenario)`.
     fn draw_episode(config: &EnvConfig, stream: &mut StableRng) -> (u64, u64, Scenario) {
         let episode = draw_episode(stream, |g| match config.scenario {
-            ScenarioKind::Random => random_scenario(&config.randomization, config.episode_control_steps()?, g),
+            // The ranges were checked by `EnvConfig::validate` when the env was built, the
+            // scenario is checked by the simulation that flies it.
+            ScenarioKind::Random => draw_scenario(&config.randomization, config.episode_control_steps()?, g),
             ScenarioKind::Paper => Scenario::paper(config.case.unwrap_or(1)),
         })
         .expect("validated in Env::new");
@@ -267,7 +269,10 @@ impl Env {
             // Same scenario every episode: only the controllers, the state and the noise restart.
             ScenarioKind::Paper => self.sim.reset(noise_seed),
             ScenarioKind::Random => {
-                self.sim = Simulation::new(scenario, self.config.controller(), noise_seed).expect("scenario and config validated");
+                // The controller config is the env's every episode, checked once at construction.
+                self.sim
+                    .reset_with_scenario(scenario, noise_seed)
+                    .expect("scenario and config validated");
                 self.obs_scale = self.observation_scale();
             }
         }

@@ -126,6 +126,22 @@ impl Simulation {
         Ok(sim)
     }
 
+    /// Starts a run of `scenario` flown by this simulation's controller config, exactly what
+    /// `Simulation::new(scenario, self.config().clone(), seed)` would start, without checking the
+    /// config again (it was checked by [`Simulation::new`]): an env's reset with a new random
+    /// scenario every episode, where those checks cost a third of the reset. Refused, with
+    /// nothing changed, when `scenario` does not validate.
+    pub fn reset_with_scenario(&mut self, scenario: Scenario, seed: u64) -> Result<()> {
+        scenario.validate()?;
+        self.base_gains = self.config.gains;
+        self.held_span = scenario.plant.vehicle.span_terms(scenario.stage_inputs(0.0).span);
+        self.rudder_lag = scenario.actuator.lag_fraction(scenario.dt);
+        self.schedule = Schedule::default();
+        self.scenario = scenario;
+        self.reset(seed);
+        Ok(())
+    }
+
     /// The attitude loops under `gains` (validated).
     fn build_loops(config: &ControllerConfig, gains: &GainSet, dt: f64) -> AttitudeLoops {
         match config.law {
