@@ -24,6 +24,9 @@ from morphenv.errors import ParameterError
 
 _AUTORESET = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}
 _TERMINATION_NAMES = np.array(_core.TERMINATION_NAMES, dtype=object)
+# The names and, past them, None (for a sub-env without a step's info): one lookup for both.
+_REASONS_OR_NONE = np.array([*_core.TERMINATION_NAMES, None], dtype=object)
+_NO_REASON = len(_core.TERMINATION_NAMES)
 
 
 def _masked(info: dict[str, Any], keep: np.ndarray) -> dict[str, Any]:
@@ -120,31 +123,49 @@ class MorphVectorEnv(VectorEnv):
             if next_step:
                 self._autoreset = done
             return obs, rewards, terminated, truncated, {"termination": self._no_termination.copy(), "_termination": np.ones(self.num_envs, dtype=bool)}
-        step_info = self._step_info(done)
         if next_step:
-            # A sub-env reset during this step (its episode ended on the last one) reports the
-            # reset's info instead of a step's, as SyncVectorEnv over single envs does.
-            reset = self._autoreset
-            info = _masked(step_info, ~reset)
-            if reset.any():
-                info.update(self._seed_info(reset))
+            info = self._next_step_info(done, self._autoreset)
             self._autoreset = done
-        else:
-            info = _masked(step_info, ~done)
-            if done.any():
-                final = np.full(self.num_envs, None, dtype=object)
-                final_obs = self._batch.final_observations()
-                for i in np.flatnonzero(done):
-                    final[i] = final_obs[i]
-                info.update({"final_obs": final, "_final_obs": done.copy(), "final_info": _masked(step_info, done), "_final_info": done.copy()})
-                info.update(self._seed_info(done))
+            return obs, rewards, terminated, truncated, info
+        step_info = self._step_info(done)
+        info = _masked(step_info, ~done)
+        if done.any():
+            final = np.full(self.num_envs, None, dtype=object)
+            final_obs = self._batch.final_observations()
+            for i in np.flatnonzero(done):
+                final[i] = final_obs[i]
+            info.update({"final_obs": final, "_final_obs": done.copy(), "final_info": _masked(step_info, done), "_final_info": done.copy()})
+            info.update(self._seed_info(done))
         return obs, rewards, terminated, truncated, info
+
+    def _reasons(self) -> np.ndarray:
+        """Every sub-env's termination reason this step, by name."""
+        return _TERMINATION_NAMES[self._batch.termination_codes()]
+
+    def _next_step_info(self, done: np.ndarray, reset: np.ndarray) -> dict[str, Any]:
+        """NEXT_STEP's info: what ``_masked(self._step_info(done), ~reset)`` and the reset's seeds
+        give, built directly. A sub-env reset during this step (its episode ended on the last
+        one) reports the reset's info instead of a step's, as SyncVectorEnv over single envs does.
+        Under early terminations (random actions) most steps of a large batch end or reset some
+        sub-env, so this runs on most steps: it builds each array once instead of masking them."""
+        info: dict[str, Any] = {}
+        stepped = ~reset
+        if stepped.any():
+            codes = self._batch.termination_codes().astype(np.intp)
+            codes[reset] = _NO_REASON  # a reset sub-env has no step info
+            info["termination"], info["_termination"] = _REASONS_OR_NONE[codes], stepped
+        if done.any():  # never a reset sub-env: its flags are false
+            columns = np.where(done[:, None], self._batch.episode_indices(), 0.0).T.copy()
+            for j, name in enumerate(("ase", "atae", "tec")):
+                info[name], info[f"_{name}"] = columns[j], done.copy()
+        if reset.any():
+            info.update(self._seed_info(reset))
+        return info
 
     def _step_info(self, done: np.ndarray) -> dict[str, Any]:
         """Every sub-env's step info as a single env reports it, with Gymnasium's masks: the
         termination reason on every step, the episode's indices when it ended."""
-        reasons = np.array(_TERMINATION_NAMES[self._batch.termination_codes()], dtype=object)
-        info: dict[str, Any] = {"termination": reasons, "_termination": np.ones(self.num_envs, dtype=bool)}
+        info: dict[str, Any] = {"termination": self._reasons(), "_termination": np.ones(self.num_envs, dtype=bool)}
         if done.any():
             indices = self._batch.episode_indices()
             for j, name in enumerate(("ase", "atae", "tec")):

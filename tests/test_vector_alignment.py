@@ -27,14 +27,20 @@ def actions(t):
     return a
 
 
-def run(mode, autoreset):
-    kwargs = {"episode_steps": 300, "scenario": "paper"}
+def together(t):
+    """No divergence: every sub-env is truncated at the same step, so on the next every one
+    resets and none reports a step's info (no ``termination`` key at all)."""
+    return np.zeros((N, 3))
+
+
+def run(mode, autoreset, actions=actions, steps=STEPS, num_envs=N, **kwargs):
+    kwargs = {"episode_steps": 300, "scenario": "paper", **kwargs}
     if mode == "sync":
-        env = gym.make_vec("morphenv/Torque-v2", num_envs=N, vectorization_mode="sync", vector_kwargs={"autoreset_mode": autoreset}, **kwargs)
+        env = gym.make_vec("morphenv/Torque-v2", num_envs=num_envs, vectorization_mode="sync", vector_kwargs={"autoreset_mode": autoreset}, **kwargs)
     else:
-        env = gym.make_vec("morphenv/Torque-v2", num_envs=N, vectorization_mode="vector_entry_point", autoreset_mode=autoreset, **kwargs)
+        env = gym.make_vec("morphenv/Torque-v2", num_envs=num_envs, vectorization_mode="vector_entry_point", autoreset_mode=autoreset, **kwargs)
     out = [env.reset(seed=11)]
-    for t in range(STEPS):
+    for t in range(steps):
         out.append(env.step(actions(t)))
     return out
 
@@ -54,6 +60,35 @@ def assert_info_equal(a, b, where):
                     np.testing.assert_array_equal(u, v, err_msg=f"{where}.{key}[{i}]")
                 else:
                     assert u == v, f"{where}.{key}[{i}]: {u!r} vs {v!r}"
+
+
+def assert_runs_equal(sync, native):
+    for t, (a, b) in enumerate(zip(sync, native, strict=True)):
+        *arrays_a, info_a = a
+        *arrays_b, info_b = b
+        for k, (x, y) in enumerate(zip(arrays_a, arrays_b, strict=True)):
+            np.testing.assert_array_equal(x, y, err_msg=f"step {t} item {k}")
+        assert_info_equal(info_a, info_b, f"step {t}")
+
+
+@pytest.mark.parametrize("autoreset", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_every_sub_env_ending_at_once_matches_sync_vector_env(autoreset):
+    sync, native = (run(mode, autoreset, actions=together, episode_steps=40) for mode in ("sync", "native"))
+    assert_runs_equal(sync, native)
+    if autoreset == AutoresetMode.NEXT_STEP:
+        assert "termination" not in native[41][-1] and native[41][-1]["_episode_seed"].all(), "the step after must reset them all"
+
+
+@pytest.mark.parametrize("autoreset", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_early_terminations_on_random_scenarios_match_sync_vector_env(autoreset):
+    """Full torque (a random sign per sub-env and channel) diverges in about 80 steps, the
+    sub-envs a step or two apart: some end on the very step others reset, the case the native
+    env builds its info for directly."""
+    signs = np.sign(np.random.default_rng(3).uniform(-1, 1, (16, 3)))
+    sync, native = (run(mode, autoreset, actions=lambda t: signs, steps=250, num_envs=16, scenario="random", episode_steps=3600) for mode in ("sync", "native"))
+    assert_runs_equal(sync, native)
+    ends = [np.asarray(r[2]) | np.asarray(r[3]) for r in native[1:]]
+    assert sum(bool(e.any() and p.any()) for p, e in zip(ends, ends[1:], strict=False)) >= 2, "some must end where others reset"
 
 
 @pytest.mark.parametrize("autoreset", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
