@@ -8,7 +8,11 @@
    synchronous: ``batch_size == num_envs``, default ``num_threads``) and against the pure-Rust
    ``EnvBatch`` stepped with no Python at all (``rust/morphenv-core/examples/batch_throughput.rs``,
    driven over a pipe), at N = 1, 16, 256, 1024; plus morphenv with ``threads=1`` against the
-   automatic thread count at 256 and 1024.
+   automatic thread count at 256 and 1024;
+3. early terminations: the vector env and the pure-Rust batch at N = 256 stepped with uniform
+   random actions against zero actions, ``threads=1`` and automatic. Random actions end most
+   episodes early by a divergence (after some 500 steps instead of 3600), so autoresets, the
+   info of ended episodes and the other thread's wait on a chunk that resets cost their share.
 
     python benchmarks/bench_envs.py [--quick] [--repeats R] [--sample-seconds S] [--no-rust]
 
@@ -18,8 +22,12 @@ gives each contender's median steps/s (env steps: ``num_envs * steps / time`` fo
 resets included) and, for the ratios, the median of the per-round ratios with their range over the
 rounds. Actions are preallocated: a zero ``float32`` array (the action space's dtype) for morphenv
 and envpool, a fixed random sequence of ints for CartPole (a constant push ends its episodes after
-about 9 steps). Benchmark-only dependencies: ``benchmarks/requirements.txt``; without envpool or
-cargo those columns read "unavailable" and the reason is printed.
+about 9 steps); in group 3, a cycle of 64 batches uniform on ``[-1, 1)`` (seeded, the pure-Rust
+batch draws its own: ``batch_throughput --actions random``) against a cycle of one zero batch,
+both through the same loop, which also counts the episodes that end, each contender first
+stepped ``RANDOM_WARMUP`` times (the ends' rate settles after a few episodes). Benchmark-only
+dependencies: ``benchmarks/requirements.txt``; without envpool or cargo those columns read
+"unavailable" and the reason is printed.
 """
 
 from __future__ import annotations
@@ -44,6 +52,11 @@ import morphenv
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SIZES = (1, 16, 256, 1024)
 THREAD_SIZES = (256, 1024)
+RANDOM_SIZE = 256
+RANDOM_ROWS = 64  # batches of random actions, as batch_throughput's RANDOM_ACTION_ROWS
+# Batch steps run before group 3 is timed: random-action episodes first end after some 500
+# steps, so the rate of ends (and their cost) settles only after a few episodes.
+RANDOM_WARMUP = 2000
 TORQUE = "morphenv/Torque-v2"
 
 
@@ -108,6 +121,42 @@ class MorphVector:
         return _step_vector(self.env, self.actions, steps)
 
 
+class MorphCycle:
+    """The vector env stepped through a preallocated cycle of action batches (zero or uniform
+    random), counting the episodes that end."""
+
+    def __init__(self, num_envs: int, actions: str, threads: int | None = None) -> None:
+        kwargs = {} if threads is None else {"threads": threads}
+        self.env = gym.make_vec(TORQUE, num_envs=num_envs, vectorization_mode="vector_entry_point", **kwargs)
+        self.env.reset(seed=0)
+        space = self.env.action_space
+        if actions == "zero":
+            self.cycle = [np.zeros(space.shape, dtype=space.dtype)]
+        else:
+            rng = np.random.default_rng(0)
+            self.cycle = [rng.uniform(-1.0, 1.0, space.shape).astype(space.dtype) for _ in range(RANDOM_ROWS)]
+        self.num_envs, self.actions = num_envs, actions
+        self.name = f"morphenv vector env, {actions} actions" + ("" if threads is None else f" threads={threads}")
+        self.threads = self.env.unwrapped._batch.threads
+        self.i = self.episodes = 0
+        self.run(RANDOM_WARMUP)
+        self.i = self.episodes = 0
+
+    def run(self, steps: int) -> float:
+        env, cycle, n, first = self.env, self.cycle, len(self.cycle), self.i
+        ended = 0
+        start = time.perf_counter()
+        for i in range(first, first + steps):
+            _, _, terminated, truncated, _ = env.step(cycle[i % n])
+            ended += np.count_nonzero(terminated) + np.count_nonzero(truncated)
+        elapsed = time.perf_counter() - start
+        self.i, self.episodes = first + steps, self.episodes + int(ended)
+        return elapsed
+
+    def ended_per_step(self) -> float:
+        return self.episodes / max(self.i, 1)
+
+
 class EnvpoolVector:
     def __init__(self, envpool, num_envs: int) -> None:
         before = _thread_count()
@@ -133,8 +182,8 @@ class RustServer:
         self.command = " ".join(cmd)
         self.proc = subprocess.Popen(cmd, cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
 
-    def request(self, num_envs: int, threads: int, steps: int) -> dict:
-        self.proc.stdin.write(f"{num_envs} {threads} {steps}\n")
+    def request(self, num_envs: int, threads: int, steps: int, actions: str = "zero") -> dict:
+        self.proc.stdin.write(f"{num_envs} {threads} {steps} {actions}\n")
         self.proc.stdin.flush()
         line = self.proc.stdout.readline()
         if not line:
@@ -147,13 +196,21 @@ class RustServer:
 
 
 class RustBatch:
-    def __init__(self, server: RustServer, num_envs: int, threads: int = 0) -> None:
-        self.server, self.num_envs, self.asked = server, num_envs, threads
+    def __init__(self, server: RustServer, num_envs: int, threads: int = 0, actions: str = "zero") -> None:
+        self.server, self.num_envs, self.asked, self.actions = server, num_envs, threads, actions
         self.name = "pure-Rust EnvBatch" + ("" if threads == 0 else f" threads={threads}")
-        self.threads = server.request(num_envs, threads, 1)["resolved_threads"]  # builds and warms it
+        self.threads = server.request(num_envs, threads, 1, actions)["resolved_threads"]  # builds and warms it
+        if actions != "zero":
+            server.request(num_envs, threads, RANDOM_WARMUP, actions)
+        self.steps = self.episodes = 0
 
     def run(self, steps: int) -> float:
-        return self.server.request(self.num_envs, self.asked, steps)["seconds"]
+        answer = self.server.request(self.num_envs, self.asked, steps, self.actions)
+        self.steps, self.episodes = self.steps + steps, self.episodes + answer["episodes"]
+        return answer["seconds"]
+
+    def ended_per_step(self) -> float:
+        return self.episodes / max(self.steps, 1)
 
 
 def _thread_count() -> int:
@@ -321,6 +378,19 @@ def main() -> int:
         for c in group.values():
             if hasattr(c, "env"):
                 c.env.close()
+    # 4. early terminations: random actions against zero
+    random_rows = []
+    for threads in (1, None):
+        print(f"timing random against zero actions at num_envs={RANDOM_SIZE}, threads={threads or 'auto'} ...", file=sys.stderr, flush=True)
+        group = {a: MorphCycle(RANDOM_SIZE, a, threads) for a in ("zero", "random")}
+        if server is not None:
+            for a in ("zero", "random"):
+                group[f"rust {a}"] = RustBatch(server, RANDOM_SIZE, threads or 0, a)
+        rates = dict(zip(group, race(list(group.values()), seconds, repeats), strict=True))
+        random_rows.append((threads, group, rates))
+        for c in group.values():
+            if hasattr(c, "env"):
+                c.env.close()
     if server is not None:
         server.close()
 
@@ -364,6 +434,25 @@ def main() -> int:
         out.append(f"| {n} | {py} | {rs} |")
     out.append("")
 
+    out.append(
+        f"Early terminations, num_envs={RANDOM_SIZE}: uniform random actions against zero actions (ended: episodes ended per batch step, over every sample):"
+    )
+    out.append("")
+    out.append("| threads | actions | `make_vec` | ended | random / zero | pure-Rust `EnvBatch` | random / zero | Python / Rust |")
+    out.append("|---|---|---|---|---|---|---|---|")
+    for threads, group, rates in random_rows:
+        shown = f"auto ({group['zero'].threads})" if threads is None else str(threads)
+        for a in ("zero", "random"):
+            vs = "1x" if a == "zero" else fmt_ratio(ratio(rates["random"], rates["zero"]))
+            row = f"| {shown} | {a} | {fmt_rate(rates[a])} | {group[a].ended_per_step():.2f} | {vs} |"
+            if f"rust {a}" in rates:
+                rvs = "1x" if a == "zero" else fmt_ratio(ratio(rates["rust random"], rates["rust zero"]))
+                row += f" {fmt_rate(rates[f'rust {a}'])} | {rvs} | {fmt_ratio(ratio(rates[a], rates[f'rust {a}']))} |"
+            else:
+                row += " unavailable | n/a | n/a |"
+            out.append(row)
+    out.append("")
+
     # -- the targets of the acceptance criteria
     def verdict(ok: bool | None) -> str:
         return "unmeasured" if ok is None else ("met" if ok else "NOT met")
@@ -382,6 +471,12 @@ def main() -> int:
         out.append(f"- Python vector env within 15% of the pure-Rust batch at num_envs=1024: {verdict(r[0] >= 0.85)} ({r[0]:.2f}x of Rust)")
     else:
         out.append(f"- Python vector env within 15% of the pure-Rust batch at num_envs=1024: unmeasured ({rust_note})")
+    for threads, _, rates in random_rows:
+        r = ratio(rates["random"], rates["zero"])
+        out.append(
+            f"- vector env with random actions at least 0.9x its zero-action rate at num_envs={RANDOM_SIZE},"
+            f" threads={threads or 'auto'}: {verdict(r[0] >= 0.9)} ({r[0]:.2f}x)"
+        )
     busy = [n for n, group, rates in thread_rows if group["py"].threads > 1 and ratio(rates["py"], rates["py1"])[0] < 1.3]
     if busy:
         out.append(
