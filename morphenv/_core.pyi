@@ -329,6 +329,8 @@ class EnvBatch:
     def terminations(self) -> list[str]:
         """Reasons for the envs that ended at this step, in index order."""
     def termination_codes(self) -> npt.NDArray[np.uint8]: ...
+    def next_step_info(self) -> dict[str, npt.NDArray[Any]]:
+        """``next_step`` only: the last step's info as Gymnasium's SyncVectorEnv gives it."""
     @property
     def num_envs(self) -> int: ...
     @property

@@ -24,9 +24,6 @@ from morphenv.errors import ParameterError
 
 _AUTORESET = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}
 _TERMINATION_NAMES = np.array(_core.TERMINATION_NAMES, dtype=object)
-# The names and, past them, None (for a sub-env without a step's info): one lookup for both.
-_REASONS_OR_NONE = np.array([*_core.TERMINATION_NAMES, None], dtype=object)
-_NO_REASON = len(_core.TERMINATION_NAMES)
 
 
 def _masked(info: dict[str, Any], keep: np.ndarray) -> dict[str, Any]:
@@ -95,7 +92,6 @@ class MorphVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._seeded = False
-        self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._no_termination = np.full(self.num_envs, _TERMINATION_NAMES[0], dtype=object)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
@@ -111,65 +107,36 @@ class MorphVectorEnv(VectorEnv):
                 seed = int(self.np_random.integers(0, 2**62))
             obs = self._batch.reset(seed)
         self._seeded = True
-        self._autoreset = np.zeros(self.num_envs, dtype=bool)
         return obs, self._seed_info(np.ones(self.num_envs, dtype=bool))
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         obs, rewards, terminated, truncated = self._batch.step(actions)
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            # A sub-env reset during this step (its episode ended on the last one) reports the
+            # reset's info instead of a step's, as SyncVectorEnv over single envs does.
+            return obs, rewards, terminated, truncated, self._batch.next_step_info()
         done = terminated | truncated
-        next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
-        if not done.any() and not (next_step and self._autoreset.any()):
+        if not done.any():
             # Nearly every step: every sub-env stepped and none ended, so every reason is "none".
-            if next_step:
-                self._autoreset = done
             return obs, rewards, terminated, truncated, {"termination": self._no_termination.copy(), "_termination": np.ones(self.num_envs, dtype=bool)}
-        if next_step:
-            info = self._next_step_info(done, self._autoreset)
-            self._autoreset = done
-            return obs, rewards, terminated, truncated, info
         step_info = self._step_info(done)
         info = _masked(step_info, ~done)
-        if done.any():
-            final = np.full(self.num_envs, None, dtype=object)
-            final_obs = self._batch.final_observations()
-            for i in np.flatnonzero(done):
-                final[i] = final_obs[i]
-            info.update({"final_obs": final, "_final_obs": done.copy(), "final_info": _masked(step_info, done), "_final_info": done.copy()})
-            info.update(self._seed_info(done))
+        final = np.full(self.num_envs, None, dtype=object)
+        final_obs = self._batch.final_observations()
+        for i in np.flatnonzero(done):
+            final[i] = final_obs[i]
+        info.update({"final_obs": final, "_final_obs": done.copy(), "final_info": _masked(step_info, done), "_final_info": done.copy()})
+        info.update(self._seed_info(done))
         return obs, rewards, terminated, truncated, info
 
-    def _reasons(self) -> np.ndarray:
-        """Every sub-env's termination reason this step, by name."""
-        return _TERMINATION_NAMES[self._batch.termination_codes()]
-
-    def _next_step_info(self, done: np.ndarray, reset: np.ndarray) -> dict[str, Any]:
-        """NEXT_STEP's info: what ``_masked(self._step_info(done), ~reset)`` and the reset's seeds
-        give, built directly. A sub-env reset during this step (its episode ended on the last
-        one) reports the reset's info instead of a step's, as SyncVectorEnv over single envs does.
-        Under early terminations (random actions) most steps of a large batch end or reset some
-        sub-env, so this runs on most steps: it builds each array once instead of masking them."""
-        info: dict[str, Any] = {}
-        stepped = ~reset
-        if stepped.any():
-            codes = self._batch.termination_codes().astype(np.intp)
-            codes[reset] = _NO_REASON  # a reset sub-env has no step info
-            info["termination"], info["_termination"] = _REASONS_OR_NONE[codes], stepped
-        if done.any():  # never a reset sub-env: its flags are false
-            columns = np.where(done[:, None], self._batch.episode_indices(), 0.0).T.copy()
-            for j, name in enumerate(("ase", "atae", "tec")):
-                info[name], info[f"_{name}"] = columns[j], done.copy()
-        if reset.any():
-            info.update(self._seed_info(reset))
-        return info
-
     def _step_info(self, done: np.ndarray) -> dict[str, Any]:
-        """Every sub-env's step info as a single env reports it, with Gymnasium's masks: the
-        termination reason on every step, the episode's indices when it ended."""
-        info: dict[str, Any] = {"termination": self._reasons(), "_termination": np.ones(self.num_envs, dtype=bool)}
-        if done.any():
-            indices = self._batch.episode_indices()
-            for j, name in enumerate(("ase", "atae", "tec")):
-                info[name], info[f"_{name}"] = np.where(done, indices[:, j], 0.0), done.copy()
+        """SAME_STEP: every sub-env's step info as a single env reports it, with Gymnasium's
+        masks: the termination reason on every step, the episode's indices when it ended."""
+        reasons = _TERMINATION_NAMES[self._batch.termination_codes()]
+        info: dict[str, Any] = {"termination": reasons, "_termination": np.ones(self.num_envs, dtype=bool)}
+        indices = self._batch.episode_indices()
+        for j, name in enumerate(("ase", "atae", "tec")):
+            info[name], info[f"_{name}"] = np.where(done, indices[:, j], 0.0), done.copy()
         return info
 
     def _seed_info(self, which: np.ndarray) -> dict[str, Any]:

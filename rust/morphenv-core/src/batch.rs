@@ -19,9 +19,10 @@
 //!
 //! Buffers (row `i` is sub-env `i`), valid after each `reset` and `step`:
 //! `observations` (`N x OBS_DIM` f32), `rewards` (f64), `terminated`, `truncated`, `terminations`
-//! (the divergence reason, [`Termination::None`] unless terminated this step), and, for the
-//! episodes that ended, `final_observations` / `has_final` (SameStep only) and
-//! `episode_indices` / `episode_returns` / `episode_lengths` (both modes).
+//! (the divergence reason, [`Termination::None`] unless terminated this step), `was_reset`
+//! (NextStep only: the sub-envs this step reset instead of stepping), and, for the episodes that
+//! ended, `final_observations` / `has_final` (SameStep only) and `episode_indices` /
+//! `episode_returns` / `episode_lengths` (both modes).
 
 use std::sync::Mutex;
 
@@ -87,6 +88,8 @@ pub struct EnvBatch {
     started: bool,
     /// NextStep: the sub-env ended at the previous step and is reset by the next.
     pending: Vec<bool>,
+    /// NextStep: the sub-env was reset by the last step (it was pending).
+    was_reset: Vec<bool>,
     obs: Vec<f32>,
     rewards: Vec<f64>,
     terminated: Vec<bool>,
@@ -106,6 +109,7 @@ pub struct EnvBatch {
 struct Chunk<'a> {
     envs: &'a mut [Env],
     pending: &'a mut [bool],
+    was_reset: &'a mut [bool],
     obs: &'a mut [f32],
     rewards: &'a mut [f64],
     terminated: &'a mut [bool],
@@ -148,6 +152,7 @@ impl EnvBatch {
             steps_per_action,
             started: false,
             pending: vec![false; num_envs],
+            was_reset: vec![false; num_envs],
             obs: vec![0.0; num_envs * OBS_DIM],
             rewards: vec![0.0; num_envs],
             terminated: vec![false; num_envs],
@@ -248,6 +253,7 @@ impl EnvBatch {
                 c.obs[j * OBS_DIM..(j + 1) * OBS_DIM].copy_from_slice(&obs);
             }
             c.pending.fill(false);
+            c.was_reset.fill(false);
             c.rewards.fill(0.0);
             c.terminated.fill(false);
             c.truncated.fill(false);
@@ -288,6 +294,7 @@ impl EnvBatch {
                 let obs = &mut c.obs[j * OBS_DIM..(j + 1) * OBS_DIM];
                 c.has_final[j] = false;
                 c.terminations[j] = Termination::None;
+                c.was_reset[j] = c.pending[j];
                 if c.pending[j] {
                     c.pending[j] = false;
                     obs.copy_from_slice(&env.reset(None));
@@ -344,6 +351,7 @@ impl EnvBatch {
         let size = n.div_ceil(threads.max(1));
         let mut envs = &mut self.envs[..];
         let mut pending = &mut self.pending[..];
+        let mut was_reset = &mut self.was_reset[..];
         let mut obs = &mut self.obs[..];
         let mut rewards = &mut self.rewards[..];
         let mut terminated = &mut self.terminated[..];
@@ -361,6 +369,7 @@ impl EnvBatch {
             let chunk = Chunk {
                 envs: take(&mut envs, m),
                 pending: take(&mut pending, m),
+                was_reset: take(&mut was_reset, m),
                 obs: take(&mut obs, m * OBS_DIM),
                 rewards: take(&mut rewards, m),
                 terminated: take(&mut terminated, m),
@@ -413,6 +422,13 @@ impl EnvBatch {
     /// Per sub-env: the last step ended its episode at its length or time limit.
     pub fn truncated(&self) -> &[bool] {
         &self.truncated
+    }
+
+    /// NextStep: which sub-envs the last step reset instead of stepping (their episode ended at
+    /// the step before), so that their row holds the first observation of the new episode and a
+    /// reward of 0. Always false under SameStep and after [`EnvBatch::reset`].
+    pub fn was_reset(&self) -> &[bool] {
+        &self.was_reset
     }
 
     /// Why each sub-env terminated this step ([`Termination::None`] unless it did).

@@ -6,15 +6,27 @@
 //! default. Unknown keys, values of the wrong type and out-of-range values raise
 //! `ParameterError` naming the key.
 
-use morphenv_core::Result;
 use morphenv_core::batch::{AutoReset, EnvBatch, TERMINATIONS, termination_code};
 use morphenv_core::env::{Env, EnvConfig, OBS_DIM};
+use morphenv_core::{Error, Result};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyList, PyTuple};
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
 
 use crate::convert::{config_from_py, config_to_py, indices_dict, matrix, seed_arg, with_f64_slice};
 use crate::utils::{enter_core, guard};
+
+/// `TERMINATION_NAMES` as Python strings, indexed by termination code, made once.
+fn termination_names(py: Python<'_>) -> &'static [Py<PyAny>] {
+    static NAMES: PyOnceLock<Vec<Py<PyAny>>> = PyOnceLock::new();
+    NAMES.get_or_init(py, || {
+        TERMINATIONS
+            .iter()
+            .map(|t| PyString::intern(py, t.as_str()).into_any().unbind())
+            .collect()
+    })
+}
 
 /// Parses a config dict (see the module docs) into an [`EnvConfig`] and validates it.
 fn parse_config(config: Option<&Bound<'_, PyDict>>) -> Result<EnvConfig> {
@@ -329,6 +341,52 @@ impl PyEnvBatch {
     fn termination_codes<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u8>> {
         let codes: Vec<u8> = self.inner.terminations().iter().map(|t| termination_code(*t)).collect();
         PyArray1::from_vec(py, codes)
+    }
+
+    /// `next_step` only: the info dict of the last step, keys, masks and values exactly as
+    /// Gymnasium's SyncVectorEnv over single envs gives it (`MorphVectorEnv.step` returns it):
+    /// `termination`, the reason of each sub-env that stepped (None for one the step reset);
+    /// `ase`, `atae`, `tec` of the episodes that ended (0.0 elsewhere); `episode_seed` of the
+    /// sub-envs the step reset (0 elsewhere); each with its `_key` mask, and a key only where its
+    /// mask has a true. Built here in one call: under early terminations most steps of a large
+    /// batch end or reset some sub-env, and the same info built with NumPy calls cost a tenth of
+    /// the batch step.
+    fn next_step_info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let b = &self.inner;
+        guard(py, || match b.autoreset() {
+            AutoReset::NextStep => Ok(()),
+            AutoReset::SameStep => Err(Error::state("next_step_info", "applies only to autoreset=\"next_step\"")),
+        })?;
+        let n = b.len();
+        let reset = b.was_reset();
+        let info = PyDict::new(py);
+        let stepped: Vec<bool> = reset.iter().map(|r| !r).collect();
+        if stepped.contains(&true) {
+            let names = termination_names(py);
+            let reasons: Vec<Py<PyAny>> = (0..n)
+                .map(|i| match reset[i] {
+                    true => py.None(),
+                    false => names[termination_code(b.terminations()[i]) as usize].clone_ref(py),
+                })
+                .collect();
+            info.set_item(pyo3::intern!(py, "termination"), PyArray1::from_vec(py, reasons))?;
+            info.set_item(pyo3::intern!(py, "_termination"), PyArray1::from_vec(py, stepped))?;
+        }
+        let done: Vec<bool> = b.terminated().iter().zip(b.truncated()).map(|(a, t)| a | t).collect();
+        if done.contains(&true) {
+            let indices = b.episode_indices();
+            for (j, (key, mask)) in [("ase", "_ase"), ("atae", "_atae"), ("tec", "_tec")].into_iter().enumerate() {
+                let column: Vec<f64> = (0..n).map(|i| if done[i] { indices[3 * i + j] } else { 0.0 }).collect();
+                info.set_item(key, PyArray1::from_vec(py, column))?;
+                info.set_item(mask, PyArray1::from_slice(py, &done))?;
+            }
+        }
+        if reset.contains(&true) {
+            let seeds: Vec<u64> = (0..n).map(|i| if reset[i] { b.env(i).episode_seed() } else { 0 }).collect();
+            info.set_item(pyo3::intern!(py, "episode_seed"), PyArray1::from_vec(py, seeds))?;
+            info.set_item(pyo3::intern!(py, "_episode_seed"), PyArray1::from_slice(py, reset))?;
+        }
+        Ok(info)
     }
 
     /// The seed of each sub-env's current episode, uint64.
