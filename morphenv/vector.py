@@ -92,7 +92,6 @@ class MorphVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._seeded = False
-        self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._no_termination = np.full(self.num_envs, _TERMINATION_NAMES[0], dtype=object)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
@@ -108,47 +107,36 @@ class MorphVectorEnv(VectorEnv):
                 seed = int(self.np_random.integers(0, 2**62))
             obs = self._batch.reset(seed)
         self._seeded = True
-        self._autoreset = np.zeros(self.num_envs, dtype=bool)
         return obs, self._seed_info(np.ones(self.num_envs, dtype=bool))
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         obs, rewards, terminated, truncated = self._batch.step(actions)
-        done = terminated | truncated
-        next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
-        if not done.any() and not (next_step and self._autoreset.any()):
-            # Nearly every step: every sub-env stepped and none ended, so every reason is "none".
-            if next_step:
-                self._autoreset = done
-            return obs, rewards, terminated, truncated, {"termination": self._no_termination.copy(), "_termination": np.ones(self.num_envs, dtype=bool)}
-        step_info = self._step_info(done)
-        if next_step:
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
             # A sub-env reset during this step (its episode ended on the last one) reports the
             # reset's info instead of a step's, as SyncVectorEnv over single envs does.
-            reset = self._autoreset
-            info = _masked(step_info, ~reset)
-            if reset.any():
-                info.update(self._seed_info(reset))
-            self._autoreset = done
-        else:
-            info = _masked(step_info, ~done)
-            if done.any():
-                final = np.full(self.num_envs, None, dtype=object)
-                final_obs = self._batch.final_observations()
-                for i in np.flatnonzero(done):
-                    final[i] = final_obs[i]
-                info.update({"final_obs": final, "_final_obs": done.copy(), "final_info": _masked(step_info, done), "_final_info": done.copy()})
-                info.update(self._seed_info(done))
+            return obs, rewards, terminated, truncated, self._batch.next_step_info()
+        done = terminated | truncated
+        if not done.any():
+            # Nearly every step: every sub-env stepped and none ended, so every reason is "none".
+            return obs, rewards, terminated, truncated, {"termination": self._no_termination.copy(), "_termination": np.ones(self.num_envs, dtype=bool)}
+        step_info = self._step_info(done)
+        info = _masked(step_info, ~done)
+        final = np.full(self.num_envs, None, dtype=object)
+        final_obs = self._batch.final_observations()
+        for i in np.flatnonzero(done):
+            final[i] = final_obs[i]
+        info.update({"final_obs": final, "_final_obs": done.copy(), "final_info": _masked(step_info, done), "_final_info": done.copy()})
+        info.update(self._seed_info(done))
         return obs, rewards, terminated, truncated, info
 
     def _step_info(self, done: np.ndarray) -> dict[str, Any]:
-        """Every sub-env's step info as a single env reports it, with Gymnasium's masks: the
-        termination reason on every step, the episode's indices when it ended."""
-        reasons = np.array(_TERMINATION_NAMES[self._batch.termination_codes()], dtype=object)
+        """SAME_STEP: every sub-env's step info as a single env reports it, with Gymnasium's
+        masks: the termination reason on every step, the episode's indices when it ended."""
+        reasons = _TERMINATION_NAMES[self._batch.termination_codes()]
         info: dict[str, Any] = {"termination": reasons, "_termination": np.ones(self.num_envs, dtype=bool)}
-        if done.any():
-            indices = self._batch.episode_indices()
-            for j, name in enumerate(("ase", "atae", "tec")):
-                info[name], info[f"_{name}"] = np.where(done, indices[:, j], 0.0), done.copy()
+        indices = self._batch.episode_indices()
+        for j, name in enumerate(("ase", "atae", "tec")):
+            info[name], info[f"_{name}"] = np.where(done, indices[:, j], 0.0), done.copy()
         return info
 
     def _seed_info(self, which: np.ndarray) -> dict[str, Any]:
