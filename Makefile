@@ -22,6 +22,12 @@ UV := $(UV_VENV)/bin/uv
 UV_VERSION := uv>=0.13.15,<0.14
 export UV_CACHE_DIR ?= $(abspath .cache/uv)
 export UV_LINK_MODE := hardlink
+# Packages left out of every install: triton, which PyPI's torch requires for compiling kernels on
+# a GPU (torch.compile's CUDA backend; nothing here compiles, nor runs on a GPU) and which is 1.0 GB
+# of the 7.3 GB the setup took with it. torch imports and trains without it; the CUDA libraries
+# stay, since libtorch links them. The list is written beside the uv cache when uv is installed.
+UV_EXCLUDES := triton
+export UV_EXCLUDE := $(abspath .cache/uv-excludes.txt)
 # pip compiled every module of every package at install; uv does not (--compile-bytecode would, at
 # a cost in time and disk in each virtualenv), and Python caches the bytecode of what it imports on
 # first use, unless PYTHONDONTWRITEBYTECODE is set: then every process (each test's subprocess,
@@ -33,7 +39,10 @@ $(UV):
 	$(PYTHON) -m venv $(UV_VENV)
 	$(UV_VENV)/bin/python -m pip install --quiet '$(UV_VERSION)'
 
-$(PY): | $(UV)
+$(UV_EXCLUDE): Makefile | $(UV)
+	printf '%s\n' $(UV_EXCLUDES) > $@
+
+$(PY): | $(UV) $(UV_EXCLUDE)
 	$(PYTHON) -m venv $(VENV)
 
 # Editable install: maturin builds morphenv._core in release mode into morphenv/. uv rebuilds a
@@ -69,7 +78,7 @@ setup-sb3: $(PY)
 RLLIB_VENV ?= .venv-rllib
 RLLIB_PY := $(RLLIB_VENV)/bin/python
 
-$(RLLIB_PY): | $(UV)
+$(RLLIB_PY): | $(UV) $(UV_EXCLUDE)
 	$(PYTHON) -m venv $(RLLIB_VENV)
 
 setup-rllib: $(RLLIB_PY)
