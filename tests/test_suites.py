@@ -160,9 +160,16 @@ def test_evaluate_gains_stops_on_ctrl_c():
     import time
 
     suite = suites.get("train-v0").head(2000)
-    timer = threading.Timer(0.3, lambda: signal.raise_signal(signal.SIGINT))
-    start = time.perf_counter()
-    timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        morphenv.evaluate_gains("mmfac", [None], suite, threads=1)
-    assert time.perf_counter() - start < 1.5  # 2000 episodes take ~3 s on one thread
+    # Python's own Ctrl-C handler, as an interactive session has it: a process started in the
+    # background by a non-interactive shell (nohup, `cmd &`) inherits SIGINT ignored, and then a
+    # SIGINT never reaches Python at all
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        timer = threading.Timer(0.3, lambda: signal.raise_signal(signal.SIGINT))
+        start = time.perf_counter()
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            morphenv.evaluate_gains("mmfac", [None], suite, threads=1)
+        assert time.perf_counter() - start < 1.5  # 2000 episodes take ~3 s on one thread
+    finally:
+        signal.signal(signal.SIGINT, previous)
