@@ -29,7 +29,7 @@ from typing import Any
 
 from morphenv import hyperparams as hp
 from morphenv.envs import ENV_IDS
-from morphenv.train import train
+from morphenv.train import DEFAULT_N_ENVS, train
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_ENVS = ("morphenv/GainTuning-v2", "morphenv/Torque-v2")
@@ -52,7 +52,7 @@ def gradient_ratio(config: dict[str, Any]) -> float | None:
     """Gradient steps per env step of an off-policy entry (SB3's defaults where it is silent)."""
     if "gradient_steps" not in config and "train_freq" not in config:
         return None
-    n_envs = int(config.get("n_envs", 8))
+    n_envs = int(config.get("n_envs", DEFAULT_N_ENVS))
     train_freq = config.get("train_freq", 1)
     train_freq = int(train_freq[0] if isinstance(train_freq, (list, tuple)) else train_freq)
     steps = int(config.get("gradient_steps", 1))
@@ -61,7 +61,7 @@ def gradient_ratio(config: dict[str, Any]) -> float | None:
 
 def run(env_id: str, algo: str, hyperparams: Path | None, args: argparse.Namespace, **overrides: Any) -> float:
     config = {**entry(algo, env_id, hyperparams), **overrides}
-    n_envs = int(config.get("n_envs", 8))
+    n_envs = int(config.get("n_envs", DEFAULT_N_ENVS))
     kwargs: dict[str, Any] = {k: v for k, v in overrides.items() if k not in ("n_envs", "torch_threads")}
     if algo == "ppo":
         steps = args.rollouts * n_envs * int(config.get("n_steps", 2048))
@@ -131,7 +131,8 @@ def main() -> None:
                     continue
                 old = baseline_file(args.baseline, algo, Path(tmp))
                 old_entry, new_entry = entry(algo, env_id, old), entry(algo, env_id, None)
-                line = f"{env_id} {algo}: {args.baseline} (n_envs {old_entry.get('n_envs', 8)}) against shipped (n_envs {new_entry.get('n_envs', 8)})"
+                envs = old_entry.get("n_envs", DEFAULT_N_ENVS), new_entry.get("n_envs", DEFAULT_N_ENVS)
+                line = f"{env_id} {algo}: {args.baseline} (n_envs {envs[0]}) against shipped (n_envs {envs[1]})"
                 if algo != "ppo":
                     ratios = gradient_ratio(old_entry), gradient_ratio(new_entry)
                     line += f"; gradient steps per env step {ratios[0]} and {ratios[1]}"

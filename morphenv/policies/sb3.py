@@ -182,10 +182,10 @@ class NormalizedObservations:
 class DeterministicActions:
     """A torch SB3 model whose deterministic ``predict`` on a batch of observations skips SB3's
     per-call overhead: ``set_training_mode`` on every module, the action distribution object
-    and ``obs_to_tensor``'s checks, three quarters of a call's time for morphenv's small MLPs
+    and ``obs_to_tensor``'s checks, about two thirds of a call's time for morphenv's small MLPs
     (an evaluation of 3600-step episodes makes one call a step). It runs the same modules on the
     same float32 tensor and the same clip or rescale as ``BasePolicy.predict``, so its actions are
-    SB3's bit for bit (tests/test_policies.py); anything else (stochastic actions, a single
+    SB3's bit for bit (tests/test_train.py); anything else (stochastic actions, a single
     observation, recurrent state) is SB3's own ``predict``. Every other attribute is the model's.
     """
 
