@@ -58,6 +58,8 @@ morphenv/Residual-v2:
   # 19: 256 envs x 64 steps a rollout, minibatches of 4 096, 5 epochs (was 8 x 1024 in 256s for
   # 10): far fewer, larger updates, so the residual drifts less from the zero action, which on
   # this task is what scores best (SB3's ortho init starts the action head at gain 0.01).
+  # Learning rate 3e-5 and log_std_init -3 (were 1e-4, -2) chosen on val-v0 among three
+  # candidates, 5 seeds each at 300 000 steps (docs/rl.md, "Residual-v2, chosen on val-v0").
   env_kwargs: {gains: tuned-mmfac-v0}
   n_envs: 256
   n_timesteps: 1000000
@@ -67,7 +69,7 @@ morphenv/Residual-v2:
   n_epochs: 5
   gamma: 0.99
   gae_lambda: 0.95
-  learning_rate: 0.0001
+  learning_rate: 3.0e-05
   clip_range: 0.2
   ent_coef: 0.0
-  policy_kwargs: {net_arch: [64, 64], log_std_init: -2.0}
+  policy_kwargs: {net_arch: [64, 64], log_std_init: -3.0}
