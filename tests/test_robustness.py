@@ -378,20 +378,31 @@ def test_cli(tmp_path, capsys):
     assert "rudder_lag.sigma" in capsys.readouterr().err
 
 
-def test_dispersed_evaluate_flies_the_draw_of_each_scenario_index():
+def test_dispersed_evaluate_flies_the_draw_of_each_scenario_not_of_its_position():
     import morphenv
     from morphenv import suites
-    from morphenv.robustness.tuning import dispersed_evaluate
+    from morphenv.robustness.tuning import dispersed_evaluate, scenario_key
 
     suite = suites.get("val-v0").head(3)
     evaluate = dispersed_evaluate(SPEC, seed=4)
     res = evaluate("mmfac", [None, "tuned-mmfac-v0"], suite, steps=STEPS)
     assert res.atae.shape == (2, 3)
-    values = disp.sample(disp.parse(SPEC), 4, 2)[1]
+    assert scenario_key(suite[2]) == (0, suite[2].seed)
+    values = disp.sample(disp.parse(SPEC), 4, scenario_key(suite[2]))[1]
     traj = morphenv.simulate(**suite[2].simulate_kwargs(), controller="mmfac", gains="tuned-mmfac-v0", steps=STEPS, **disp.overrides(values))
     assert res.atae[1, 2] == traj.indices["atae"]
     nominal = morphenv.evaluate_gains("mmfac", [None], suite, steps=STEPS)
     assert not np.array_equal(res.atae[0], nominal.atae[0])
+    # the same scenario at another position of another set meets the same draw
+    shifted = suites.Suite("shifted", "val", "val-v0's third scenario first", seeds=(suite[2].seed, suite[0].seed))
+    again = evaluate("mmfac", ["tuned-mmfac-v0"], shifted, steps=STEPS)
+    assert again.atae[0, 0] == res.atae[1, 2] and again.atae[0, 1] == res.atae[1, 0]
+    # position s of the validation and test sets (and a paper case) draw apart
+    spec = disp.parse(SPEC)
+    keys = [scenario_key(suites.get(name)[0]) for name in ("val-v0", "test-v0", "paper")]
+    draws = [disp.sample(spec, 4, k)[1] for k in keys]
+    assert draws[0] != draws[1] and draws[0] != draws[2] and draws[1] != draws[2]
+    assert scenario_key(suites.get("paper")[0]) == (1, 1, 0)
 
 
 def test_tune_with_dispersions(tmp_path):

@@ -330,11 +330,13 @@ def load(path: str | os.PathLike[str]) -> Dispersions:
         raise ParameterError(f"dispersions file {str(path)!r}: {exc}", name=exc.name, valid=exc.valid) from exc
 
 
-def sample(spec: Dispersions, seed: int, i: int) -> tuple[int, dict[str, float]]:
+def sample(spec: Dispersions, seed: int, i: int | tuple[int, ...]) -> tuple[int, dict[str, float]]:
     """Run ``i``'s ``(episode seed, {quantity: value})`` (see the module docs); every quantity
     of the spec has a value, fixed ones included. A drawn value outside the quantity's valid
-    range (a normal's tail) is refused naming the quantity and run."""
-    rng = np.random.default_rng([seed, i])
+    range (a normal's tail) is refused naming the quantity and run. ``i`` may be a tuple of
+    integers (the stream is then ``default_rng([seed, *i])``): robust tuning keys a scenario's
+    draw by the scenario itself (:mod:`morphenv.robustness.tuning`)."""
+    rng = np.random.default_rng([seed, *i] if isinstance(i, tuple) else [seed, i])
     episode_seed = int(rng.integers(0, 2**63))
     values = {}
     for name, d in spec.quantities.items():

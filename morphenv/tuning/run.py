@@ -695,8 +695,8 @@ def tune(
         evaluate: replaces ``morphenv.evaluate_gains`` (same signature).
         dispersions: a dispersion spec (a file, a table, ``"default"``; see
             ``morphenv.robustness.dispersions``): every scenario, training, validation and test
-            alike, flies a dispersed vehicle, scenario ``s`` of a set the draw ``(seed, s)``
-            (``morphenv.robustness.tuning``). None: the nominal vehicle.
+            alike, flies a dispersed vehicle, each scenario the draw keyed by ``seed`` and the
+            scenario itself, not its position (``morphenv.robustness.tuning``). None: the nominal vehicle.
         backend: where every episode runs (``backend=`` of evaluate_gains and evaluate_runs):
             ``"local"`` or None (this machine's threads), ``"ray"`` (a local Ray instance), or a
             backend object, e.g. a :class:`morphenv.backends.ray.RayBackend` (see
