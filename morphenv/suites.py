@@ -52,12 +52,22 @@ from morphenv import _core
 from morphenv._checks import check_choice, check_int
 from morphenv.errors import ParameterError
 
-__all__ = ["SEED_RANGES", "SPLITS", "SUITES", "ScenarioRef", "Suite", "check_tunable", "get", "names", "register"]
+__all__ = ["SEED_RANGES", "SPLITS", "SUITES", "TASK_OPTIONS", "ScenarioRef", "Suite", "check_tunable", "get", "names", "nominal_options", "register"]
 
 #: Reset-seed ranges of the random scenarios of each split; disjoint.
 SEED_RANGES: dict[str, range] = {"train": range(0, 10**9), "val": range(10**9, 2 * 10**9), "test": range(2 * 10**9, 3 * 10**9)}
 #: The splits a suite belongs to.
 SPLITS = ("paper", "train", "val", "test")
+#: The simulate overrides that define the task a suite flies (its length, integration, actuation
+#: model) rather than a condition it flies under. A suite's nominal twin (:meth:`Suite.nominal`)
+#: keeps these and drops every other option (sensor noise, delays, vehicle scale, rudder changes,
+#: a dispersion, ...): an option added later counts as a condition unless it is listed here.
+TASK_OPTIONS: tuple[str, ...] = ("steps", "substeps", "actuator", "inertia_rate_term")
+
+
+def nominal_options(options: Mapping[str, Any]) -> dict[str, Any]:
+    """``options`` without its conditions: only the :data:`TASK_OPTIONS` among them."""
+    return {k: v for k, v in options.items() if k in TASK_OPTIONS}
 
 
 @dataclass(frozen=True)
@@ -152,6 +162,20 @@ class Suite:
         picks = np.random.default_rng(check_int("seed", seed, 0)).choice(len(self), size=k, replace=False)
         refs = [self[int(i)] for i in picks]
         return self._subset(f"{self.name}~{k}@{seed}", tuple(r.case for r in refs if r.kind == "paper"), tuple(r.seed for r in refs if r.kind == "random"))
+
+    def one(self, i: int) -> Suite:
+        """Scenario ``i`` alone, as a suite named ``"<name>[i]"`` (with the suite's options)."""
+        i = check_int("scenario", i, 0, len(self) - 1)
+        ref = self[i]
+        return self._subset(f"{self.name}[{i}]", (ref.case,) if ref.kind == "paper" else (), () if ref.kind == "paper" else (ref.seed,))
+
+    def nominal(self) -> Suite:
+        """The nominal twin: the same scenarios without the condition options (see
+        :data:`TASK_OPTIONS`), named ``"<name>@nominal"``; the suite itself when it has none."""
+        kept = nominal_options(self.options)
+        if len(kept) == len(self.options):
+            return self
+        return Suite(f"{self.name}@nominal", self.split, f"{self.description} (nominal twin)", self.cases, self.seeds, kept)
 
     def _subset(self, name: str, cases: tuple[int, ...], seeds: Sequence[int]) -> Suite:
         return Suite(name, self.split, f"{self.description} (subset)", tuple(cases), seeds, dict(self.options))

@@ -426,6 +426,9 @@ def test_tune_with_dispersions(tmp_path):
     nominal = tune(out=tmp_path / "n", **kw)
     assert robust["dispersions"] == disp.parse(SPEC).to_dict() and nominal["dispersions"] is None
     assert robust["val"] != nominal["val"]  # the dispersed scenarios score differently
+    # the relative TEC limit of the dispersed run refers to the undispersed paper gains
+    assert robust["constraint_reference"]["undispersed"] and not nominal["constraint_reference"]["undispersed"]
+    assert "nominal twin" in robust["constraint_reference"]["text"] and "same scenarios" in nominal["constraint_reference"]["text"]
     with pytest.raises(ParameterError, match="unknown dispersed quantity"):
         tune(out=tmp_path / "x", dispersions={"nope": {"dist": "fixed", "value": 1}}, **kw)
 

@@ -16,6 +16,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 pytest.importorskip("cmaes")
@@ -294,6 +295,37 @@ def test_a_worker_with_other_settings_is_refused(tmp_path):
 
 # --------------------------------------------------------------------------------------------
 # bad input
+
+
+def test_a_relative_limit_is_against_the_paper_gains_on_the_nominal_twin():
+    from morphenv.tuning.objective import Evaluator
+
+    objective = parse_objective("atae;tec<=1.05x")
+    plain = SUITES.get("val-v0").head(2)
+    ev = Evaluator("mmfac", objective, overrides=SHORT, evaluate=EVALUATE)
+    assert ev.constraint_reference(plain) is ev.reference(plain)  # no condition: the one reference, as before
+    assert ev.describe_reference()["nominal_twin"] is False
+    delayed = SUITES.Suite("val-delay", "val", "val-v0 delayed", seeds=plain.seeds, options={"input_delay_steps": 10, "steps": 300})
+    assert delayed.nominal().options == {"steps": 300}
+    ev = Evaluator("mmfac", objective, evaluate=EVALUATE)
+    nominal = EVALUATE("mmfac", [None], plain, **SHORT)
+    on_delay = EVALUATE("mmfac", [None], delayed)
+    assert ev.limits(delayed) == [1.05 * float(np.mean(nominal.tec[0]))]
+    assert ev.reference(delayed)["tec"] == float(np.mean(on_delay.tec[0]))  # the penalty's scale: the same scenarios
+    ref = ev.describe_reference()
+    assert ref["nominal_twin"] and ref["dropped_options"] == ["input_delay_steps"]
+    # a condition given as an override is dropped the same way
+    ev = Evaluator("mmfac", objective, overrides={**SHORT, "sensor_noise": (1e-4, 1e-3)}, evaluate=EVALUATE)
+    assert ev.limits(plain) == [1.05 * float(np.mean(nominal.tec[0]))]
+    assert ev.describe_reference()["dropped_options"] == ["sensor_noise"]
+
+
+def test_the_conditioned_tuning_records_its_reference(tmp_path):
+    delayed = SUITES.Suite("train-delay", "train", "train-v0 delayed", seeds=range(0, 10), options={"input_delay_steps": 10})
+    config = small(tmp_path, suite=delayed, budget=8)
+    assert config["constraint_reference"]["dropped_options"] == ["input_delay_steps"]
+    assert "nominal twin" in config["constraint_reference"]["text"]
+    assert gains_module.load(tmp_path / "gains.json").provenance["constraint_reference"] == config["constraint_reference"]
 
 
 @pytest.mark.parametrize(

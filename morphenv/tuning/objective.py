@@ -6,14 +6,26 @@ An objective is written as ``EXPR[;CONSTRAINT...]``:
 - ``EXPR`` is one index (``ase``, ``atae``, ``tec``) or a weighted sum such as ``atae+100*ase``
   (or a dict ``{"atae": 1, "ase": 100}``), of the indices' means over the generation's scenarios.
 - a ``CONSTRAINT`` is ``INDEX<=LIMIT``: the mean of ``INDEX`` at most ``LIMIT`` (absolute), or at
-  most ``LIMIT`` times the paper gains' mean on the same scenarios when ``LIMIT`` ends in ``x``
-  (``tec<=1.05x``).
+  most ``LIMIT`` times the paper gains' mean on the *nominal twin* of the same scenarios when
+  ``LIMIT`` ends in ``x`` (``tec<=1.05x``).
 
 The default, :data:`DEFAULT_OBJECTIVE` ``atae;tec<=1.05x``: minimise mean ATAE with mean TEC at
-most 5 % above the paper gains' on the same scenarios. The paper gains are flown on every
-scenario set a generation uses (once per set, cached), whether or not a constraint is relative,
-since the penalties below scale with their objective value; those reference episodes are not
-counted in the budget.
+most 5 % above the paper gains' on the same scenarios flown nominally. The paper gains are flown
+on every scenario set a generation uses (once per set, cached), whether or not a constraint is
+relative, since the penalties below scale with their objective value; those reference episodes
+are not counted in the budget.
+
+**The nominal twin** (:meth:`Evaluator.constraint_reference`): the same scenario seeds without
+the conditions: the suite's and the overrides' options reduced to
+:data:`morphenv.suites.TASK_OPTIONS` (no sensor noise, delay, vehicle scale, dispersion, ...), and
+flown by ``nominal_evaluate`` where the conditions live in the evaluate function itself (``tune
+--dispersions``: the undispersed ``evaluate_gains``). Under a delay the paper gains chatter (TEC
+0.74-0.80 against 0.17 nominal on test-v0's first scenarios), so a limit relative to them on the
+delayed scenarios would stop constraining; against the nominal twin a relative limit keeps its
+meaning, the control effort the nominal task needs. Without conditions the twin is the scenario
+set itself and the reference is the one flown for the penalty scale (the same numbers as before
+the twin existed). The gains a relative limit refers to are the paper's, or ``reference_gains``
+(``morphenv headroom``: the fixed gains it compares against).
 
 Scores (:class:`Score`), one rule for every optimiser:
 
@@ -198,27 +210,76 @@ def suite_key(suite: Any) -> tuple[Any, ...]:
 @dataclass
 class Evaluator:
     """Scores gain tables on a scenario suite with ``objective``, in one evaluate_gains call per
-    generation, against the paper gains on the same scenarios (flown once per scenario set)."""
+    generation, against the paper gains (or ``reference_gains``) on the same scenarios (flown
+    once per scenario set), an ``x``-relative limit against them on the nominal twin (see the
+    module docs)."""
 
     controller: str
     objective: Objective
     threads: int = 0
     overrides: Mapping[str, Any] = field(default_factory=dict)
     evaluate: EvaluateFn = _default_evaluate
+    #: flies the nominal twin where ``evaluate`` itself adds conditions (None: ``evaluate``)
+    nominal_evaluate: EvaluateFn | None = None
+    #: the gains the references fly (None: the paper's), and their name in the outputs
+    reference_gains: Any = None
+    reference_name: str = "paper"
     _references: dict[tuple[Any, ...], dict[str, float]] = field(default_factory=dict)
+    _twins: dict[tuple[Any, ...], dict[str, float]] = field(default_factory=dict)
     reference_episodes: int = 0
+    #: the condition options the nominal twins dropped, over every set so far
+    removed_options: set[str] = field(default_factory=set)
+
+    def _fly_reference(self, evaluate: EvaluateFn, suite: Any, overrides: Mapping[str, Any]) -> dict[str, float]:
+        res = evaluate(self.controller, [self.reference_gains], suite, threads=self.threads, **overrides)
+        self.reference_episodes += int(np.asarray(res.ase).size)
+        means = {k: float(np.mean(getattr(res, k)[0])) for k in INDICES}
+        means["objective"] = float(self.objective.value({k: np.array(v) for k, v in means.items() if k in INDICES}))
+        means["failed"] = int(np.sum(res.failed[0]))
+        return means
 
     def reference(self, suite: Any) -> dict[str, float]:
-        """The paper gains' mean indices and objective value on ``suite`` (cached per set)."""
+        """The reference gains' mean indices and objective value on ``suite`` (cached per set)."""
         key = suite_key(suite)
         if key not in self._references:
-            res = self.evaluate(self.controller, [None], suite, threads=self.threads, **self.overrides)
-            self.reference_episodes += int(np.asarray(res.ase).size)
-            means = {k: float(np.mean(getattr(res, k)[0])) for k in INDICES}
-            means["objective"] = float(self.objective.value({k: np.array(v) for k, v in means.items() if k in INDICES}))
-            means["failed"] = int(np.sum(res.failed[0]))
-            self._references[key] = means
+            self._references[key] = self._fly_reference(self.evaluate, suite, self.overrides)
         return self._references[key]
+
+    def constraint_reference(self, suite: Any) -> dict[str, float]:
+        """What an ``x``-relative limit multiplies: the reference gains' means on the nominal
+        twin of ``suite`` (:meth:`reference` itself when ``suite`` flies no condition)."""
+        from morphenv.suites import nominal_options
+
+        twin = suite.nominal()
+        overrides = nominal_options(self.overrides)
+        if twin is suite and len(overrides) == len(self.overrides) and self.nominal_evaluate is None:
+            return self.reference(suite)
+        key = suite_key(twin) + (tuple(sorted(overrides.items(), key=repr)),)
+        if key not in self._twins:
+            self.removed_options |= (set(suite.options) | set(self.overrides)) - (set(twin.options) | set(overrides))
+            self._twins[key] = self._fly_reference(self.nominal_evaluate or self.evaluate, twin, overrides)
+        return self._twins[key]
+
+    def describe_reference(self) -> dict[str, Any]:
+        """Which reference the relative limits used (for a run's outputs)."""
+        relative = [c.text() for c in self.objective.constraints if c.relative]
+        gains = self.reference_name
+        dispersed = self.nominal_evaluate is not None
+        if not relative:
+            text = "no relative constraint"
+        elif self.removed_options or dispersed:
+            dropped = ", ".join(sorted(self.removed_options)) or "none"
+            text = f"the {gains} gains on the nominal twin of each scenario set (options dropped: {dropped}{'; undispersed' if dispersed else ''})"
+        else:
+            text = f"the {gains} gains on the same scenarios (nominal: no condition to drop)"
+        return {
+            "gains": gains,
+            "relative_constraints": relative,
+            "nominal_twin": bool(relative) and (bool(self.removed_options) or dispersed),
+            "dropped_options": sorted(self.removed_options),
+            "undispersed": dispersed,
+            "text": text,
+        }
 
     def score(self, tables: Sequence[Any], suite: Any) -> tuple[list[Score], Any]:
         """Scores of ``tables`` (anything gains= takes) on every scenario of ``suite``, and the
@@ -227,7 +288,7 @@ class Evaluator:
         res = self.evaluate(self.controller, list(tables), suite, threads=self.threads, **self.overrides)
         means = {k: np.mean(np.asarray(getattr(res, k), dtype=float), axis=1) for k in INDICES}
         values = self.objective.value(means)
-        limits = self.objective.limits(ref)
+        limits = self.limits(suite)
         failed = np.sum(np.asarray(res.failed, dtype=bool), axis=1)
         n = np.asarray(res.ase).shape[1]
         ref_scale = max(abs(ref["objective"]), 1e-300)
@@ -244,6 +305,11 @@ class Evaluator:
                 penalised = float(values[g]) + PENALTY * ref_scale * max(0.0, violation)
             scores.append(Score(m, float(values[g]), float(violation), nf, n, float(penalised), ref["objective"]))
         return scores, res
+
+    def limits(self, suite: Any) -> list[float]:
+        """The objective's limits on ``suite`` (a relative one against the nominal twin)."""
+        relative = any(c.relative for c in self.objective.constraints)
+        return self.objective.limits(self.constraint_reference(suite) if relative else self.reference(suite))
 
     @staticmethod
     def cma_values(scores: Sequence[Score]) -> list[float]:

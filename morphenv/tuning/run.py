@@ -541,7 +541,7 @@ def _tell(study: Any, trial: Any, score: Score, ref: Mapping[str, float], run: _
         trial.set_user_attr(key, value)
     if run.optimizer in CONSTRAINED_SAMPLERS:
         if run.optimizer not in MULTI_OBJECTIVE:
-            limits = run.objective.limits(ref)
+            limits = run.evaluator.limits(scenario_set)
             for c, lim in zip(run.objective.constraints, limits, strict=True):
                 trial.set_constraint(c.index, score.means[c.index] / lim - 1 if score.failed == 0 else 1.0)
         trial.set_constraint("diverged", float(score.failed))
@@ -742,6 +742,7 @@ def tune(
     space = space_for(controller, include_rudder=include_rudder, params=params, bounds=bounds)
     overrides = dict(overrides or {})
     spec = None
+    nominal_evaluate = None
     if dispersions is not None:
         from morphenv.robustness import dispersions as dispersions_module
         from morphenv.robustness.tuning import dispersed_evaluate
@@ -757,7 +758,12 @@ def tune(
         from morphenv.evaluation import evaluate_gains
 
         evaluate = functools.partial(evaluate or evaluate_gains, backend=backend)
-    evaluator = Evaluator(controller, parsed, threads, overrides, **({"evaluate": evaluate} if evaluate is not None else {}))
+    if spec is not None:
+        # the dispersion lives in the evaluate function: the nominal twin flies without it
+        from morphenv.evaluation import evaluate_gains
+
+        nominal_evaluate = evaluate_gains if backend is None else functools.partial(evaluate_gains, backend=backend)
+    evaluator = Evaluator(controller, parsed, threads, overrides, nominal_evaluate=nominal_evaluate, **({"evaluate": evaluate} if evaluate is not None else {}))
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -812,6 +818,7 @@ def tune(
         "val_paper": val_paper,
         "overrides": overrides,
         "dispersions": run.dispersions,
+        "constraint_reference": evaluator.describe_reference(),
     }
     gains_module.GainSet(gain_set.table(), controller, json.loads(_json(provenance))).save(out / "gains.json")
     write_atomic(out / "history.csv", run.history.csv())
