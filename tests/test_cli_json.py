@@ -63,10 +63,31 @@ def test_tune_json_is_strict(tmp_path, capsys):
     assert json_of(capsys, argv)["episodes"] == 8
 
 
+def test_headroom_json_is_strict(tmp_path, capsys):
+    pytest.importorskip("cmaes")
+    argv = [
+        "headroom",
+        "--gains",
+        "tuned-mmfac-v0",
+        "--scenarios",
+        "1",
+        "--budget",
+        "4",
+        "--population",
+        "4",
+        "--out",
+        str(tmp_path / "h"),
+        "--no-progress",
+        "--json",
+    ]
+    assert json_of(capsys, argv)["summary"]["scenarios"] == 1
+
+
 @pytest.mark.parametrize(
     "target, argv",
     [
         ("morphenv.tuning.run.tune", ["tune", "--out", "OUT", "--json"]),
+        ("morphenv.tuning.headroom.headroom", ["headroom", "--gains", "tuned-mmfac-v0", "--out", "OUT", "--json"]),
         ("morphenv.robustness.robustness", ["robustness", "--policy", "mmfac", "--out", "OUT", "--json"]),
         ("morphenv.rl_study.run_study", ["rl-study", "--out", "OUT"]),
         ("morphenv.cli.score.score_suites", ["score", "--policy", "mmfac", "--json"]),

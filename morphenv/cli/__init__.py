@@ -8,7 +8,8 @@ intervals and a verdict beside MMFAC and PD-MFAC (:mod:`morphenv.scoring`), or w
 ``--episodes`` on the paper's cases and a held-out randomised set (:mod:`morphenv.rollout`);
 ``morphenv eval --policy P`` is its deprecated alias, kept for one release. ``morphenv train`` trains a policy with stable-baselines3
 (:mod:`morphenv.train`; needs ``pip install 'morphenv[sb3]'``, imported only by that subcommand
-and by ``score`` of a model). ``morphenv tune`` tunes a controller's gains (:mod:`morphenv.tuning`).
+and by ``score`` of a model). ``morphenv tune`` tunes a controller's gains (:mod:`morphenv.tuning`); ``morphenv headroom`` tunes
+them per scenario against fixed gains (:mod:`morphenv.tuning.headroom`).
 ``morphenv robustness`` runs a Monte Carlo dispersion study (:mod:`morphenv.robustness`).
 ``morphenv benchmark`` trains K seeds and aggregates their held-out scores (:mod:`morphenv.benchmark`).
 
@@ -41,6 +42,7 @@ COMMANDS: dict[str, str] = {
     "benchmark": "morphenv.cli.benchmark",
     "rl-study": "morphenv.cli.rl_study",
     "tune": "morphenv.cli.tune",
+    "headroom": "morphenv.cli.headroom",
     "robustness": "morphenv.cli.robustness",
 }
 

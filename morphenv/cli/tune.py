@@ -135,7 +135,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument(
         "--dispersions",
         metavar="default|FILE",
-        help="tune on dispersed scenarios: each scenario flies the draw (seed, the scenario) of this dispersion spec, so validation and test conditions are held out (docs/robustness.md)",
+        help=(
+            "tune on dispersed scenarios: each scenario flies the draw (seed, the scenario) of this dispersion spec, "
+            "so validation and test conditions are held out (docs/robustness.md)"
+        ),
     )
     p.add_argument("--population", type=int, metavar="P", help="CMA-ES's first population and the Optuna batch (default 4 + floor(3 ln d))")
     p.add_argument("--allow-test-suite", action="store_true", help="allow tuning (and validating) on a test suite")

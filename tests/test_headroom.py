@@ -1,0 +1,144 @@
+"""morphenv.tuning.headroom and ``morphenv headroom``: per-scenario tuned gains against fixed gains,
+on tiny budgets and 300-step episodes (seconds per test): determinism, resume, Ctrl-C, the
+constraint's nominal reference under a delay, bad input, ``--json``."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("cmaes")
+
+from morphenv import suites  # noqa: E402
+from morphenv.errors import ParameterError  # noqa: E402
+from morphenv.evaluation import evaluate_gains  # noqa: E402
+from morphenv.tuning.headroom import headroom  # noqa: E402
+from morphenv.tuning.objective import Score, rank_key  # noqa: E402
+
+SHORT = {"steps": 300}
+G = "tuned-mmfac-v0"
+
+
+def small(out, **kw):
+    args = dict(controller="mmfac", gains=G, suite="test-v0", out=out, scenarios=2, budget=8, population=4, seed=5, overrides=SHORT, progress=False)
+    args.update(kw)
+    return headroom(**args)
+
+
+def ranked(s):
+    """rank_key of a result's score dict."""
+    return rank_key(Score({}, s["objective"], s["violation"], s["failed"], 1, s["penalised"], 0.0))
+
+
+def flown(result):
+    """The per-scenario results without their wall clocks."""
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in result["per_scenario"]]
+
+
+class Counting:
+    """evaluate_gains, counting the scenarios it is asked to fly; raises KeyboardInterrupt on
+    the first call for scenario index ``stop_at`` (a Ctrl-C there)."""
+
+    def __init__(self, stop_at=None):
+        self.suites, self.stop_at = [], stop_at
+
+    def __call__(self, controller, gain_sets, suite, **kw):
+        self.suites.append(suite.name)
+        if self.stop_at is not None and suite.name.endswith(f"[{self.stop_at}]"):
+            raise KeyboardInterrupt
+        return evaluate_gains(controller, gain_sets, suite, **kw)
+
+
+def test_same_seed_same_result_and_the_best_is_never_ranked_below_g(tmp_path):
+    a = small(tmp_path / "a")
+    b = small(tmp_path / "b")
+    assert flown(a) == flown(b)
+    assert a["summary"]["scenarios"] == 2 and a["caveat"].startswith("a lower bound")
+    for r in a["per_scenario"]:
+        assert r["episodes"] == 8
+        g, best = r["fixed"], r["best"]
+        assert ranked(best) <= ranked(g)
+        if g["feasible"]:  # nominal: G meets a limit relative to itself
+            assert r["ratio"]["atae"] <= 1.0
+    e = a["summary"]["ratio"]["atae"]
+    assert e["n"] == 2 and e["mean"] == pytest.approx(np.mean([r["ratio"]["atae"] for r in a["per_scenario"]]))
+    assert a["constraint_reference"]["nominal_twin"] is False
+    assert json.loads((tmp_path / "a" / "headroom.json").read_text())["summary"] == json.loads(json.dumps(a["summary"]))
+
+
+def test_a_rerun_skips_finished_scenarios_and_ctrl_c_keeps_them(tmp_path):
+    whole = small(tmp_path / "whole", scenarios=3)
+    stop = Counting(stop_at=1)
+    with pytest.raises(KeyboardInterrupt):
+        small(tmp_path / "cut", scenarios=3, evaluate=stop)
+    assert (tmp_path / "cut" / "scenario-00000.json").exists()
+    assert not (tmp_path / "cut" / "scenario-00001.json").exists() and not (tmp_path / "cut" / "headroom.json").exists()
+    again = Counting()
+    resumed = small(tmp_path / "cut", scenarios=3, evaluate=again)
+    assert not any(name.endswith("[0]") for name in again.suites)  # the finished scenario is not flown again
+    assert flown(resumed) == flown(whole)
+    third = Counting()
+    small(tmp_path / "cut", scenarios=3, evaluate=third)
+    assert third.suites == []
+    with pytest.raises(ParameterError, match="budget = 8") as e:
+        small(tmp_path / "cut", scenarios=3, budget=12)
+    assert e.value.name == "out"
+
+
+def test_a_delay_is_constrained_against_the_nominal_twin(tmp_path):
+    delayed = suites.Suite("test-delay", "test", "test-v0 with a 10-step input delay", seeds=suites.get("test-v0").seeds[:2], options={"input_delay_steps": 10})
+    r = small(tmp_path, suite=delayed)
+    ref = r["constraint_reference"]
+    assert ref["nominal_twin"] and ref["dropped_options"] == ["input_delay_steps"] and "input_delay_steps" in ref["text"]
+    nominal = evaluate_gains("mmfac", [G], delayed.nominal(), **SHORT)
+    for i, s in enumerate(r["per_scenario"]):
+        assert s["limits"]["tec<=1.05x"] == pytest.approx(1.05 * nominal.tec[0, i], rel=1e-12)
+    # the same limit through overrides instead of the suite's options
+    o = small(tmp_path / "o", overrides={**SHORT, "input_delay_steps": 10})
+    assert [s["limits"] for s in o["per_scenario"]] == [s["limits"] for s in r["per_scenario"]]
+    paper = small(tmp_path / "p", suite=delayed, reference="paper")
+    twin = evaluate_gains("mmfac", [None], delayed.nominal(), **SHORT)
+    assert paper["per_scenario"][0]["limits"]["tec<=1.05x"] == pytest.approx(1.05 * twin.tec[0, 0], rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("kw", "name"),
+    [
+        ({"controller": "pid"}, "controller"),
+        ({"gains": "no-such-gains"}, "gains"),
+        ({"suite": "no-such-suite"}, "suite"),
+        ({"scenarios": 0}, "scenarios"),
+        ({"budget": 3}, "budget"),
+        ({"population": 1}, "population"),
+        ({"seed": -1}, "seed"),
+        ({"objective": "speed"}, "objective"),
+        ({"reference": "median"}, "reference"),
+        ({"overrides": {"fault_time": 5.0}}, "overrides"),
+        ({"out": None}, "out"),
+    ],
+)
+def test_bad_input_is_refused_naming_it(tmp_path, kw, name):
+    with pytest.raises(ParameterError, match=name) as e:
+        small(kw.pop("out", tmp_path / "x"), **kw)
+    assert e.value.name == name
+    assert not (tmp_path / "x" / "headroom.json").exists()
+
+
+def test_cli_headroom_json_and_refusals(tmp_path, capsys):
+    from morphenv.cli import main
+
+    common = ["headroom", "--gains", G, "--scenarios", "1", "--budget", "4", "--population", "4", "--overrides", json.dumps(SHORT), "--no-progress"]
+    assert main([*common, "--out", str(tmp_path / "j"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["suite"] == "test-v0" and len(out["per_scenario"]) == 1 and "atae" in out["summary"]["ratio"]
+    assert main([*common, "--out", str(tmp_path / "j")]) == 0  # resumed: nothing left to fly
+    text = capsys.readouterr().out
+    assert "mean ratio best/G" in text and "lower bound" in text
+    assert main([*common, "--budget", "2", "--out", str(tmp_path / "b")]) == 2
+    assert "budget" in capsys.readouterr().err
+    assert main([*common, "--suite", "nope", "--out", str(tmp_path / "s")]) == 2
+    assert "suite" in capsys.readouterr().err
+    assert main([*common, "--overrides", "[1]", "--out", str(tmp_path / "s")]) == 2
+    assert "--overrides" in capsys.readouterr().err
