@@ -388,4 +388,4 @@ def format_headroom(result: Mapping[str, Any]) -> str:
         ci = "[-]" if e.get("low") is None else f"[{e['low']:.4f}, {e['high']:.4f}]"
         lines.append(f"    {k.upper():<5}{fmt(e['mean'], '.4f'):>8}  {ci:<18}  range {fmt(e['min'], '.4f')}-{fmt(e['max'], '.4f')}")
     lines.append(f"  {CAVEAT}")
-    return "\n".join(lines)
+    return "\n".join(line.rstrip() for line in lines)

@@ -19,10 +19,10 @@ are not counted in the budget.
 the conditions: the suite's and the overrides' options reduced to
 :data:`morphenv.suites.TASK_OPTIONS` (no sensor noise, delay, vehicle scale, dispersion, ...), and
 flown by ``nominal_evaluate`` where the conditions live in the evaluate function itself (``tune
---dispersions``: the undispersed ``evaluate_gains``). Under a delay the paper gains chatter (TEC
-0.74-0.80 against 0.17 nominal on test-v0's first scenarios), so a limit relative to them on the
-delayed scenarios would stop constraining; against the nominal twin a relative limit keeps its
-meaning, the control effort the nominal task needs. Without conditions the twin is the scenario
+--dispersions``: the undispersed ``evaluate_gains``). Under an input delay gains chatter (their
+TEC grows to two or three times the nominal: docs/tuning.md, "Headroom"), so a limit relative to
+the reference's delayed TEC would stop constraining; against the nominal twin a relative limit
+keeps its meaning, the control effort the nominal task needs. Without conditions the twin is the scenario
 set itself and the reference is the one flown for the penalty scale (the same numbers as before
 the twin existed). The gains a relative limit refers to are the paper's, or ``reference_gains``
 (``morphenv headroom``: the fixed gains it compares against).
