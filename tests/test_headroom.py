@@ -112,6 +112,7 @@ def test_a_delay_is_constrained_against_the_nominal_twin(tmp_path):
         ({"scenarios": 0}, "scenarios"),
         ({"budget": 3}, "budget"),
         ({"population": 1}, "population"),
+        ({"sigma": 0.0}, "sigma"),
         ({"seed": -1}, "seed"),
         ({"objective": "speed"}, "objective"),
         ({"reference": "median"}, "reference"),

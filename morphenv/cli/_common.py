@@ -48,3 +48,21 @@ def print_json(value: Any) -> None:
     """The one ``--json`` writer: ``value`` as strict JSON on stdout (NaN and inf become
     ``null``: :func:`morphenv.report.to_json`)."""
     print(to_json(value))
+
+
+def open_backend(backend: str, address: str | None) -> Any:
+    """The backend ``--backend``/``--address`` name (``tune``, ``headroom``), connected (None:
+    the local threads)."""
+    if backend == "local":
+        if address is not None:
+            raise ParameterError("--address is for --backend ray", name="--address")
+        return None
+    from morphenv.backends.ray import RayBackend
+
+    return RayBackend(address=address).connect()
+
+
+def missing_tuning_dependency(exc: ImportError) -> str:
+    """The error line of a missing optional dependency of ``tune`` and ``headroom``."""
+    # cmaes or optuna, imported where a run needs them; the Ray backend's message says what to install
+    return f"{exc}: pip install cmaes optuna scipy" if isinstance(exc, ModuleNotFoundError) else str(exc)

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import argparse
 
-from morphenv.cli._common import json_arg, print_json, recorded_command
+from morphenv.cli._common import json_arg, missing_tuning_dependency, open_backend, print_json, recorded_command
 from morphenv.cli._errors import Guard
-from morphenv.cli.tune import _missing, _open_backend
 
 
 def guard(args: argparse.Namespace) -> Guard:
-    return Guard(out=args.out, interrupted="the finished scenarios are kept: the same command goes on with the rest", missing=_missing)
+    return Guard(out=args.out, interrupted="the finished scenarios are kept: the same command goes on with the rest", missing=missing_tuning_dependency)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -18,7 +17,7 @@ def run(args: argparse.Namespace) -> int:
     from morphenv.tuning.headroom import format_headroom, headroom
 
     overrides = json_arg("--overrides", args.overrides)
-    backend = _open_backend(args.backend, args.address)
+    backend = open_backend(args.backend, args.address)
     try:
         result = headroom(
             args.controller,
@@ -28,6 +27,7 @@ def run(args: argparse.Namespace) -> int:
             scenarios=args.scenarios,
             budget=args.budget,
             population=args.population,
+            sigma=args.sigma,
             seed=args.seed,
             objective=args.objective,
             reference=args.reference,
@@ -52,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
 def add_parser(subparsers) -> argparse.ArgumentParser:
     from morphenv.gains import CONTROLLERS
     from morphenv.tuning.headroom import DEFAULTS, REFERENCES
+    from morphenv.tuning.optimizers import SIGMA0
 
     d = DEFAULTS
     p = subparsers.add_parser(
@@ -72,6 +73,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--scenarios", type=int, metavar="N", help="the suite's first N scenarios (default all)")
     p.add_argument("--budget", type=int, default=d["budget"], metavar="E", help=f"episodes per scenario, at least the population (default {d['budget']})")
     p.add_argument("--population", type=int, metavar="P", help="CMA-ES's population (default 4 + floor(3 ln d))")
+    p.add_argument(
+        "--sigma",
+        type=float,
+        metavar="S0",
+        help=f"CMA-ES's initial step on the unit cube of the space, (0, 1] (default tune's {SIGMA0:g}); smaller searches closer to G",
+    )
     p.add_argument("--seed", type=int, default=d["seed"], metavar="S", help=f"seed of the searches (default {d['seed']})")
     p.add_argument(
         "--objective",

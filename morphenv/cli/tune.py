@@ -4,40 +4,22 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
 
-from morphenv.cli._common import PROG, print_json, recorded_command
+from morphenv.cli._common import PROG, missing_tuning_dependency, open_backend, print_json, recorded_command
 from morphenv.cli._errors import Guard
-from morphenv.errors import ParameterError
 from morphenv.report import fmt
-
-
-def _open_backend(backend: str, address: str | None) -> Any:
-    """The backend ``--backend``/``--address`` name, connected (None: the local threads)."""
-    if backend == "local":
-        if address is not None:
-            raise ParameterError("--address is for --backend ray", name="--address")
-        return None
-    from morphenv.backends.ray import RayBackend
-
-    return RayBackend(address=address).connect()
-
-
-def _missing(exc: ImportError) -> str:
-    # cmaes or optuna, imported where a run needs them; the Ray backend's message says what to install
-    return f"{exc}: pip install cmaes optuna scipy" if isinstance(exc, ModuleNotFoundError) else str(exc)
 
 
 def guard(args: argparse.Namespace) -> Guard:
     hint = "--resume" if args.optimizer == "cmaes" else "the same command (the study keeps every finished trial)"
-    return Guard(out=args.out, interrupted=f"continue with {hint}", missing=_missing)
+    return Guard(out=args.out, interrupted=f"continue with {hint}", missing=missing_tuning_dependency)
 
 
 def run(args: argparse.Namespace) -> int:
     """``morphenv tune``: an optimiser over a controller's gains (:mod:`morphenv.tuning`)."""
     from morphenv.tuning.run import format_test, tune
 
-    backend = _open_backend(args.backend, args.address)
+    backend = open_backend(args.backend, args.address)
     try:
         config = tune(
             args.controller,

@@ -47,18 +47,19 @@ from typing import Any
 import numpy as np
 
 from morphenv import gains as gains_module
-from morphenv._checks import check_choice, check_int
+from morphenv._checks import check_choice, check_float, check_int
 from morphenv._files import write_atomic
 from morphenv._provenance import git_commit, versions
 from morphenv.errors import ParameterError
 from morphenv.tuning.objective import INDICES, Evaluator, Score, parse_objective, rank_key
-from morphenv.tuning.optimizers import Cmaes, default_population
+from morphenv.tuning.optimizers import SIGMA0, Cmaes, default_population
 from morphenv.tuning.space import space_for
 
 __all__ = ["CAVEAT", "DEFAULTS", "REFERENCES", "format_headroom", "headroom"]
 
 #: The defaults of :func:`headroom` and ``morphenv headroom``. ``budget`` is episodes per
-#: scenario; ``population`` None is CMA-ES's ``4 + floor(3 ln d)``; ``scenarios`` None: all.
+#: scenario; ``population`` None is CMA-ES's ``4 + floor(3 ln d)``; ``scenarios`` None: all;
+#: ``sigma`` None is the tuner's initial step, :data:`morphenv.tuning.optimizers.SIGMA0`.
 DEFAULTS: dict[str, Any] = {
     "controller": "mmfac",
     "objective": "atae;tec<=1.05x",
@@ -66,12 +67,15 @@ DEFAULTS: dict[str, Any] = {
     "scenarios": None,
     "budget": 240,
     "population": None,
+    "sigma": None,
     "seed": 0,
     "reference": "gains",
     "threads": 0,
 }
 #: What an ``x``-relative limit refers to: ``G`` itself, or the paper gains (both on the nominal twin).
 REFERENCES = ("gains", "paper")
+#: The smallest initial step ``sigma`` takes (on the unit cube).
+MIN_SIGMA = 1e-6
 #: Options whose name starts so describe a fault (none is flown yet: see the module docs).
 FAULT_PREFIX = "fault"
 CAVEAT = (
@@ -152,6 +156,7 @@ def headroom(
     scenarios: int | None = None,
     budget: int | None = None,
     population: int | None = None,
+    sigma: float | None = None,
     seed: int | None = None,
     objective: Any = None,
     reference: str | None = None,
@@ -176,6 +181,8 @@ def headroom(
         scenarios: the suite's first N scenarios (default all).
         budget: episodes per scenario, at least ``population``.
         population: CMA-ES's population (None: ``4 + floor(3 ln d)``).
+        sigma: CMA-ES's initial step on the unit cube, in ``[MIN_SIGMA, 1]`` (None: the
+            tuner's ``SIGMA0``); a smaller one searches closer to ``G``.
         seed: seeds each scenario's search, with the scenario's index.
         objective: as ``morphenv tune``'s (default ``atae;tec<=1.05x``).
         reference: what an ``x``-relative limit refers to, one of :data:`REFERENCES`.
@@ -215,6 +222,7 @@ def headroom(
             name="budget",
             valid=f"an integer >= {population}",
         )
+    sigma = SIGMA0 if sigma is None else check_float("sigma", sigma, MIN_SIGMA, 1.0)
     seed = check_int("seed", d["seed"] if seed is None else seed, 0, 2**32 - 1)
     threads = check_int("threads", d["threads"] if threads is None else threads, 0)
     overrides = dict(overrides or {})
@@ -244,6 +252,7 @@ def headroom(
         "scenarios": n,
         "budget": budget,
         "population": population,
+        "sigma": sigma,
         "seed": seed,
         "objective": parsed.text(),
         "reference": reference,
@@ -284,7 +293,7 @@ def headroom(
             reference_name=gains_name if reference == "gains" else "paper",
             **({"evaluate": evaluate} if evaluate is not None else {}),
         )
-        result = _one_scenario(i, one, evaluator, space, fixed_table, x0, budget, population, seed)
+        result = _one_scenario(i, one, evaluator, space, fixed_table, x0, budget, population, sigma, seed)
         write_atomic(path, _json(result))
         results.append(result)
         if progress:
@@ -310,12 +319,12 @@ def headroom(
 
 
 def _one_scenario(
-    i: int, one: Any, evaluator: Evaluator, space: Any, fixed_table: Mapping[str, Any], x0: np.ndarray, budget: int, population: int, seed: int
+    i: int, one: Any, evaluator: Evaluator, space: Any, fixed_table: Mapping[str, Any], x0: np.ndarray, budget: int, population: int, sigma: float, seed: int
 ) -> dict[str, Any]:
     start = time.perf_counter()
     (fixed_score,), _ = evaluator.score([fixed_table], one)
     best: tuple[Score, dict[str, float] | None] = (fixed_score, None)
-    optimizer = Cmaes(x0, seed=int(np.random.SeedSequence([seed, i]).generate_state(1)[0]), population=population)
+    optimizer = Cmaes(x0, seed=int(np.random.SeedSequence([seed, i]).generate_state(1)[0]), population=population, sigma0=sigma)
     spent = 0
     while True:
         points = optimizer.ask()
@@ -358,7 +367,8 @@ def format_headroom(result: Mapping[str, Any]) -> str:
     rows = result["per_scenario"]
     lines = [
         f"headroom of {result['gains']} ({result['controller']}) on {result['suite']}: {result['scenarios']} scenarios, "
-        f"{result['budget']} episodes each (CMA-ES, population {result['population']}, seed {result['seed']}), objective {result['objective']}",
+        f"{result['budget']} episodes each (CMA-ES, population {result['population']}, sigma {result['sigma']:g}, seed {result['seed']}), "
+        f"objective {result['objective']}",
         f"  constraint reference: {(result['constraint_reference'] or {}).get('text', '-')}",
         f"  {'scenario':<18}{'G ATAE':>10}{'best ATAE':>11}{'G TEC':>10}{'best TEC':>10}{'G ASE':>11}{'best ASE':>11}{'ATAE x':>9}{'TEC x':>8}  note",
     ]
