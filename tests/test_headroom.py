@@ -143,3 +143,6 @@ def test_cli_headroom_json_and_refusals(tmp_path, capsys):
     assert "suite" in capsys.readouterr().err
     assert main([*common, "--overrides", "[1]", "--out", str(tmp_path / "s")]) == 2
     assert "--overrides" in capsys.readouterr().err
+    assert main([*common, "--controller", "pd-mfac", "--out", str(tmp_path / "s")]) == 2  # G is MMFAC's
+    err = capsys.readouterr().err
+    assert "controller 'mmfac'" in err and "gains: gains" not in err

@@ -208,7 +208,8 @@ def headroom(
         fixed = gains_module.resolve(gains)
         fixed.attitude_loop_for(controller)
     except ParameterError as exc:
-        raise ParameterError(f"gains: {exc}", name="gains", valid=exc.valid) from exc
+        text = str(exc)
+        raise ParameterError(text if text.startswith("gains") else f"gains: {text}", name="gains", valid=exc.valid) from exc
     the_suite = suites_module.get(d["suite"] if suite is None else suite)
     n = check_int("scenarios", len(the_suite) if scenarios is None else scenarios, 1, len(the_suite))
     parsed = parse_objective(d["objective"] if objective is None else objective)
