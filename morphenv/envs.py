@@ -69,6 +69,7 @@ COMMON_KWARGS = (
     "vehicle_scale",
     "reward_weights",
     "gains",
+    "dispersion",
     "render_mode",
 )
 KIND_KWARGS = {"torque": ("actuator",), "gain_tuning": ("decision_interval",), "residual": ("residual_limit",)}
@@ -101,6 +102,19 @@ def core_config(kind: str, **kwargs: Any) -> dict[str, Any]:
         if clash:
             raise ParameterError(f"sensor_noise and {clash[0]} set the same thing: give one", name="sensor_noise")
         config.update(split_sensor_noise(noise))
+    if "dispersion" in config:
+        from morphenv.conditions import resolve
+
+        config["dispersion"] = resolve(config["dispersion"])
+    if isinstance(config.get("randomization"), Mapping) and any(k.startswith("vehicle_scale_") for k in config["randomization"]):
+        import warnings
+
+        warnings.warn(
+            "randomization.vehicle_scale_min/max is deprecated: use dispersion= (per-quantity vehicle scales drawn per scenario) "
+            "or vehicle_scale= (a fixed, known offset); see CHANGELOG.md",
+            DeprecationWarning,
+            stacklevel=3,
+        )
     if "gains" in config:
         gain_set = gains_module.resolve(config["gains"])
         gain_set.attitude_loop_for("mmfac")
@@ -212,7 +226,11 @@ _SPEC = """
     ``reset(seed=s)`` seeds the env's episode stream; later ``reset()`` calls continue it, so a
     run of episodes after one seeded reset is reproducible bit for bit. An unseeded first reset
     draws its seed from Gymnasium's ``np_random``. ``info["episode_seed"]`` after a reset names the
-    episode. Sub-env ``i`` of a vector env reset with seed ``s`` follows exactly this env reset
+    episode. With ``dispersion`` (a name such as ``"default-v0"``, a spec dict or a JSON / TOML
+    file; see ``docs/conditions.md``) every reset draws hidden conditions (vehicle scales, delays,
+    sensor noise and bias, faults with an onset) from the episode's noise seed, exactly those
+    ``morphenv.simulate(scenario="random", seed=s, dispersion=...)`` flies for ``reset(seed=s)``;
+    ``info["conditions"]`` after the reset holds them (a dict), the observation never does. Sub-env ``i`` of a vector env reset with seed ``s`` follows exactly this env reset
     with ``s + i``.
 
     ## Version history
@@ -270,7 +288,11 @@ class MorphEnv(gym.Env[np.ndarray, np.ndarray]):
         self._actions.clear()
         self._record()
         # A NumPy uint64, so vector envs batch it into a uint64 array (seeds use all 64 bits).
-        return obs, {"episode_seed": np.uint64(self._core.episode_seed)}
+        info: dict[str, Any] = {"episode_seed": np.uint64(self._core.episode_seed)}
+        conditions = self._core.conditions()
+        if conditions is not None:
+            info["conditions"] = conditions
+        return obs, info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         action = np.asarray(action, dtype=np.float64)
@@ -357,6 +379,7 @@ class TorqueEnv(MorphEnv):
         vehicle_scale: Mapping[str, float] | None = None,
         reward_weights: Mapping[str, float] | None = None,
         gains: Any = None,
+        dispersion: Any = None,
         actuator: str = _D["actuator"],
         render_mode: str | None = None,
     ) -> None:
@@ -402,6 +425,7 @@ class GainTuningEnv(MorphEnv):
         vehicle_scale: Mapping[str, float] | None = None,
         reward_weights: Mapping[str, float] | None = None,
         gains: Any = None,
+        dispersion: Any = None,
         decision_interval: int = _D["decision_interval"],
         render_mode: str | None = None,
     ) -> None:
@@ -452,6 +476,7 @@ class ResidualEnv(MorphEnv):
         vehicle_scale: Mapping[str, float] | None = None,
         reward_weights: Mapping[str, float] | None = None,
         gains: Any = None,
+        dispersion: Any = None,
         residual_limit: float = _D["residual_limit"],
         render_mode: str | None = None,
     ) -> None:

@@ -81,6 +81,7 @@ class MorphVecEnv(VecEnv):
         self.env_kwargs = dict(env_kwargs)
         self.config = core_config(self.kind, **env_kwargs)
         self._batch = _core.EnvBatch(self.config, num_envs=int(n_envs), threads=threads, autoreset="same_step")
+        self._dispersed = self.config.get("dispersion") not in (None, "none")
         n = int(n_envs)
         self._attrs: list[dict[str, Any]] = [{} for _ in range(n)]
         self.spec = gym.spec(self.env_id)
@@ -117,6 +118,9 @@ class MorphVecEnv(VecEnv):
         self._reset_options()
         self._lengths[:] = 0
         self.reset_infos = [{"episode_seed": int(s)} for s in self._batch.episode_seeds()]
+        if self._dispersed:
+            for info, c in zip(self.reset_infos, self._batch.conditions(), strict=True):
+                info["conditions"] = c
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -142,8 +146,11 @@ class MorphVecEnv(VecEnv):
             self._end_infos(infos, dones, terminated, truncated)
             # The autoreset's info, where DummyVecEnv puts it.
             seeds = self._batch.episode_seeds()
+            conditions = self._batch.conditions() if self._dispersed else None
             for i in np.flatnonzero(dones):
                 self.reset_infos[i] = {"episode_seed": int(seeds[i])}
+                if conditions is not None:
+                    self.reset_infos[i]["conditions"] = conditions[i]
         return obs, rewards.astype(np.float32), dones, infos
 
     def _end_infos(self, infos: list[dict[str, Any]], dones: np.ndarray, terminated: np.ndarray, truncated: np.ndarray) -> None:

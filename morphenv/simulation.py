@@ -7,7 +7,7 @@ import secrets
 from collections.abc import Iterator, Mapping
 from typing import Any
 
-from morphenv import _core
+from morphenv import _core, conditions
 from morphenv import gains as gains_module
 from morphenv._checks import check_choice, check_int
 from morphenv.errors import ParameterError
@@ -74,6 +74,8 @@ def run_options(overrides: Mapping[str, Any], controller: str | None = None) -> 
         if clash:
             raise ParameterError(f"sensor_noise and {clash[0]} set the same thing: give one", name="sensor_noise")
         options.update(split_sensor_noise(options.pop("sensor_noise")))
+    if "dispersion" in options:
+        options["dispersion"] = conditions.resolve(options["dispersion"])
     if "gains" in options:
         gain_set = gains_module.resolve(options["gains"])
         if controller is not None:

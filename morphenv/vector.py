@@ -83,7 +83,9 @@ class MorphVectorEnv(VectorEnv):
         check_int("num_envs", num_envs, 1)
         self.env_class = env_class
         self._kwargs = dict(kwargs)
-        self._batch = _core.EnvBatch(core_config(env_class.kind, **kwargs), num_envs=int(num_envs), threads=threads, autoreset=_AUTORESET[mode])
+        config = core_config(env_class.kind, **kwargs)
+        self._batch = _core.EnvBatch(config, num_envs=int(num_envs), threads=threads, autoreset=_AUTORESET[mode])
+        self._dispersed = config.get("dispersion") not in (None, "none")
         self.num_envs = int(num_envs)
         self.autoreset_mode = mode
         self.metadata = {**self.metadata, "autoreset_mode": mode}
@@ -140,7 +142,14 @@ class MorphVectorEnv(VectorEnv):
         return info
 
     def _seed_info(self, which: np.ndarray) -> dict[str, Any]:
-        return {"episode_seed": np.where(which, self._batch.episode_seeds(), np.uint64(0)), "_episode_seed": which.copy()}
+        info = {"episode_seed": np.where(which, self._batch.episode_seeds(), np.uint64(0)), "_episode_seed": which.copy()}
+        if self._dispersed:
+            # Hidden conditions of the episodes just started (a dispersion only): info, never the observation.
+            conditions = np.empty(self.num_envs, dtype=object)
+            for i, c in enumerate(self._batch.conditions()):
+                conditions[i] = c if which[i] else None
+            info["conditions"], info["_conditions"] = conditions, which.copy()
+        return info
 
     def close_extras(self, **kwargs: Any) -> None:
         self._batch = None

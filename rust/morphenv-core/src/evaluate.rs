@@ -9,6 +9,7 @@
 
 use std::sync::atomic::AtomicBool;
 
+use crate::conditions::Conditions;
 use crate::error::{Error, Result};
 use crate::gains::GainSet;
 use crate::indices::Indices;
@@ -18,7 +19,7 @@ use crate::scenario::{Scenario, Termination, attitude_error};
 use crate::sim::{AttitudeLaw, ControllerConfig, RunOptions, Simulation, TorqueInput};
 
 // The fingerprint was first declared here: the path stays.
-pub use crate::fingerprint::scenario_fingerprint;
+pub use crate::fingerprint::{scenario_fingerprint, scenario_fingerprint_with};
 
 /// Most episodes (gain sets x scenarios) one call runs: bounds the result's allocation.
 pub const MAX_EPISODES: usize = 100_000_000;
@@ -58,19 +59,43 @@ impl ScenarioRef {
         }
     }
 
-    /// The scenario with `options` applied, its controller config for `law` and the noise seed.
+    /// The scenario with `options` applied (its dispersion's conditions drawn from the noise
+    /// seed, see [`ScenarioRef::build_with_conditions`]), its controller config for `law` and the
+    /// noise seed.
     pub fn build(&self, options: &RunOptions, law: AttitudeLaw) -> Result<(Scenario, ControllerConfig, u64)> {
-        match *self {
+        self.build_with_conditions(options, law).map(|(s, c, seed, _)| (s, c, seed))
+    }
+
+    /// [`ScenarioRef::build`] and the conditions drawn (None without a dispersion). The conditions
+    /// of a scenario are `options.dispersion.draw(noise seed)`: the paper case's noise seed, the
+    /// random scenario's (a pure function of its reset seed), the same rule as an env's episodes.
+    pub fn build_with_conditions(
+        &self,
+        options: &RunOptions,
+        law: AttitudeLaw,
+    ) -> Result<(Scenario, ControllerConfig, u64, Option<Conditions>)> {
+        let (mut scenario, config, noise_seed) = match *self {
             ScenarioRef::Paper { case, seed } => {
                 let (scenario, config) = options.build(case, law)?;
-                Ok((scenario, config, seed))
+                (scenario, config, seed)
             }
             ScenarioRef::Random { seed } => {
                 let episode = random_episode(&Randomization::default(), options.steps, seed)?;
                 let (scenario, config) = options.build_on(episode.scenario, law)?;
-                Ok((scenario, config, episode.noise_seed))
+                (scenario, config, episode.noise_seed)
             }
+        };
+        if options.dispersion.is_none() {
+            return Ok((scenario, config, noise_seed, None));
         }
+        options
+            .dispersion
+            .check_duration(scenario.steps as f64 * scenario.dt)
+            .map_err(|e| e.within("dispersion"))?;
+        let conditions = options.dispersion.draw(noise_seed);
+        conditions.apply(&mut scenario).map_err(|e| e.within("dispersion"))?;
+        scenario.validate()?;
+        Ok((scenario, config, noise_seed, Some(conditions)))
     }
 }
 

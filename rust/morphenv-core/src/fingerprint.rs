@@ -35,6 +35,21 @@ pub fn scenario_fingerprint(scenario: &Scenario) -> u64 {
     hash.0
 }
 
+/// [`scenario_fingerprint`] followed by the drawn `conditions` (vehicle scales, delays, sensors,
+/// faults), which the schedules alone do not show; without conditions it is
+/// [`scenario_fingerprint`] itself, so every fingerprint of an undispersed scenario stays.
+pub fn scenario_fingerprint_with(scenario: &Scenario, conditions: Option<&crate::conditions::Conditions>) -> u64 {
+    let base = scenario_fingerprint(scenario);
+    match conditions {
+        None => base,
+        Some(c) => {
+            let mut hash = Fnv1a(base);
+            c.digest_words().into_iter().for_each(|w| hash.u64(w));
+            hash.0
+        }
+    }
+}
+
 struct Fnv1a(u64);
 
 impl Default for Fnv1a {

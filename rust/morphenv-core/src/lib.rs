@@ -19,6 +19,7 @@ mod cpu;
 pub mod atmosphere;
 pub mod batch;
 pub mod channel;
+pub mod conditions;
 pub mod control;
 pub mod dynamics;
 pub mod env;

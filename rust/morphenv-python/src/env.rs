@@ -106,6 +106,12 @@ impl PyEnv {
         PyArray1::from_slice(py, &obs)
     }
 
+    /// The hidden conditions of the current episode as a dict (None without a dispersion): what
+    /// the Python envs put in `info["conditions"]` at reset, never in the observation.
+    fn conditions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        crate::conditions::conditions_to_py(py, self.inner.conditions())
+    }
+
     /// The current observation (float32, `(18,)`).
     fn observe<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f32>> {
         PyArray1::from_slice(py, &self.inner.observation())
@@ -341,6 +347,14 @@ impl PyEnvBatch {
     fn termination_codes<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u8>> {
         let codes: Vec<u8> = self.inner.terminations().iter().map(|t| termination_code(*t)).collect();
         PyArray1::from_vec(py, codes)
+    }
+
+    /// The hidden conditions of each sub-env's current episode: a list of dicts (None without a
+    /// dispersion), for the reset info, never the observation.
+    fn conditions<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyAny>>> {
+        (0..self.inner.len())
+            .map(|i| crate::conditions::conditions_to_py(py, self.inner.env(i).conditions()))
+            .collect()
     }
 
     /// `next_step` only: the info dict of the last step, keys, masks and values exactly as

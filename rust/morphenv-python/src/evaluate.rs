@@ -136,7 +136,8 @@ pub fn evaluate_runs<'py>(
 pub fn scenario_fingerprint(py: Python<'_>, scenario: (String, u32, u64), options: Option<&Bound<'_, PyDict>>) -> PyResult<u64> {
     guard(py, || {
         let options: RunOptions = config_from_py(options, |_| Ok(()))?;
-        let (built, _, _) = ScenarioRef::by_name(&scenario.0, scenario.1, scenario.2)?.build(&options, AttitudeLaw::Mmfac)?;
-        Ok(evaluate::scenario_fingerprint(&built))
+        let reference = ScenarioRef::by_name(&scenario.0, scenario.1, scenario.2)?;
+        let (built, _, _, conditions) = reference.build_with_conditions(&options, AttitudeLaw::Mmfac)?;
+        Ok(evaluate::scenario_fingerprint_with(&built, conditions.as_ref()))
     })
 }

@@ -5,6 +5,7 @@
 // Every `unsafe` block says, in a `// SAFETY:` comment, why it is sound.
 #![deny(clippy::undocumented_unsafe_blocks)]
 
+mod conditions;
 mod control;
 mod convert;
 mod env;
@@ -26,6 +27,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::PyEnvBatch>()?;
     env::add_constants(m)?;
     schema::add_schemas(m)?;
+    conditions::add_conditions(m)?;
     m.add_function(wrap_pyfunction!(sim::gain_set, m)?)?;
     m.add_function(wrap_pyfunction!(env::env_info, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;

@@ -2,6 +2,7 @@
 //! scenario and controllers of its episodes.
 
 use super::{EnvKind, RewardWeights};
+use crate::conditions::Dispersion;
 use crate::error::{Error, Result};
 use crate::gains::GainSet;
 use crate::randomize::Randomization;
@@ -88,6 +89,11 @@ crate::config_struct! {
         /// The controllers' gains: MMFAC's are the base of GainTuning's action 0 and fly under
         /// Residual; the rudder loop's realise every torque command.
         gains: GainSet = GainSet::paper(); ""; Valid::Any,
+        /// Hidden conditions (vehicle scales, delays, sensor noise and bias, faults) drawn at every
+        /// reset from the episode's noise seed, as `simulate` draws them: a named dispersion, a
+        /// spec table or, from Python, a JSON or TOML file (see `docs/conditions.md`); `none`
+        /// draws nothing. In the reset's `info`, never in the observation.
+        dispersion: Dispersion = Dispersion::none(); ""; Valid::Any,
     }
 }
 
@@ -115,7 +121,10 @@ impl EnvConfig {
         }
         self.gains.validate().map_err(|e| e.within("gains"))?;
         self.reward_weights.validate()?;
-        self.episode_control_steps()?;
+        let steps = self.episode_control_steps()?;
+        self.dispersion
+            .check_duration(steps as f64 * crate::scenario::PAPER_DT)
+            .map_err(|e| e.within("dispersion"))?;
         // Noise, delay and the length are checked again by the scenario they go into.
         self.apply(Scenario::default()).validate()
     }

@@ -90,6 +90,7 @@ pub use observation::{ERROR_SCALE, MORPH_RATE_SCALE, OBS_CLIP, OBS_DIM, OBS_NAME
 pub use reward::RewardWeights;
 
 use crate::channel::PerChannel;
+use crate::conditions::Conditions;
 use crate::error::{Error, Result};
 use crate::indices::Indices;
 use crate::randomize::{draw_episode, draw_scenario};
@@ -197,6 +198,8 @@ pub struct Env {
     /// The episode stream as it was just before the current episode was drawn from it.
     episode_stream: StableRng,
     episode_seed: u64,
+    /// The hidden conditions of the current episode (None without a dispersion).
+    conditions: Option<Conditions>,
     /// The attitude controller's torque limit per channel, N m.
     torque_limit: PerChannel<f64>,
     /// Env steps done in the current episode (for [`EnvConfig::max_episode_steps`]).
@@ -225,7 +228,7 @@ impl Env {
         let torque_limit = controller.torque_limit;
         let stream = StableRng::seed_from_u64(seed);
         // The episode the first `reset(None)` will draw, built from a copy of the stream.
-        let (episode_seed, noise_seed, scenario) = Self::draw_episode(&config, &mut stream.clone());
+        let (episode_seed, noise_seed, scenario, conditions) = Self::draw_episode(&config, &mut stream.clone());
         let sim = Simulation::new(scenario, controller, noise_seed)?;
         let mut env = Env {
             config,
@@ -233,6 +236,7 @@ impl Env {
             episode_stream: stream.clone(),
             stream,
             episode_seed,
+            conditions,
             torque_limit,
             env_steps: 0,
             last_torque: [0.0; 3],
@@ -244,8 +248,9 @@ impl Env {
         Ok(env)
     }
 
-    /// Takes the next episode seed from `stream`: `(episode seed, noise seed, scenario)`.
-    fn draw_episode(config: &EnvConfig, stream: &mut StableRng) -> (u64, u64, Scenario) {
+    /// Takes the next episode seed from `stream`: `(episode seed, noise seed, scenario, its
+    /// conditions)`, the conditions drawn from the noise seed as `ScenarioRef::build` draws them.
+    fn draw_episode(config: &EnvConfig, stream: &mut StableRng) -> (u64, u64, Scenario, Option<Conditions>) {
         let episode = draw_episode(stream, |g| match config.scenario {
             // The ranges were checked by `EnvConfig::validate` when the env was built, the
             // scenario is checked by the simulation that flies it.
@@ -253,7 +258,20 @@ impl Env {
             ScenarioKind::Paper => Scenario::paper(config.case.unwrap_or(1)),
         })
         .expect("validated in Env::new");
-        (episode.episode_seed, episode.noise_seed, config.apply(episode.scenario))
+        let mut scenario = config.apply(episode.scenario);
+        let conditions = (!config.dispersion.is_none()).then(|| {
+            let c = config.dispersion.draw(episode.noise_seed);
+            // The onsets were checked against the episode's length by `EnvConfig::validate`.
+            c.apply(&mut scenario).expect("validated in Env::new");
+            c
+        });
+        (episode.episode_seed, episode.noise_seed, scenario, conditions)
+    }
+
+    /// The hidden conditions of the current episode (None without a dispersion): for `info`,
+    /// never for the observation.
+    pub fn conditions(&self) -> Option<&Conditions> {
+        self.conditions.as_ref()
     }
 
     /// Starts an episode and returns its first observation. `Some(seed)` reseeds the episode
@@ -263,12 +281,13 @@ impl Env {
             self.stream = StableRng::seed_from_u64(s);
         }
         self.episode_stream = self.stream.clone();
-        let (episode_seed, noise_seed, scenario) = Self::draw_episode(&self.config, &mut self.stream);
+        let (episode_seed, noise_seed, scenario, conditions) = Self::draw_episode(&self.config, &mut self.stream);
         self.episode_seed = episode_seed;
+        self.conditions = conditions;
         match self.config.scenario {
             // Same scenario every episode: only the controllers, the state and the noise restart.
-            ScenarioKind::Paper => self.sim.reset(noise_seed),
-            ScenarioKind::Random => {
+            ScenarioKind::Paper if self.conditions.is_none() => self.sim.reset(noise_seed),
+            ScenarioKind::Paper | ScenarioKind::Random => {
                 // The controller config is the env's every episode, checked once at construction.
                 self.sim
                     .reset_with_scenario(scenario, noise_seed)

@@ -236,6 +236,22 @@ impl DisturbanceTerm {
         }
     }
 
+    /// Multiplies the term by `k` (a disturbance fault's regime change).
+    pub fn scale(&mut self, k: f64) {
+        match self {
+            DisturbanceTerm::Sinusoid { bias, amplitude, .. } => {
+                bias.iter_mut().chain(amplitude.iter_mut()).for_each(|x| *x *= k);
+            }
+            DisturbanceTerm::Step { amplitude, .. } => amplitude.iter_mut().for_each(|x| *x *= k),
+            DisturbanceTerm::Noise(n) => {
+                n.std.iter_mut().for_each(|x| *x *= k);
+                for chunk in &mut n.chunks {
+                    chunk.amplitude.iter_mut().for_each(|x| *x *= k);
+                }
+            }
+        }
+    }
+
     pub(super) fn validate(&self, i: usize) -> Result<()> {
         let all_finite = |name: &str, v: &[f64; 3]| {
             v.iter()

@@ -8,6 +8,7 @@
 
 mod actuator;
 mod disturbance;
+mod faults;
 mod limits;
 mod morphing;
 mod reference;
@@ -16,6 +17,7 @@ pub use actuator::{
     Actuator, RUDDER_LAG_RANGE, RUDDER_LIMIT_RANGE, RUDDER_RATE_LIMIT_RANGE, SENSOR_BIAS_RANGE, SENSOR_STD_RANGE, SensorBias, SensorNoise,
 };
 pub use disturbance::{BandLimitedNoise, DisturbanceTerm};
+pub use faults::{DisturbanceFault, EffectivenessFault, FAULT_FRACTION_RANGE, FAULT_SCALE_RANGE, FAULT_TORQUE_RANGE, Faults, onset_step};
 pub use limits::{DivergenceLimits, TERMINATIONS, Termination, attitude_error, termination_code};
 pub use morphing::{MorphSegment, MorphingSchedule, RampShape};
 pub use reference::AttitudeReference;
@@ -102,6 +104,8 @@ pub struct Scenario {
     pub plant: Plant,
     /// When the run counts as diverged and stops.
     pub limits: DivergenceLimits,
+    /// Faults switched on at their onset (drawn by [`crate::conditions`]). Default none.
+    pub faults: Faults,
 }
 
 /// A count of control steps, `name`, in `[1, MAX_STEPS]`.
@@ -136,6 +140,7 @@ impl Default for Scenario {
             actuator: Actuator::default(),
             plant: Plant::default(),
             limits: DivergenceLimits::default(),
+            faults: Faults::default(),
         }
     }
 }
@@ -195,6 +200,9 @@ impl Scenario {
                 let channel = crate::channel::Channel::ALL[c].name();
                 actuator::SENSOR_BIAS_RANGE.check(format_args!("sensor_bias.{channel}"), *b)?;
             }
+        }
+        if !self.faults.is_none() {
+            self.faults.validate(self.steps as f64 * self.dt)?;
         }
         self.actuator.validate()
     }

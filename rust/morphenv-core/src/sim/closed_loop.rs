@@ -10,7 +10,7 @@ use crate::error::{Error, Result, check};
 use crate::gains::GainSet;
 use crate::indices::{IndexAccumulator, Indices};
 use crate::rng::StableRng;
-use crate::scenario::{Scenario, ScenarioStages, Termination, attitude_error};
+use crate::scenario::{DisturbanceTerm, Scenario, ScenarioStages, Termination, attitude_error, onset_step};
 use crate::schedule::{Schedule, ScheduledStep};
 use crate::vehicle::SpanTerms;
 
@@ -89,6 +89,13 @@ pub struct Simulation {
     rng: StableRng,
     termination: Termination,
     indices: IndexAccumulator,
+    /// The step at which the next fault of the scenario sets in; `usize::MAX` when none is left,
+    /// so a run without faults pays one comparison a step.
+    fault_step: usize,
+    /// The scenario as it was before a fault changed it, put back by the next reset.
+    unfaulted: Option<Box<Scenario>>,
+    /// Factor on each channel's torque under ideal actuation (an effectiveness fault's fraction).
+    ideal_effectiveness: [f64; 3],
 }
 
 impl Simulation {
@@ -121,6 +128,9 @@ impl Simulation {
             rng: StableRng::seed_from_u64(seed),
             termination: Termination::None,
             indices: IndexAccumulator::default(),
+            fault_step: usize::MAX,
+            unfaulted: None,
+            ideal_effectiveness: [1.0; 3],
         };
         sim.reset(seed);
         Ok(sim)
@@ -138,6 +148,7 @@ impl Simulation {
         self.rudder_lag = scenario.actuator.lag_fraction(scenario.dt);
         self.schedule = Schedule::default();
         self.scenario = scenario;
+        self.unfaulted = None;
         self.reset(seed);
         Ok(())
     }
@@ -157,6 +168,13 @@ impl Simulation {
 
     /// Back to `t = 0` with fresh controllers flying the base gains; `seed` restarts the noise stream.
     pub fn reset(&mut self, seed: u64) {
+        if let Some(scenario) = self.unfaulted.take() {
+            self.scenario = *scenario;
+            self.schedule = Schedule::default();
+            self.held_span = self.scenario.plant.vehicle.span_terms(self.held_span.span);
+        }
+        self.ideal_effectiveness = [1.0; 3];
+        self.fault_step = self.next_fault_step(0);
         self.gains = self.base_gains;
         self.loops = Self::build_loops(&self.config, &self.gains, self.scenario.dt);
         self.rudders = Self::build_rudders(&self.gains, &self.scenario);
@@ -375,6 +393,9 @@ impl Simulation {
             }
         }
         let k = self.step;
+        if k == self.fault_step {
+            self.set_in_faults(k);
+        }
         let ScheduledStep {
             t,
             inputs: plain,
@@ -434,7 +455,7 @@ impl Simulation {
                 }
                 (delta, [0.0; 3])
             }
-            Actuation::Ideal => ([0.0; 3], delivered),
+            Actuation::Ideal => ([0.0; 3], [0, 1, 2].map(|c| delivered[c] * self.ideal_effectiveness[c])),
         };
 
         let scenario = &self.scenario;
@@ -487,6 +508,60 @@ impl Simulation {
             };
         }
         Ok(row)
+    }
+
+    /// The first step from `from` on at which a fault of the scenario sets in (`usize::MAX`: none).
+    fn next_fault_step(&self, from: usize) -> usize {
+        let dt = self.scenario.dt;
+        let f = &self.scenario.faults;
+        [f.effectiveness.map(|e| e.onset), f.disturbance.map(|d| d.onset)]
+            .into_iter()
+            .flatten()
+            .map(|onset| onset_step(onset, dt))
+            .filter(|&k| k >= from)
+            .min()
+            .unwrap_or(usize::MAX)
+    }
+
+    /// Switches on the faults whose onset step is `k`: the run's scenario changes from here on
+    /// (kept as it was for the next reset).
+    #[cold]
+    #[inline(never)]
+    fn set_in_faults(&mut self, k: usize) {
+        if self.unfaulted.is_none() {
+            self.unfaulted = Some(Box::new(self.scenario.clone()));
+        }
+        let dt = self.scenario.dt;
+        let faults = self.scenario.faults;
+        if let Some(e) = faults.effectiveness
+            && onset_step(e.onset, dt) == k
+        {
+            let c = e.channel as usize;
+            // The deflection moment is `C_delta delta q S L` (docs/model.md), so scaling the
+            // coefficient scales exactly the moment the rudder makes; the rudder loop measures it.
+            let v = &mut self.scenario.plant.vehicle;
+            match e.channel {
+                crate::channel::Channel::Roll => v.cl_delta *= e.fraction,
+                crate::channel::Channel::Yaw => v.cn_delta *= e.fraction,
+                crate::channel::Channel::Pitch => v.cm_delta *= e.fraction,
+            }
+            self.ideal_effectiveness[c] = e.fraction;
+            self.held_span = self.scenario.plant.vehicle.span_terms(self.held_span.span);
+        }
+        if let Some(d) = faults.disturbance
+            && onset_step(d.onset, dt) == k
+        {
+            for term in &mut self.scenario.disturbance {
+                term.scale(d.scale);
+            }
+            self.scenario.disturbance.push(DisturbanceTerm::Step {
+                onset: self.scenario.time(k),
+                amplitude: d.torque,
+            });
+            // The schedule holds the coming steps' disturbance: refilled from here on.
+            self.schedule = Schedule::default();
+        }
+        self.fault_step = self.next_fault_step(k + 1);
     }
 
     /// Runs to the end (or divergence), recording every row.

@@ -2,6 +2,7 @@
 //! controller), declared once with their meaning, unit, default and range.
 
 use super::config::{Actuation, AttitudeLaw, ControllerConfig};
+use crate::conditions::Dispersion;
 use crate::error::Result;
 use crate::gains::GainSet;
 use crate::scenario::{
@@ -45,6 +46,10 @@ crate::config_struct! {
         inertia_rate_term: bool = false; ""; Valid::Any,
         /// The controllers' gains (the paper's Tables 3-5 unless overridden).
         gains: GainSet = GainSet::paper(); ""; Valid::Any,
+        /// Hidden conditions (vehicle scales, delays, sensor noise and bias, faults) drawn per
+        /// scenario from its noise seed: a named dispersion, a spec table or, from Python, a JSON
+        /// or TOML file (see `docs/conditions.md`); `none` draws nothing.
+        dispersion: Dispersion = Dispersion::none(); ""; Valid::Any,
     }
 }
 
