@@ -19,6 +19,12 @@ suite             split   scenarios
                           2-step (0.02 s) measurement delay
 ================= ======= ===========================================================================
 
+``train-dispersed-v0``, ``val-dispersed-v0`` and ``test-dispersed-v0`` are ``train-v0``, ``val-v0``
+and ``test-v0``'s scenarios under the ``default-v0`` dispersion (option ``{"dispersion":
+"default-v0"}``): each scenario draws hidden conditions (vehicle scales, delays, sensor noise and
+bias, faults) from its own seed, see ``docs/conditions.md``; :meth:`Suite.nominal` gives the
+undispersed twin.
+
 A random scenario is the one an env draws when reset with the scenario's seed
 (``gym.make("morphenv/Torque-v2", scenario="random").reset(seed=s)``, default randomization
 ranges, the paper's 36 s), which ``morphenv.simulate(scenario="random", seed=s)`` flies exactly.
@@ -156,6 +162,16 @@ class Suite:
     def _subset(self, name: str, cases: tuple[int, ...], seeds: Sequence[int]) -> Suite:
         return Suite(name, self.split, f"{self.description} (subset)", tuple(cases), seeds, dict(self.options))
 
+    def nominal(self) -> Suite:
+        """The same scenarios without hidden conditions (the ``dispersion`` option dropped), named
+        as the undispersed twin (``test-dispersed-v0`` -> ``test-v0``): the nominal problem a
+        tuner may fit before it is scored under the conditions."""
+        if "dispersion" not in self.options:
+            return self
+        name = self.name.replace("-dispersed-", "-", 1) if "-dispersed-" in self.name else f"{self.name} (nominal)"
+        options = {k: v for k, v in self.options.items() if k != "dispersion"}
+        return Suite(name, self.split, f"{self.description} (nominal)", self.cases, self.seeds, options)
+
     def fingerprint(self) -> str:
         """A hex digest of every scenario (see the module docs), with the suite's options."""
         from morphenv.simulation import run_options
@@ -218,3 +234,16 @@ register(
         options={"sensor_noise": (1e-4, 1e-3), "delay_steps": 2},
     )
 )
+# test-v0 and its twins under default-v0's hidden conditions (docs/conditions.md): each scenario
+# draws its vehicle scales, delays, sensor noise and bias and faults from its own seed.
+register(Suite("train-dispersed-v0", "train", "train-v0 under the default-v0 dispersion", seeds=range(0, 100_000), options={"dispersion": "default-v0"}))
+register(
+    Suite(
+        "val-dispersed-v0",
+        "val",
+        "val-v0 under the default-v0 dispersion",
+        seeds=range(SEED_RANGES["val"].start, SEED_RANGES["val"].start + 100),
+        options={"dispersion": "default-v0"},
+    )
+)
+register(Suite("test-dispersed-v0", "test", "test-v0 under the default-v0 dispersion", seeds=_TEST_SEEDS, options={"dispersion": "default-v0"}))

@@ -13,7 +13,21 @@ PACKAGE = pathlib.Path(__file__).resolve().parents[1] / "morphenv"
 LAYERS = [
     (
         "foundation",
-        {"errors", "_checks", "_files", "_provenance", "algorithms", "trajectory", "schema", "rendering", "statistics", "confidence", "control", "backends", "conditions"},
+        {
+            "errors",
+            "_checks",
+            "_files",
+            "_provenance",
+            "algorithms",
+            "trajectory",
+            "schema",
+            "rendering",
+            "statistics",
+            "confidence",
+            "control",
+            "backends",
+            "conditions",
+        },
     ),
     ("model", {"gains", "vehicle", "simulation", "paper", "plots", "suites", "evaluation"}),
     ("envs", {"envs", "vector", "sb3", "baselines", "rllib"}),

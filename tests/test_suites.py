@@ -20,8 +20,11 @@ FINGERPRINTS = {
     "val-v0": "dffa8fc1973d5c05",
     "test-v0": "2a34ec12250cb4f4",
     "test-noise-v0": "208ebd1c990990fd",
+    "val-dispersed-v0": "a1a05652933448d8",
+    "test-dispersed-v0": "629a1685a7a54900",
 }
 TRAIN_HEAD_FINGERPRINT = "843f996f119197ae"  # train-v0's first 1000 (the whole suite takes ~1 min)
+TRAIN_DISPERSED_HEAD_FINGERPRINT = "5fe751a35b48b44f"
 
 
 @pytest.mark.parametrize("name", sorted(FINGERPRINTS))
@@ -31,10 +34,34 @@ def test_suite_scenarios_are_pinned(name):
 
 def test_train_suite_scenarios_are_pinned():
     assert suites.get("train-v0").head(1000).fingerprint() == TRAIN_HEAD_FINGERPRINT
+    assert suites.get("train-dispersed-v0").head(1000).fingerprint() == TRAIN_DISPERSED_HEAD_FINGERPRINT
+
+
+def test_dispersed_suites_are_their_twins_under_default_v0():
+    for split in ("train", "val", "test"):
+        dispersed, nominal = suites.get(f"{split}-dispersed-v0"), suites.get(f"{split}-v0")
+        assert dispersed.options == {"dispersion": "default-v0"} and list(dispersed.seeds) == list(nominal.seeds)
+        assert dispersed.nominal().name == nominal.name and dispersed.nominal().options == {}
+    assert suites.get("test-dispersed-v0").nominal().fingerprint() == FINGERPRINTS["test-v0"]
+    assert suites.get("test-v0").nominal() is suites.get("test-v0")
+
+
+def test_a_changed_range_changes_a_dispersed_suites_fingerprint():
+    from morphenv.conditions import spec
+
+    base = suites.get("val-dispersed-v0").head(20)
+    table = spec("default-v0")
+    assert suites.Suite("x", "val", "", seeds=base.seeds, options={"dispersion": table}).fingerprint() == base.fingerprint()
+    for key, change in (
+        ("input_delay_steps", {"dist": "uniform", "low": 0, "high": 11}),
+        ("effectiveness_fault", {**table["effectiveness_fault"], "probability": 0.5}),
+    ):
+        changed = suites.Suite("x", "val", "", seeds=base.seeds, options={"dispersion": {**table, key: change}})
+        assert changed.fingerprint() != base.fingerprint(), key
 
 
 def test_registered_suites():
-    assert suites.names() == ["paper", "train-v0", "val-v0", "test-v0", "test-noise-v0"]
+    assert suites.names() == ["paper", "train-v0", "val-v0", "test-v0", "test-noise-v0", "train-dispersed-v0", "val-dispersed-v0", "test-dispersed-v0"]
     assert len(suites.get("test-v0")) >= 200 and len(suites.get("val-v0")) == 100
     assert [r.label for r in suites.get("paper")] == ["paper case 1", "paper case 2"]
     assert suites.get("test-noise-v0").options == {"sensor_noise": (1e-4, 1e-3), "delay_steps": 2}
