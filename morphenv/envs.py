@@ -230,8 +230,9 @@ _SPEC = """
     file; see ``docs/conditions.md``) every reset draws hidden conditions (vehicle scales, delays,
     sensor noise and bias, faults with an onset) from the episode's noise seed, exactly those
     ``morphenv.simulate(scenario="random", seed=s, dispersion=...)`` flies for ``reset(seed=s)``;
-    ``info["conditions"]`` after the reset holds them (a dict), the observation never does. Sub-env ``i`` of a vector env reset with seed ``s`` follows exactly this env reset
-    with ``s + i``.
+    ``info["conditions"]`` after the reset holds them (a dict), the observation never does.
+    Sub-env ``i`` of a vector env reset with seed ``s`` follows exactly this env reset with
+    ``s + i``.
 
     ## Version history
 

@@ -141,19 +141,19 @@ def test_an_env_episode_after_a_fault_starts_unfaulted():
     ],
 )
 def test_bad_dispersions_are_refused_by_name(dispersion, name):
-    with pytest.raises(ParameterError) as e:
+    with pytest.raises(ParameterError, match=name.rsplit(".", 1)[-1]) as e:
         morphenv.simulate(scenario="random", seed=1, dispersion=dispersion)
     assert e.value.name == name, str(e.value)
-    with pytest.raises(ParameterError) as e:
+    with pytest.raises(ParameterError, match=name.rsplit(".", 1)[-1]) as e:
         gym.make("morphenv/Torque-v2", dispersion=dispersion)
     assert e.value.name == name, str(e.value)
 
 
 def test_an_onset_is_checked_against_the_episodes_length():
-    with pytest.raises(ParameterError) as e:
+    with pytest.raises(ParameterError, match="onset") as e:
         morphenv.simulate(scenario="random", seed=1, steps=1000, dispersion="default-v0")
     assert e.value.name == "dispersion.effectiveness_fault.onset" and "[0, 10]" in str(e.value)
-    with pytest.raises(ParameterError) as e:
+    with pytest.raises(ParameterError, match="onset") as e:
         gym.make("morphenv/Torque-v2", episode_steps=1000, dispersion="default-v0")
     assert e.value.name == "dispersion.effectiveness_fault.onset"
 
