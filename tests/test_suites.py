@@ -20,11 +20,11 @@ FINGERPRINTS = {
     "val-v0": "dffa8fc1973d5c05",
     "test-v0": "2a34ec12250cb4f4",
     "test-noise-v0": "208ebd1c990990fd",
-    "val-dispersed-v0": "a1a05652933448d8",
-    "test-dispersed-v0": "629a1685a7a54900",
+    "val-dispersed-v0": "8b71819275912b4e",
+    "test-dispersed-v0": "825e3bce7c7ada3f",
 }
 TRAIN_HEAD_FINGERPRINT = "843f996f119197ae"  # train-v0's first 1000 (the whole suite takes ~1 min)
-TRAIN_DISPERSED_HEAD_FINGERPRINT = "5fe751a35b48b44f"
+TRAIN_DISPERSED_HEAD_FINGERPRINT = "b9f5adf80fa397b4"
 
 
 @pytest.mark.parametrize("name", sorted(FINGERPRINTS))

@@ -682,13 +682,13 @@ fn default_v0_spec() -> Value {
         ]),
     ));
     // A quarter meet a disturbance regime change in 5-30 s: the disturbance up to doubled and a
-    // constant torque of up to 5 N m per channel (half eq. 43's pitch bias of 10 N m).
+    // constant torque of up to 20 N m per channel (eq. 43's peak in yaw and pitch).
     t.push((
         "disturbance_fault".into(),
         table(vec![
             ("probability", Value::Float(0.25)),
             ("onset", uniform(5.0, 30.0)),
-            ("torque", table(Channel::NAMES.iter().map(|c| (*c, uniform(-5.0, 5.0))).collect())),
+            ("torque", table(Channel::NAMES.iter().map(|c| (*c, uniform(-20.0, 20.0))).collect())),
             ("scale", uniform(1.0, 2.0)),
         ]),
     ));
