@@ -68,9 +68,8 @@ def main() -> None:
             res = morphenv.evaluate_gains("mmfac", list(gain_sets.values()), held_out, threads=args.threads)
             for g, n in enumerate(names):
                 atae = np.asarray(res.atae[g])
-                print(
-                    f"  {held_out.name:<24} {n:<16} ATAE mean {atae.mean():7.2f} median {np.median(atae):7.2f}  failures {int(np.sum(res.failed[g]))}/{len(atae)}"
-                )
+                fails = f"{int(np.sum(res.failed[g]))}/{len(atae)}"
+                print(f"  {held_out.name:<24} {n:<16} ATAE mean {atae.mean():7.2f} median {np.median(atae):7.2f}  failures {fails}")
 
 
 if __name__ == "__main__":
