@@ -37,6 +37,12 @@ GAIN_LOOPS: list[str]
 #: "reward_weights", "gains", "mmfac gains by channel", ...): dicts with name, doc, unit, type,
 #: optional, valid, choices, table and default. morphenv.schema reads them.
 SCHEMAS: dict[str, list[dict[str, Any]]]
+#: The dispersible quantities (run options): dicts with name, nominal, valid, unit, integer, doc.
+CONDITION_QUANTITIES: list[dict[str, Any]]
+#: The named dispersions' specs ("none", "default-v0"), as spec dicts.
+DISPERSIONS: dict[str, dict[str, Any]]
+#: The faults' parameter ranges, in words.
+FAULT_RANGES: dict[str, str]
 __version__: str
 
 __all__ = [
@@ -64,6 +70,11 @@ __all__ = [
     "evaluate_gains",
     "evaluate_runs",
     "scenario_fingerprint",
+    "dispersion_spec",
+    "scenario_conditions",
+    "CONDITION_QUANTITIES",
+    "DISPERSIONS",
+    "FAULT_RANGES",
     "COLUMNS",
     "STATE_NAMES",
     "DEFAULT_SUBSTEPS",
@@ -224,7 +235,16 @@ def evaluate_runs(
 
 def scenario_fingerprint(scenario: tuple[str, int, int], options: dict[str, Any] | None = None) -> int:
     """A 64-bit digest of the scenario ``(kind, case, seed)`` with the run ``options``: its initial
-    state, sensors, actuator and, every control step, span, disturbance and reference."""
+    state, sensors, actuator and, every control step, span, disturbance and reference; and, with a
+    dispersion, the conditions drawn (faults included)."""
+
+def dispersion_spec(spec: Any) -> Any:
+    """``spec`` (a dispersion's name or spec dict) checked by the core and returned as a spec dict
+    (a named one's table); ParameterError naming a bad entry and its valid range."""
+
+def scenario_conditions(scenario: tuple[str, int, int], options: dict[str, Any] | None = None) -> Any:
+    """The hidden conditions the scenario ``(kind, case, seed)`` draws with the run ``options``
+    (a dict; None without a dispersion): exactly those simulate and evaluate_gains fly."""
 
 def integrate_open_loop(case: int, deflections: npt.NDArray[np.float64], substeps: int | None = None) -> npt.NDArray[np.float64]:
     """The paper plant with ``deflections`` ``(N, 3)`` (rad, x/y/z) held per step, no controllers:
@@ -265,6 +285,8 @@ class Env:
         """(obs, reward, terminated, truncated, info); info has "termination" and, at the end,
         "ase", "atae", "tec". A NaN/inf or wrong-shaped action raises ParameterError, no change."""
     def observe(self) -> npt.NDArray[np.float32]: ...
+    def conditions(self) -> Any:
+        """The current episode's hidden conditions (a dict; None without a dispersion)."""
     def snapshot(self) -> dict[str, Any]:
         """t, state, attitude, reference, deflection, torque_command, span: for rendering."""
     def episode_stream_state(self) -> tuple[int, int, int, int]:
@@ -324,6 +346,8 @@ class EnvBatch:
     def attitude_errors(self) -> npt.NDArray[np.float64]:
         """(num_envs, 3) true attitude error (reference - attitude, rad) of each env at its next step."""
     def episode_returns(self) -> npt.NDArray[np.float64]: ...
+    def conditions(self) -> list[Any]:
+        """Each sub-env's current episode's hidden conditions (dicts; None without a dispersion)."""
     def episode_lengths(self) -> npt.NDArray[np.uint64]: ...
     def episode_seeds(self) -> npt.NDArray[np.uint64]: ...
     def terminations(self) -> list[str]:

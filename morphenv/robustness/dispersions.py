@@ -47,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from morphenv import _core
+from morphenv.conditions import QUANTITIES as _CORE_QUANTITIES
 from morphenv.errors import ParameterError
 from morphenv.vehicle import PARAMETERS as _VEHICLE_PARAMETERS
 
@@ -77,16 +77,28 @@ class Quantity:
         return (v > self.low if self.low_open else v >= self.low) and v <= self.high
 
 
+def _core_range(name: str) -> tuple[float, float, bool]:
+    """``(low, high, low_open)`` of a quantity the core's hidden conditions share with this
+    module (``morphenv.conditions.QUANTITIES``): its range has one home, the run options' schema."""
+    valid = _CORE_QUANTITIES[name]["valid"]
+    low, high = (float(v) for v in valid[1:-1].split(","))
+    return low, high, valid[0] == "("
+
+
 def _quantities() -> dict[str, Quantity]:
     q: dict[str, Quantity] = {}
     for name, meaning in _VEHICLE_PARAMETERS.items():
-        q[f"vehicle_scale.{name}"] = Quantity(f"vehicle_scale.{name}", 1.0, 0.0, 10.0, low_open=True, meaning=f"scale of {meaning or name}")
-    q["sensor_angle_std"] = Quantity("sensor_angle_std", 0.0, 0.0, math.inf, meaning="Euler-angle noise std, rad")
-    q["sensor_rate_std"] = Quantity("sensor_rate_std", 0.0, 0.0, math.inf, meaning="body-rate noise std, rad/s")
+        low, high, low_open = _core_range(f"vehicle_scale.{name}")
+        q[f"vehicle_scale.{name}"] = Quantity(f"vehicle_scale.{name}", 1.0, low, high, low_open=low_open, meaning=f"scale of {meaning or name}")
+    for name, meaning in (("sensor_angle_std", "Euler-angle noise std, rad"), ("sensor_rate_std", "body-rate noise std, rad/s")):
+        low, high, low_open = _core_range(name)
+        q[name] = Quantity(name, 0.0, low, high, low_open=low_open, meaning=meaning)
     for ch in BIAS_CHANNELS:
-        q[f"sensor_bias.{ch}"] = Quantity(f"sensor_bias.{ch}", 0.0, -0.1, 0.1, meaning=f"{ch} angle measurement bias, rad")
+        low, high, low_open = _core_range(f"sensor_bias.{ch}")
+        q[f"sensor_bias.{ch}"] = Quantity(f"sensor_bias.{ch}", 0.0, low, high, low_open=low_open, meaning=f"{ch} angle measurement bias, rad")
     for name, meaning in (("delay_steps", "measurement delay"), ("input_delay_steps", "torque-command (input) delay")):
-        q[name] = Quantity(name, 0.0, 0.0, float(_core.MAX_DELAY_STEPS), integer=True, meaning=f"{meaning}, control steps")
+        low, high, low_open = _core_range(name)
+        q[name] = Quantity(name, 0.0, low, high, low_open=low_open, integer=True, meaning=f"{meaning}, control steps")
     q["rudder_lag"] = Quantity("rudder_lag", 0.0, 0.0, math.inf, meaning="rudder first-order lag, s")
     q["rudder_rate_limit"] = Quantity("rudder_rate_limit", math.inf, 0.0, math.inf, low_open=True, meaning="rudder rate limit, rad/s")
     q["rudder_limit"] = Quantity("rudder_limit", 0.52, 0.0, 1.0, low_open=True, meaning="rudder deflection limit, rad")
