@@ -892,7 +892,7 @@ mod tests {
         ];
         for (v, name) in cases {
             let err = Dispersion::parse(&v).unwrap_err();
-            assert!(err.to_string().starts_with(name), "{name}: {err}");
+            assert_eq!(err.name(), name, "{err}");
         }
         let late = spec(vec![(
             "effectiveness_fault",
@@ -903,7 +903,7 @@ mod tests {
             ]),
         )]);
         let err = Dispersion::parse(&late).unwrap().check_duration(36.0).unwrap_err();
-        assert!(err.to_string().starts_with("effectiveness_fault.onset"), "{err}");
+        assert_eq!(err.name(), "effectiveness_fault.onset", "{err}");
     }
 
     #[test]
