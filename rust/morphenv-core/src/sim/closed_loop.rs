@@ -607,6 +607,46 @@ mod tests {
 
     use crate::scenario::{BandLimitedNoise, DisturbanceTerm, SensorNoise};
 
+    /// A fault changes nothing before its onset step, changes the run after it, and the next
+    /// reset flies the unfaulted scenario again (then the fault once more, bit for bit).
+    #[test]
+    fn faults_set_in_at_their_onset_and_reset_restores_the_scenario() {
+        use crate::scenario::{DisturbanceFault, EffectivenessFault, Faults};
+        let config = ControllerConfig::paper(AttitudeLaw::Mmfac);
+        let plain = Scenario::paper(2).unwrap();
+        let faulted = Scenario {
+            faults: Faults {
+                effectiveness: Some(EffectivenessFault {
+                    channel: Channel::Pitch,
+                    fraction: 0.3,
+                    onset: 5.0,
+                }),
+                disturbance: Some(DisturbanceFault {
+                    onset: 8.0,
+                    torque: [1.0, 2.0, 3.0],
+                    scale: 2.0,
+                }),
+            },
+            ..plain.clone()
+        };
+        let a = Simulation::new(plain, config.clone(), 0).unwrap().run();
+        let mut sim = Simulation::new(faulted, config, 0).unwrap();
+        let b = sim.run();
+        let (pa, pb) = (a.column("phi").unwrap(), b.column("phi").unwrap());
+        assert_eq!(
+            pa[..500].iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+            pb[..500].iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+        );
+        assert_ne!(pa[600..], pb[600..]);
+        let (da, db) = (a.column("d_z").unwrap(), b.column("d_z").unwrap());
+        assert_eq!(da[799], db[799]);
+        assert!((db[900] - (2.0 * da[900] + 3.0)).abs() < 1e-9);
+        sim.reset(0);
+        assert_eq!(sim.scenario().disturbance.len(), 1);
+        let again = sim.run();
+        assert_eq!(again.indices, b.indices);
+    }
+
     /// The input delay delivers the command issued `d` steps earlier, zero before: a run with
     /// delay `d` fed `u(k)` is the run without delay fed `u(k - d)`, for either actuation.
     #[test]
