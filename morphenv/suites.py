@@ -19,6 +19,12 @@ suite             split   scenarios
                           2-step (0.02 s) measurement delay
 ================= ======= ===========================================================================
 
+``train-dispersed-v0``, ``val-dispersed-v0`` and ``test-dispersed-v0`` are ``train-v0``, ``val-v0``
+and ``test-v0``'s scenarios under the ``default-v0`` dispersion (option ``{"dispersion":
+"default-v0"}``): each scenario draws hidden conditions (vehicle scales, delays, sensor noise and
+bias, faults) from its own seed, see ``docs/conditions.md``; :meth:`Suite.nominal` gives the
+undispersed twin.
+
 A random scenario is the one an env draws when reset with the scenario's seed
 (``gym.make("morphenv/Torque-v2", scenario="random").reset(seed=s)``, default randomization
 ranges, the paper's 36 s), which ``morphenv.simulate(scenario="random", seed=s)`` flies exactly.
@@ -170,12 +176,17 @@ class Suite:
         return self._subset(f"{self.name}[{i}]", (ref.case,) if ref.kind == "paper" else (), () if ref.kind == "paper" else (ref.seed,))
 
     def nominal(self) -> Suite:
-        """The nominal twin: the same scenarios without the condition options (see
-        :data:`TASK_OPTIONS`), named ``"<name>@nominal"``; the suite itself when it has none."""
+        """The nominal twin: the same scenarios without the condition options (every option but
+        :data:`TASK_OPTIONS`, a ``dispersion`` included): the nominal problem a tuner's relative
+        limits refer to. A ``*-dispersed-*`` suite whose only condition is its dispersion is named
+        as its undispersed twin (``test-dispersed-v0`` -> ``test-v0``), any other ``"<name>@nominal"``;
+        the suite itself when it has no condition."""
         kept = nominal_options(self.options)
         if len(kept) == len(self.options):
             return self
-        return Suite(f"{self.name}@nominal", self.split, f"{self.description} (nominal twin)", self.cases, self.seeds, kept)
+        only_dispersion = set(self.options) - set(kept) == {"dispersion"}
+        name = self.name.replace("-dispersed-", "-", 1) if only_dispersion and "-dispersed-" in self.name else f"{self.name}@nominal"
+        return Suite(name, self.split, f"{self.description} (nominal twin)", self.cases, self.seeds, kept)
 
     def _subset(self, name: str, cases: tuple[int, ...], seeds: Sequence[int]) -> Suite:
         return Suite(name, self.split, f"{self.description} (subset)", tuple(cases), seeds, dict(self.options))
@@ -242,3 +253,16 @@ register(
         options={"sensor_noise": (1e-4, 1e-3), "delay_steps": 2},
     )
 )
+# test-v0 and its twins under default-v0's hidden conditions (docs/conditions.md): each scenario
+# draws its vehicle scales, delays, sensor noise and bias and faults from its own seed.
+register(Suite("train-dispersed-v0", "train", "train-v0 under the default-v0 dispersion", seeds=range(0, 100_000), options={"dispersion": "default-v0"}))
+register(
+    Suite(
+        "val-dispersed-v0",
+        "val",
+        "val-v0 under the default-v0 dispersion",
+        seeds=range(SEED_RANGES["val"].start, SEED_RANGES["val"].start + 100),
+        options={"dispersion": "default-v0"},
+    )
+)
+register(Suite("test-dispersed-v0", "test", "test-v0 under the default-v0 dispersion", seeds=_TEST_SEEDS, options={"dispersion": "default-v0"}))
