@@ -49,6 +49,7 @@ __all__ = [
     "OBS_NAMES",
     "OBS_DIM",
     "OBS_CLIP",
+    "MAX_HISTORY",
     "OBS_SCALES",
     "GAIN_TUNING_SPANS",
     "MAX_NUM_ENVS",
@@ -230,11 +231,14 @@ def integrate_open_loop(case: int, deflections: npt.NDArray[np.float64], substep
     """The paper plant with ``deflections`` ``(N, 3)`` (rad, x/y/z) held per step, no controllers:
     the states ``(N + 1, 12)`` in STATE_NAMES order."""
 
-#: Observation names in order (see morphenv.envs.MorphEnv for the table and scales).
+#: The blind frame's observation names in order (v2's whole observation; see morphenv.envs.MorphEnv for
+#: the table and scales, and env_info(config)["obs_names"] for any config's).
 OBS_NAMES: list[str]
 OBS_DIM: int
 #: Every observation value is clipped to [-OBS_CLIP, OBS_CLIP].
 OBS_CLIP: float
+#: Most frames an env config's ``history`` stacks.
+MAX_HISTORY: int
 #: What the observation divides by: error (rad), rate (rad/s), ref_rate (rad/s), morph_rate (1/s).
 OBS_SCALES: dict[str, float]
 #: GainTuning's action per channel, in order: (MMFAC gain, span); value a sets gain = base * span**a.
@@ -249,7 +253,8 @@ FAILURE_TERMINATIONS: list[str]
 
 def env_info(config: dict[str, Any] | None = None) -> dict[str, Any]:
     """What an Env config (fields of SCHEMAS["env config"]) means, without building an env:
-    config (every field), act_dim, action_names, episode_control_steps, control_steps_per_env_step,
+    config (every field), act_dim, action_names, obs_dim, obs_names (oldest frame first, an older
+    frame's names suffixed @t-j), frame_dim, episode_control_steps, control_steps_per_env_step,
     env_steps_per_episode."""
 
 @final

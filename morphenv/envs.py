@@ -1,15 +1,21 @@
 """Gymnasium environments: the morphing vehicle flown by an agent.
 
-Three ids are registered on ``import morphenv`` (Gymnasium 1.x has no plugin entry points, so
-``gym.make("morphenv:morphenv/Torque-v2")`` imports the package for you):
+Six ids are registered on ``import morphenv`` (Gymnasium 1.x has no plugin entry points, so
+``gym.make("morphenv:morphenv/Torque-v3")`` imports the package for you), three kinds in two
+versions:
 
-=========================== ================================================================
-id                          the action
-=========================== ================================================================
-``morphenv/Torque-v2``      the three torque commands (the rudder MFAC loop realises them)
-``morphenv/GainTuning-v2``  MMFAC's gains per channel, every ``decision_interval`` steps
-``morphenv/Residual-v2``    a bounded torque added to MMFAC's command (residual RL)
-=========================== ================================================================
+=============================== ================================================================
+id                              the action
+=============================== ================================================================
+``morphenv/Torque-v3``          the three torque commands (the rudder MFAC loop realises them)
+``morphenv/GainTuning-v3``      MMFAC's gains per channel, every ``decision_interval`` steps
+``morphenv/Residual-v3``        a bounded torque added to MMFAC's command (residual RL)
+=============================== ================================================================
+
+The ``-v2`` ids (same kinds, ``TorqueEnv``, ``GainTuningEnv``, ``ResidualEnv``) observe the 18
+``blind`` values only and take neither ``observation`` nor ``history``; the ``-v3`` ids
+(``TorqueEnvV3``, ...) observe ``observation="adaptive"`` by default (the controllers' online
+estimates and the env's last action besides) and stack ``history`` frames.
 
 Every id has a ``vector_entry_point``: ``gym.make_vec(id, num_envs=N,
 vectorization_mode="vector_entry_point")`` gives :class:`morphenv.vector.MorphVectorEnv`, all N
@@ -33,7 +39,20 @@ from morphenv import gains as gains_module
 from morphenv.errors import ParameterError, UnknownArgumentError
 from morphenv.schema import defaults, describe, fields
 
-__all__ = ["ACTION_DIMS", "ENV_IDS", "GainTuningEnv", "MorphEnv", "ResidualEnv", "TorqueEnv", "core_config", "env_info", "resolve_env_id"]
+__all__ = [
+    "ACTION_DIMS",
+    "ENV_IDS",
+    "GainTuningEnv",
+    "GainTuningEnvV3",
+    "MorphEnv",
+    "ResidualEnv",
+    "ResidualEnvV3",
+    "TorqueEnv",
+    "TorqueEnvV3",
+    "core_config",
+    "env_info",
+    "resolve_env_id",
+]
 
 OBS_NAMES: tuple[str, ...] = tuple(_core.OBS_NAMES)
 OBS_DIM: int = _core.OBS_DIM
@@ -46,10 +65,21 @@ ENV_IDS: dict[str, str] = {
     "morphenv/Torque-v2": "torque",
     "morphenv/GainTuning-v2": "gain_tuning",
     "morphenv/Residual-v2": "residual",
+    "morphenv/Torque-v3": "torque",
+    "morphenv/GainTuning-v3": "gain_tuning",
+    "morphenv/Residual-v3": "residual",
 }
+#: The env config fields only the v3 ids take (v2's observation is frozen: ``blind``, one frame).
+V3_KWARGS = ("observation", "history")
+#: Where a v3 id's defaults differ from the core's (which are v2's).
+V3_DEFAULTS: dict[str, Any] = {"observation": "adaptive"}
+#: Each v3 id and the v2 id of its kind: v3 changes only the observation, so the v3 ids take
+#: v2's shipped hyperparameters where their files have no v3 entry (``morphenv.hyperparams.entry``).
+V2_OF: dict[str, str] = {env_id: env_id.replace("-v3", "-v2") for env_id in ENV_IDS if env_id.endswith("-v3")}
 
 #: Action values per registered id (from the core).
 ACTION_DIMS: dict[str, int] = {env_id: _core.env_info({"kind": kind})["act_dim"] for env_id, kind in ENV_IDS.items()}
+
 
 _D = defaults("env config")
 #: Keyword arguments every env takes, and the ones only some kinds take (the core's env config
@@ -74,8 +104,23 @@ COMMON_KWARGS = (
 KIND_KWARGS = {"torque": ("actuator",), "gain_tuning": ("decision_interval",), "residual": ("residual_limit",)}
 
 
+def _kind_of(kind_or_id: str) -> tuple[str, tuple[str, ...], dict[str, Any]]:
+    """``(kind, the version's own keywords, its defaults)`` for a kind (``"torque"``: every
+    field, the core's defaults) or an env id (its version's)."""
+    if kind_or_id in KIND_KWARGS:
+        return kind_or_id, V3_KWARGS, {}
+    env_id = resolve_env_id(kind_or_id)
+    if env_id in V2_OF:
+        return ENV_IDS[env_id], V3_KWARGS, V3_DEFAULTS
+    return ENV_IDS[env_id], (), {}
+
+
 def core_config(kind: str, **kwargs: Any) -> dict[str, Any]:
     """The Rust ``Env`` config dict for the keyword arguments of a morphenv Gymnasium env.
+
+    ``kind`` is a kind (``"torque"``, ``"gain_tuning"``, ``"residual"``: every core field
+    accepted, the core's defaults) or an env id (``"morphenv/Torque-v3"``: that version's
+    keywords and defaults; a v2 id refuses ``observation`` and ``history``).
 
     Shared by the single env, :class:`morphenv.vector.MorphVectorEnv` and
     :class:`morphenv.sb3.MorphVecEnv`, so the three accept exactly the same arguments with the
@@ -85,7 +130,8 @@ def core_config(kind: str, **kwargs: Any) -> dict[str, Any]:
     """
     from morphenv.simulation import split_sensor_noise
 
-    allowed = COMMON_KWARGS + KIND_KWARGS[kind]
+    kind, version_kwargs, version_defaults = _kind_of(kind)
+    allowed = COMMON_KWARGS + KIND_KWARGS[kind] + version_kwargs
     unknown = sorted(set(kwargs) - set(allowed))
     if unknown:
         raise UnknownArgumentError(
@@ -93,7 +139,7 @@ def core_config(kind: str, **kwargs: Any) -> dict[str, Any]:
             name=unknown[0],
             valid=", ".join(allowed),
         )
-    config = {k: v for k, v in kwargs.items() if k != "render_mode" and v is not None}
+    config = {**version_defaults, **{k: v for k, v in kwargs.items() if k != "render_mode" and v is not None}}
     config["kind"] = kind
     if "sensor_noise" in config:
         noise = config.pop("sensor_noise")
@@ -112,9 +158,10 @@ def core_config(kind: str, **kwargs: Any) -> dict[str, Any]:
 
 
 def env_info(kind: str, **kwargs: Any) -> dict[str, Any]:
-    """What the keyword arguments mean for an env of ``kind``, from the core without building
-    one: ``config`` (every field), ``act_dim``, ``action_names``, ``episode_control_steps``,
-    ``control_steps_per_env_step`` and ``env_steps_per_episode``."""
+    """What the keyword arguments mean for an env of ``kind`` (a kind or an env id, as
+    :func:`core_config` takes it), from the core without building one: ``config`` (every field),
+    ``act_dim``, ``action_names``, ``obs_dim``, ``obs_names``, ``frame_dim``,
+    ``episode_control_steps``, ``control_steps_per_env_step`` and ``env_steps_per_episode``."""
     return _core.env_info(core_config(kind, **kwargs))
 
 
@@ -134,7 +181,7 @@ def resolve_env_id(env_id: str) -> str:
     return name
 
 
-_SPEC = """
+_OBS_V2 = """
     ## Observation space
 
     ``Box(-10, 10, (18,), float32)``; every value is normalised to order 1 and clipped to the
@@ -152,7 +199,71 @@ _SPEC = """
     | 11-13 | ``torque_*`` | last torque command | / torque limit (200 N m) |
     | 14-16 | ``deflection_*`` | last rudder deflections | / rudder limit (0.52 rad) |
     | 17 | ``time_left`` | fraction of the episode's own length left (1 after reset, 0 at its end) | 1 |
+"""
 
+_OBS_V3 = """
+    ## Observation space
+
+    ``Box(-10, 10, (history * frame_dim,), float32)``: the last ``history`` frames (default
+    {history}; at most {max_history}), oldest first; right after a reset every one of them is the
+    first frame. A frame's values are each normalised to order 1 and clipped to the bounds; they
+    are never NaN. ``morphenv.envs.env_info(id, **kwargs)["obs_names"]`` names every value (an
+    older frame's suffixed ``@t-j``, ``j`` env steps ago).
+
+    ``observation="blind"``: a frame is v2's 18 values (below). ``observation="adaptive"``
+    (default): those 18, then what the controllers have learnt online and the env's own last
+    action, so that an agent can infer a hidden change of the vehicle (a loss of control
+    effectiveness, a delay) from what the loops estimate rather than from the attitude alone:
+
+    | index | name | value | scale |
+    |---|---|---|---|
+{additions}
+
+    The rudder loop's estimate ``phi_c`` is the moment per radian of deflection it has learnt;
+    a channel whose control effectiveness drops moves it down (slowly: the loop's step size
+    ``eta`` is small). Under ``actuator="ideal"`` the rudder loop does not fly and its values
+    stay 1. MMFAC's estimate ``phi_hat`` is the rate response per unit torque it has learnt (a
+    change of inertia or an input delay moves it). Torque-v3 has no MMFAC values: MMFAC does not
+    fly there.
+
+    The first 18 values of a frame, in either mode:
+
+    | index | name | value | scale |
+    |---|---|---|---|
+    | 0-2 | ``error_roll/yaw/pitch`` | next reference minus measured angle | / 0.1 rad |
+    | 3-5 | ``rate_*`` | measured Euler-angle rates | / 0.5 rad/s |
+    | 6-8 | ``ref_rate_*`` | reference rates (0 between the reference's steps) | / 0.1 rad/s |
+    | 9 | ``morph`` | morphing fraction (span ratio - 1) / 0.5: 0 = State I, 1 = State II | 1 |
+    | 10 | ``morph_rate`` | span-ratio rate | / (0.5 / 3 s) |
+    | 11-13 | ``torque_*`` | last torque command | / torque limit (200 N m) |
+    | 14-16 | ``deflection_*`` | last rudder deflections | / rudder limit (0.52 rad) |
+    | 17 | ``time_left`` | fraction of the episode's own length left (1 after reset, 0 at its end) | 1 |
+"""
+
+_ADDITION_DOCS = {
+    "rudder_estimate": ("the rudder MFAC loop's estimate ``phi_c``", "/ its initial value (``gains`` ``rudder.*.phi_init``)"),
+    "mmfac_estimate": ("MMFAC's estimate ``phi_hat``", "/ its initial value (``gains`` ``mmfac.*.phi_init``)"),
+    "last_residual": ("the last action (clipped to [-1, 1]; 0 after reset)", "1"),
+    "last": ("the last action, per gain (clipped to [-1, 1]; 0 after reset)", "1"),
+}
+
+
+def _additions_table(kind: str) -> str:
+    """The rows of the adaptive frame's values after the first 18, from the core's names."""
+    names = _core.env_info({"kind": kind, "observation": "adaptive"})["obs_names"][OBS_DIM:]
+    rows, i = [], 0
+    while i < len(names):
+        group = next(g for g in _ADDITION_DOCS if names[i].startswith(g + "_"))
+        j = i
+        while j < len(names) and names[j].startswith(group + "_") and (group != "last" or not names[j].startswith("last_residual")):
+            j += 1
+        value, scale = _ADDITION_DOCS[group]
+        rows.append(f"    | {OBS_DIM + i}-{OBS_DIM + j - 1} | ``{names[i]}`` ... ``{names[j - 1]}`` | {value} | {scale} |")
+        i = j
+    return "\n".join(rows)
+
+
+_SPEC = """
     ## Reward
 
     Made for learning, apart from the paper's indices (exact in ``info`` at the episode's end and
@@ -217,6 +328,9 @@ _SPEC = """
 
     ## Version history
 
+    - v3: the ``observation`` (``"adaptive"`` by default: the controllers' estimates and the last
+      action besides v2's values; ``"blind"``: v2's) and ``history`` (frames stacked) arguments.
+      Everything else is v2's, bit for bit with ``observation="blind"``.
     - v2: the bounded reward above (v1's was ``-(w_ase e^2 + w_tec D)`` per step plus
       ``w_div`` per step left at a divergence: unbounded, and past 1 rad of error a crash paid);
       GainTuning's action moves five gains per channel over wider spans, ``mu`` among them.
@@ -227,9 +341,13 @@ _SPEC = """
 """
 
 
-def _spec(kind_args: tuple[str, ...]) -> str:
-    names = [n for n in COMMON_KWARGS if n in _D] + list(kind_args)
-    return _SPEC.format(reward=describe("reward_weights"), arguments=describe("env config", names), **_core.DIVERGENCE_LIMITS)
+def _spec(kind: str, version: int = 2) -> str:
+    names = [n for n in COMMON_KWARGS if n in _D] + list(KIND_KWARGS[kind]) + (list(V3_KWARGS) if version >= 3 else [])
+    rest = _SPEC.format(reward=describe("reward_weights"), arguments=describe("env config", names), **_core.DIVERGENCE_LIMITS)
+    if version < 3:
+        return _OBS_V2 + rest
+    history = fields("env config")["history"]
+    return _OBS_V3.format(additions=_additions_table(kind), history=history["default"], max_history=_core.MAX_HISTORY) + rest
 
 
 class MorphEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -238,18 +356,21 @@ class MorphEnv(gym.Env[np.ndarray, np.ndarray]):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
     kind: ClassVar[str] = "torque"
+    env_id: ClassVar[str] = "morphenv/Torque-v2"
+    #: The v3 classes' own arguments (``observation``, ``history``), set before ``_setup``.
+    _version_kwargs: dict[str, Any] = {}
 
     def _setup(self, kwargs: dict[str, Any]) -> None:
         render_mode = kwargs.get("render_mode")
         if render_mode not in (None, "rgb_array"):
             raise ParameterError(f"unknown render_mode {render_mode!r}: valid choices are None, 'rgb_array'", name="render_mode", valid="None, 'rgb_array'")
         self.render_mode = render_mode
-        self._kwargs = {k: v for k, v in kwargs.items() if k != "render_mode"}
+        self._kwargs = {**{k: v for k, v in kwargs.items() if k != "render_mode"}, **self._version_kwargs}
         from morphenv.simulation import shorthand_names
 
         with shorthand_names(self._kwargs):
-            self._core = _core.Env(core_config(self.kind, **self._kwargs))
-        self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, shape=(OBS_DIM,), dtype=np.float32)
+            self._core = _core.Env(core_config(self.env_id, **self._kwargs))
+        self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, shape=(self._core.obs_dim,), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self._core.act_dim,), dtype=np.float32)
         self._seeded = False
         self._actions: list[np.ndarray] = []
@@ -339,6 +460,7 @@ class MorphEnv(gym.Env[np.ndarray, np.ndarray]):
 
 class TorqueEnv(MorphEnv):
     kind = "torque"
+    env_id = "morphenv/Torque-v2"
 
     def __init__(
         self,
@@ -363,15 +485,16 @@ class TorqueEnv(MorphEnv):
         self._setup({k: v for k, v in locals().items() if k not in ("self", "__class__")})
 
 
-TorqueEnv.__doc__ = """``morphenv/Torque-v2``: the agent commands the three torques.
-
+_TORQUE_ACTION = """
     ## Action space
 
     ``Box(-1, 1, (3,), float32)``: torque commands in body-axis order (roll ``M_x``, yaw ``M_y``,
     pitch ``M_z``) as fractions of the 200 N m torque limit. With ``actuator="mfac"`` (default) the
     paper's rudder MFAC loop turns them into rudder deflections; with ``actuator="ideal"`` they act
     directly as moments and the rudders stay at 0. One env step is one 0.01 s control step.
-    """ + _spec(KIND_KWARGS["torque"])
+    """
+TorqueEnv.__doc__ = """``morphenv/Torque-v2``: the agent commands the three torques.
+    """ + _TORQUE_ACTION + _spec("torque")
 
 
 def _spans_table() -> str:
@@ -384,6 +507,7 @@ def _spans_table() -> str:
 
 class GainTuningEnv(MorphEnv):
     kind = "gain_tuning"
+    env_id = "morphenv/GainTuning-v2"
 
     def __init__(
         self,
@@ -408,9 +532,7 @@ class GainTuningEnv(MorphEnv):
         self._setup({k: v for k, v in locals().items() if k not in ("self", "__class__")})
 
 
-GainTuningEnv.__doc__ = (
-    """``morphenv/GainTuning-v2``: the agent tunes MMFAC's gains while MMFAC flies.
-
+_GAIN_TUNING_ACTION = """
     ## Action space
 
     ``Box(-1, 1, (15,), float32)``: per channel in body-axis order roll, yaw, pitch, five values
@@ -428,12 +550,14 @@ GainTuningEnv.__doc__ = (
     ``decision_interval`` control steps: one env step, whose reward is those steps' mean. An
     episode of the default 36 s is 360 env steps.
     """.replace("{spans}", _spans_table())
-    + _spec(KIND_KWARGS["gain_tuning"])
-)
+
+GainTuningEnv.__doc__ = """``morphenv/GainTuning-v2``: the agent tunes MMFAC's gains while MMFAC flies.
+    """ + _GAIN_TUNING_ACTION + _spec("gain_tuning")
 
 
 class ResidualEnv(MorphEnv):
     kind = "residual"
+    env_id = "morphenv/Residual-v2"
 
     def __init__(
         self,
@@ -458,29 +582,70 @@ class ResidualEnv(MorphEnv):
         self._setup({k: v for k, v in locals().items() if k not in ("self", "__class__")})
 
 
-ResidualEnv.__doc__ = """``morphenv/Residual-v2``: the agent adds a bounded torque to MMFAC's command.
-
+_RESIDUAL_ACTION = """
     ## Action space
 
     ``Box(-1, 1, (3,), float32)``: body-axis order (roll, yaw, pitch), times ``residual_limit``,
     added to the command of MMFAC (flying ``gains``, by default the paper's); the sum is clipped to
     the 200 N m torque limit and realised by the rudder MFAC loop. The all-zero action is MMFAC
     itself.
-    """ + _spec(KIND_KWARGS["residual"])
+    """
+ResidualEnv.__doc__ = """``morphenv/Residual-v2``: the agent adds a bounded torque to MMFAC's command.
+    """ + _RESIDUAL_ACTION + _spec("residual")
 
-_CLASSES: dict[str, type[MorphEnv]] = {"torque": TorqueEnv, "gain_tuning": GainTuningEnv, "residual": ResidualEnv}
+
+class TorqueEnvV3(TorqueEnv):
+    env_id = "morphenv/Torque-v3"
+
+    def __init__(self, *, observation: str = V3_DEFAULTS["observation"], history: int = _D["history"], **kwargs: Any) -> None:
+        self._version_kwargs = {"observation": observation, "history": history}
+        super().__init__(**kwargs)
+
+
+class GainTuningEnvV3(GainTuningEnv):
+    env_id = "morphenv/GainTuning-v3"
+
+    def __init__(self, *, observation: str = V3_DEFAULTS["observation"], history: int = _D["history"], **kwargs: Any) -> None:
+        self._version_kwargs = {"observation": observation, "history": history}
+        super().__init__(**kwargs)
+
+
+class ResidualEnvV3(ResidualEnv):
+    env_id = "morphenv/Residual-v3"
+
+    def __init__(self, *, observation: str = V3_DEFAULTS["observation"], history: int = _D["history"], **kwargs: Any) -> None:
+        self._version_kwargs = {"observation": observation, "history": history}
+        super().__init__(**kwargs)
+
+
+TorqueEnvV3.__doc__ = """``morphenv/Torque-v3``: the agent commands the three torques, observing the rudder loop's estimates.
+
+    The arguments are those of :class:`TorqueEnv` (``morphenv/Torque-v2``) and ``observation``, ``history``.
+    """ + _TORQUE_ACTION + _spec("torque", 3)
+GainTuningEnvV3.__doc__ = """``morphenv/GainTuning-v3``: the agent tunes MMFAC's gains, observing the loops' estimates.
+
+    The arguments are those of :class:`GainTuningEnv` (``morphenv/GainTuning-v2``) and ``observation``, ``history``.
+    """ + _GAIN_TUNING_ACTION + _spec("gain_tuning", 3)
+ResidualEnvV3.__doc__ = """``morphenv/Residual-v3``: the agent adds a torque to MMFAC's, observing the loops' estimates.
+
+    The arguments are those of :class:`ResidualEnv` (``morphenv/Residual-v2``) and ``observation``, ``history``.
+    """ + _RESIDUAL_ACTION + _spec("residual", 3)
+
+#: The class of every registered id.
+ENV_CLASSES: dict[str, type[MorphEnv]] = {c.env_id: c for c in (TorqueEnv, GainTuningEnv, ResidualEnv, TorqueEnvV3, GainTuningEnvV3, ResidualEnvV3)}
 
 
 def register_envs() -> None:
-    """Registers the three ids with Gymnasium (idempotent). No ``max_episode_steps`` is
+    """Registers the six ids with Gymnasium (idempotent). No ``max_episode_steps`` is
     registered: each env ends its own episodes, so ``gym.make`` adds no ``TimeLimit`` unless
     asked (``gym.make(id, max_episode_steps=N)``, which then agrees with the env's own
     ``max_episode_steps=N``)."""
     for env_id, kind in ENV_IDS.items():
         if env_id in gym.registry:
             continue
+        suffix = "_v3" if env_id in V2_OF else ""
         gym.register(
             id=env_id,
-            entry_point=f"morphenv.envs:{_CLASSES[kind].__name__}",
-            vector_entry_point=f"morphenv.vector:make_{kind}",
+            entry_point=f"morphenv.envs:{ENV_CLASSES[env_id].__name__}",
+            vector_entry_point=f"morphenv.vector:make_{kind}{suffix}",
         )

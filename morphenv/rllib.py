@@ -72,7 +72,6 @@ _OWN_KEYS = {
 }
 
 
-_ENV_CLASSES = {cls.kind: cls for cls in (TorqueEnv, GainTuningEnv, ResidualEnv)}
 
 
 class MissingRLlib(MorphenvError, ImportError):
@@ -122,7 +121,7 @@ def make_env(env_id: str, env_config: Mapping[str, Any] | None = None) -> Any:
     num_envs = kwargs.pop("num_envs", None)
     if num_envs is None:
         return gym.make(env_id, **kwargs)
-    return RunnerVectorEnv(_ENV_CLASSES[ENV_IDS[env_id]], num_envs=num_envs, **kwargs)
+    return RunnerVectorEnv(ENV_CLASSES[env_id], num_envs=num_envs, **kwargs)
 
 
 def register_envs(ids: Any = None) -> list[str]:
@@ -326,7 +325,7 @@ def train_rllib(
             valid=valid,
         )
     env_kwargs = dict(env_kwargs or {})
-    env_info(ENV_IDS[env_id], **env_kwargs)  # refuses bad env kwargs here, not in a runner process
+    env_info(env_id, **env_kwargs)  # refuses bad env kwargs here, not in a runner process
     algo_kwargs = copy.deepcopy(dict(algo_kwargs or {}))
     out = Path(out).resolve()  # RLlib's checkpoints take absolute paths
     if (out / CHECKPOINT_DIR).exists() and not overwrite:

@@ -108,7 +108,7 @@ def eval_kwargs(env_id: str, train_kwargs: Mapping[str, Any] | None = None, over
     for key in ("scenario", "case"):
         if key in out:
             raise ParameterError(f"{key!r} is set by the evaluation sets (the paper's cases and the randomised held-out set); leave it out")
-    core_config(kind, **out)  # validates
+    core_config(env_id, **out)  # validates, the version's keywords included
     return out
 
 
@@ -116,7 +116,8 @@ def _torque_kwargs(env_id: str, kwargs: Mapping[str, Any]) -> dict[str, Any]:
     """Torque-v2 kwargs flying the same scenarios as ``kwargs`` of ``env_id``: the common keys,
     with the episode length in control steps (a GainTuning step is ``decision_interval`` of them)."""
     kind = ENV_IDS[env_id]
-    out = {k: v for k, v in kwargs.items() if k not in ("decision_interval", "residual_limit")}
+    # The baselines fly Torque-v2, whose observation (blind, one frame) they never read.
+    out = {k: v for k, v in kwargs.items() if k not in ("decision_interval", "residual_limit", "observation", "history")}
     if kind == "gain_tuning":
         # The core says how many control steps the episode and its time limit are.
         info = env_info(kind, **kwargs)

@@ -25,7 +25,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 
 from morphenv import _core
 from morphenv._checks import check_int, check_seed
-from morphenv.envs import ENV_IDS, OBS_CLIP, OBS_DIM, MorphEnv, core_config, resolve_env_id
+from morphenv.envs import ENV_IDS, OBS_CLIP, MorphEnv, core_config, resolve_env_id
 from morphenv.errors import ParameterError, StateError
 
 __all__ = ["MorphVecEnv", "resolve_env_id"]
@@ -79,13 +79,13 @@ class MorphVecEnv(VecEnv):
         check_int("n_envs", n_envs, 1)
         check_seed("seed", seed)
         self.env_kwargs = dict(env_kwargs)
-        self.config = core_config(self.kind, **env_kwargs)
+        self.config = core_config(self.env_id, **env_kwargs)
         self._batch = _core.EnvBatch(self.config, num_envs=int(n_envs), threads=threads, autoreset="same_step")
         n = int(n_envs)
         self._attrs: list[dict[str, Any]] = [{} for _ in range(n)]
         self.spec = gym.spec(self.env_id)
         self.max_episode_steps = self._batch.episode_steps
-        observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, shape=(OBS_DIM,), dtype=np.float32)
+        observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, shape=(self._batch.obs_dim,), dtype=np.float32)
         action_space = spaces.Box(-1.0, 1.0, shape=(self._batch.act_dim,), dtype=np.float32)
         self.num_envs = n  # get_attr("render_mode") runs inside VecEnv.__init__
         super().__init__(n, observation_space, action_space)

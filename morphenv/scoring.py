@@ -345,7 +345,7 @@ def score_suites(
     base = action_kwargs(loaded)
     base.update(extra)
     if controller is None:
-        core_config(ENV_IDS[loaded.env_id], **base)  # refuses what the kind does not take, before any episode
+        core_config(loaded.env_id, **base)  # refuses what the kind does not take, before any episode
     compared = [b for b in baselines if not _is_baseline(loaded, specs[b])]
     labels = {**{b: specs[b].label for b in baselines}, "policy": loaded.label}
     settings = {"confidence": confidence, "alpha": alpha, "tec_margin": tec_margin, "n_resamples": n_resamples, "seed": seed}

@@ -19,7 +19,7 @@ from gymnasium.vector.utils import batch_space
 
 from morphenv import _core
 from morphenv._checks import check_int
-from morphenv.envs import OBS_CLIP, OBS_DIM, GainTuningEnv, MorphEnv, ResidualEnv, TorqueEnv, core_config
+from morphenv.envs import OBS_CLIP, GainTuningEnv, GainTuningEnvV3, MorphEnv, ResidualEnv, ResidualEnvV3, TorqueEnv, TorqueEnvV3, core_config
 from morphenv.errors import ParameterError
 
 _AUTORESET = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}
@@ -83,11 +83,11 @@ class MorphVectorEnv(VectorEnv):
         check_int("num_envs", num_envs, 1)
         self.env_class = env_class
         self._kwargs = dict(kwargs)
-        self._batch = _core.EnvBatch(core_config(env_class.kind, **kwargs), num_envs=int(num_envs), threads=threads, autoreset=_AUTORESET[mode])
+        self._batch = _core.EnvBatch(core_config(env_class.env_id, **kwargs), num_envs=int(num_envs), threads=threads, autoreset=_AUTORESET[mode])
         self.num_envs = int(num_envs)
         self.autoreset_mode = mode
         self.metadata = {**self.metadata, "autoreset_mode": mode}
-        self.single_observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, shape=(OBS_DIM,), dtype=np.float32)
+        self.single_observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, shape=(self._batch.obs_dim,), dtype=np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(self._batch.act_dim,), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -166,3 +166,18 @@ def make_gain_tuning(num_envs: int = 1, **kwargs: Any) -> MorphVectorEnv:
 def make_residual(num_envs: int = 1, **kwargs: Any) -> MorphVectorEnv:
     """Vector entry point of ``morphenv/Residual-v2``."""
     return MorphVectorEnv(ResidualEnv, num_envs=num_envs, **kwargs)
+
+
+def make_torque_v3(num_envs: int = 1, **kwargs: Any) -> MorphVectorEnv:
+    """Vector entry point of ``morphenv/Torque-v3``."""
+    return MorphVectorEnv(TorqueEnvV3, num_envs=num_envs, **kwargs)
+
+
+def make_gain_tuning_v3(num_envs: int = 1, **kwargs: Any) -> MorphVectorEnv:
+    """Vector entry point of ``morphenv/GainTuning-v3``."""
+    return MorphVectorEnv(GainTuningEnvV3, num_envs=num_envs, **kwargs)
+
+
+def make_residual_v3(num_envs: int = 1, **kwargs: Any) -> MorphVectorEnv:
+    """Vector entry point of ``morphenv/Residual-v3``."""
+    return MorphVectorEnv(ResidualEnvV3, num_envs=num_envs, **kwargs)

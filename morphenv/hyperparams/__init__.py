@@ -190,8 +190,9 @@ def check_entry(
 
 def entry(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
     """The entry of ``env_id`` in ``path`` (default: the shipped file of ``algo``), checked;
-    ``{}`` when the file has none for that env."""
-    from morphenv.envs import ENV_IDS
+    ``{}`` when the file has none for that env. A v3 id without an entry of its own takes its
+    v2 id's (:data:`morphenv.envs.V2_OF`: the versions differ only in the observation)."""
+    from morphenv.envs import ENV_IDS, V2_OF
 
     _check_algo(algo)
     path = Path(path) if path is not None else shipped_file(algo)
@@ -203,7 +204,8 @@ def entry(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, A
                 name="env_id",
                 valid=", ".join(ENV_IDS),
             )
-    found = dict(content.get(env_id) or {})
+    key = env_id if env_id in content else V2_OF.get(env_id, env_id)
+    found = dict(content.get(key) or {})
     check_entry(algo, env_id, found, str(path), lines)
     return found
 

@@ -86,8 +86,9 @@ __all__ = [
 
 #: Env kwargs that give a policy's actions their meaning: they carry over from its training
 #: config to wherever it is evaluated (the evaluator defines the scenarios, noise included).
-#: ``gains`` is the centre of GainTuning's action and the MMFAC under Residual.
-ACTION_KWARGS = ("actuator", "decision_interval", "residual_limit", "reward_weights", "gains")
+#: ``gains`` is the centre of GainTuning's action and the MMFAC under Residual; a v3 env's
+#: ``observation`` and ``history`` make the policy's input.
+ACTION_KWARGS = ("actuator", "decision_interval", "residual_limit", "reward_weights", "gains", "observation", "history")
 
 
 class Policy:
@@ -276,10 +277,10 @@ def resolve_baseline(spec: Any) -> Policy:
 def action_kwargs(policy: Policy) -> dict[str, Any]:
     """The :data:`ACTION_KWARGS` of ``policy``'s training env kwargs that its env takes: what
     carries over to an evaluation (the evaluator defines the scenarios)."""
-    from morphenv.envs import COMMON_KWARGS, ENV_IDS, KIND_KWARGS
+    from morphenv.envs import COMMON_KWARGS, ENV_IDS, KIND_KWARGS, V2_OF, V3_KWARGS
 
     kind = ENV_IDS[policy.env_id]
-    allowed = COMMON_KWARGS + KIND_KWARGS[kind]
+    allowed = COMMON_KWARGS + KIND_KWARGS[kind] + (V3_KWARGS if policy.env_id in V2_OF else ())
     return {k: v for k, v in policy.env_kwargs.items() if k in ACTION_KWARGS and k in allowed}
 
 

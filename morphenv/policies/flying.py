@@ -21,7 +21,7 @@ Group = tuple[Mapping[str, Any], Sequence[int]]
 def make_batch(env_id: str, env_kwargs: Mapping[str, Any], num_envs: int, threads: int = 0) -> Any:
     """The Rust batch of ``num_envs`` sub-envs of ``env_id`` that :func:`fly` steps (autoreset
     ``same_step``: an ended sub-env's next observation is its next episode's first)."""
-    return _core.EnvBatch(core_config(ENV_IDS[env_id], **env_kwargs), num_envs=num_envs, threads=threads, autoreset="same_step")
+    return _core.EnvBatch(core_config(env_id, **env_kwargs), num_envs=num_envs, threads=threads, autoreset="same_step")
 
 
 def fly(

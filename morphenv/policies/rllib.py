@@ -58,11 +58,12 @@ def load(spec: str | Path, *, env_id: str | None = None, device: str = "cpu") ->
     except ImportError:
         raise ParameterError(f"scoring an RLlib checkpoint needs ray[rllib] and torch: {INSTALL_HINT}") from None
     module = RLModule.from_checkpoint(str(module_dir.resolve()))
-    act_dim = env_info(ENV_IDS[env_id], **(config.get("env_kwargs") or {}))["act_dim"]
+    info = env_info(env_id, **(config.get("env_kwargs") or {}))
+    obs_dim, act_dim = info["obs_dim"], info["act_dim"]
     obs_shape, act_shape = tuple(module.observation_space.shape), tuple(module.action_space.shape)
-    if obs_shape != (_core.OBS_DIM,) or act_shape != (act_dim,):
+    if obs_shape != (obs_dim,) or act_shape != (act_dim,):
         raise ParameterError(
-            f"{checkpoint} has observation shape {obs_shape} and action shape {act_shape}; {env_id} has ({_core.OBS_DIM},) and ({act_dim},)",
+            f"{checkpoint} has observation shape {obs_shape} and action shape {act_shape}; {env_id} has ({obs_dim},) and ({act_dim},)",
             name="env_id",
         )
     policy = RLlibPolicy(module, normalize_actions=config.get("normalize_actions", True), clip_actions=config.get("clip_actions", False), device=device)

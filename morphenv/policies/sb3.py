@@ -19,7 +19,7 @@ import numpy as np
 from morphenv import _core
 from morphenv.algorithms import BY_NAME, LIBRARIES, LOADED_BY_SCORE, library_of_module
 from morphenv.baselines import BASELINES
-from morphenv.envs import ENV_IDS, env_info, resolve_env_id
+from morphenv.envs import V2_OF, V3_KWARGS, env_info, resolve_env_id
 from morphenv.errors import ParameterError
 from morphenv.policies import Policy
 
@@ -93,14 +93,17 @@ def _zip_algo(path: Path) -> str | None:
     return None
 
 
-def _check_spaces(model: Any, env_id: str | None, path: Path) -> None:
+def _check_spaces(model: Any, env_id: str | None, path: Path, env_kwargs: dict[str, Any]) -> None:
     if env_id is None:
         raise ParameterError(f"cannot tell which env {path} was trained on (action shape {model.action_space.shape}): pass --env")
-    act_dim = env_info(ENV_IDS[env_id])["act_dim"]
-    if tuple(model.observation_space.shape) != (_core.OBS_DIM,) or tuple(model.action_space.shape) != (act_dim,):
+    # The observation's shape depends on the training env's observation and history (v3).
+    carried = {k: v for k, v in env_kwargs.items() if k in V3_KWARGS and env_id in V2_OF}
+    info = env_info(env_id, **carried)
+    obs_dim, act_dim = info["obs_dim"], info["act_dim"]
+    if tuple(model.observation_space.shape) != (obs_dim,) or tuple(model.action_space.shape) != (act_dim,):
         raise ParameterError(
             f"{path} has observation shape {model.observation_space.shape} and action shape {model.action_space.shape}; "
-            f"{env_id} has ({_core.OBS_DIM},) and ({act_dim},)"
+            f"{env_id} has ({obs_dim},) and ({act_dim},)"
         )
 
 
@@ -132,8 +135,8 @@ def load(spec: str | Path, *, env_id: str | None, device: str) -> Policy:
         env_id = resolve_env_id(config["env_id"])
     if env_id is None:
         env_id = env_id_for_action_dim(model.action_space.shape[0])
-    _check_spaces(model, env_id, model_path)
     train_kwargs = config.get("env_kwargs") or {}
+    _check_spaces(model, env_id, model_path, train_kwargs)
     stats = normalization_file(model_path)
     if stats.is_file():
         model = NormalizedObservations(model, _load_normalization(stats))

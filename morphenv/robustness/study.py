@@ -116,7 +116,7 @@ def resolve_policy(spec: Any) -> Policy:
     from morphenv.envs import ENV_IDS, core_config
 
     carried = policies.action_kwargs(resolved)  # only what gives the actions their meaning: the study defines the runs
-    core_config(ENV_IDS[resolved.env_id], **carried)
+    core_config(resolved.env_id, **carried)
     return Policy(text or resolved.label, "env", model=resolved, env_kwargs=carried)
 
 
@@ -155,7 +155,7 @@ def _control_steps_per_env_step(policy: Policy, kwargs: Mapping[str, Any], recor
     (the error is seen only between env steps)."""
     from morphenv.envs import ENV_IDS, env_info
 
-    per = int(env_info(ENV_IDS[policy.model.env_id], **kwargs)["control_steps_per_env_step"])
+    per = int(env_info(policy.model.env_id, **kwargs)["control_steps_per_env_step"])
     if record_every and record_every % per:
         raise ParameterError(
             f"policy {policy.label!r}: decision_interval = {per}: the study records the attitude error "

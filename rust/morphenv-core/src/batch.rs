@@ -18,7 +18,7 @@
 //!   ([`EnvBatch::auto_threads`]); an explicit count is used as given (at most one per env).
 //!
 //! Buffers (row `i` is sub-env `i`), valid after each `reset` and `step`:
-//! `observations` (`N x OBS_DIM` f32), `rewards` (f64), `terminated`, `truncated`, `terminations`
+//! `observations` (`N x obs_dim` f32, [`EnvBatch::obs_dim`]), `rewards` (f64), `terminated`, `truncated`, `terminations`
 //! (the divergence reason, [`Termination::None`] unless terminated this step), `was_reset`
 //! (NextStep only: the sub-envs this step reset instead of stepping), and, for the episodes that
 //! ended, `final_observations` / `has_final` (SameStep only) and `episode_indices` /
@@ -26,7 +26,7 @@
 
 use std::sync::Mutex;
 
-use crate::env::{Env, EnvConfig, OBS_DIM};
+use crate::env::{Env, EnvConfig};
 use crate::error::{Error, Result};
 use crate::indices::Indices;
 use crate::pool::{Pool, lock};
@@ -83,6 +83,8 @@ pub struct EnvBatch {
     envs: Vec<Env>,
     mode: AutoReset,
     act_dim: usize,
+    /// Observation values per sub-env (the same for all: one config).
+    obs_dim: usize,
     /// Control steps one env step runs (the decision interval for GainTuning, else 1).
     steps_per_action: usize,
     started: bool,
@@ -136,10 +138,13 @@ impl EnvBatch {
         if !(1..=MAX_NUM_ENVS).contains(&num_envs) {
             return Err(Error::invalid("num_envs", num_envs, format!("[1, {MAX_NUM_ENVS}]")));
         }
+        // The config's own checks (the history's bound among them) before any sub-env exists.
+        config.validate()?;
         let envs = (0..num_envs)
             .map(|i| Env::with_stream_seed(config.clone(), i as u64))
             .collect::<Result<Vec<_>>>()?;
         let act_dim = config.kind.act_dim();
+        let obs_dim = envs[0].obs_dim();
         let steps_per_action = if config.kind == crate::env::EnvKind::GainTuning {
             config.decision_interval
         } else {
@@ -149,24 +154,25 @@ impl EnvBatch {
             envs,
             mode,
             act_dim,
+            obs_dim,
             steps_per_action,
             started: false,
             pending: vec![false; num_envs],
             was_reset: vec![false; num_envs],
-            obs: vec![0.0; num_envs * OBS_DIM],
+            obs: vec![0.0; num_envs * obs_dim],
             rewards: vec![0.0; num_envs],
             terminated: vec![false; num_envs],
             truncated: vec![false; num_envs],
             terminations: vec![Termination::None; num_envs],
             has_final: vec![false; num_envs],
-            final_obs: vec![0.0; num_envs * OBS_DIM],
+            final_obs: vec![0.0; num_envs * obs_dim],
             final_indices: vec![f64::NAN; num_envs * 3],
             final_returns: vec![f64::NAN; num_envs],
             final_lengths: vec![0; num_envs],
             cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
             pool: None,
         };
-        for (env, obs) in batch.envs.iter().zip(batch.obs.chunks_exact_mut(OBS_DIM)) {
+        for (env, obs) in batch.envs.iter().zip(batch.obs.chunks_exact_mut(obs_dim)) {
             env.observe(obs);
         }
         Ok(batch)
@@ -187,9 +193,9 @@ impl EnvBatch {
         self.act_dim
     }
 
-    /// Observation values per sub-env, [`OBS_DIM`].
+    /// Observation values per sub-env ([`Env::obs_dim`]).
     pub fn obs_dim(&self) -> usize {
-        OBS_DIM
+        self.obs_dim
     }
 
     /// When a sub-env whose episode ended is reset.
@@ -247,10 +253,11 @@ impl EnvBatch {
 
     fn reset_by(&mut self, seed_of: &(dyn Fn(usize) -> Option<u64> + Sync), threads: usize) -> Result<()> {
         let threads = self.resolve_threads(threads);
+        let od = self.obs_dim;
         self.run_chunks(threads, |offset, c| {
             for (j, env) in c.envs.iter_mut().enumerate() {
-                let obs = env.reset(seed_of(offset + j));
-                c.obs[j * OBS_DIM..(j + 1) * OBS_DIM].copy_from_slice(&obs);
+                env.start(seed_of(offset + j));
+                env.observe(&mut c.obs[j * od..(j + 1) * od]);
             }
             c.pending.fill(false);
             c.was_reset.fill(false);
@@ -287,17 +294,19 @@ impl EnvBatch {
             });
         }
         let mode = self.mode;
+        let od = self.obs_dim;
         let threads = self.resolve_threads(threads);
         self.run_chunks(threads, |offset, c| {
             for j in 0..c.envs.len() {
                 let env = &mut c.envs[j];
-                let obs = &mut c.obs[j * OBS_DIM..(j + 1) * OBS_DIM];
+                let obs = &mut c.obs[j * od..(j + 1) * od];
                 c.has_final[j] = false;
                 c.terminations[j] = Termination::None;
                 c.was_reset[j] = c.pending[j];
                 if c.pending[j] {
                     c.pending[j] = false;
-                    obs.copy_from_slice(&env.reset(None));
+                    env.start(None);
+                    env.observe(obs);
                     c.rewards[j] = 0.0;
                     c.terminated[j] = false;
                     c.truncated[j] = false;
@@ -322,9 +331,10 @@ impl EnvBatch {
                             c.pending[j] = true;
                         }
                         AutoReset::SameStep => {
-                            env.observe(&mut c.final_obs[j * OBS_DIM..(j + 1) * OBS_DIM]);
+                            env.observe(&mut c.final_obs[j * od..(j + 1) * od]);
                             c.has_final[j] = true;
-                            obs.copy_from_slice(&env.reset(None));
+                            env.start(None);
+                            env.observe(obs);
                         }
                     }
                 } else {
@@ -348,6 +358,7 @@ impl EnvBatch {
 
     fn run_chunks_unguarded(&mut self, threads: usize, f: impl Fn(usize, Chunk<'_>) + Sync) -> std::thread::Result<()> {
         let n = self.envs.len();
+        let od = self.obs_dim;
         let size = n.div_ceil(threads.max(1));
         let mut envs = &mut self.envs[..];
         let mut pending = &mut self.pending[..];
@@ -370,13 +381,13 @@ impl EnvBatch {
                 envs: take(&mut envs, m),
                 pending: take(&mut pending, m),
                 was_reset: take(&mut was_reset, m),
-                obs: take(&mut obs, m * OBS_DIM),
+                obs: take(&mut obs, m * od),
                 rewards: take(&mut rewards, m),
                 terminated: take(&mut terminated, m),
                 truncated: take(&mut truncated, m),
                 terminations: take(&mut terminations, m),
                 has_final: take(&mut has_final, m),
-                final_obs: take(&mut final_obs, m * OBS_DIM),
+                final_obs: take(&mut final_obs, m * od),
                 final_indices: take(&mut final_indices, 3 * m),
                 final_returns: take(&mut final_returns, m),
                 final_lengths: take(&mut final_lengths, m),
@@ -404,7 +415,7 @@ impl EnvBatch {
         pool.run(workers, &job)
     }
 
-    /// `N x OBS_DIM` observations, row-major.
+    /// `N x obs_dim` observations, row-major.
     pub fn observations(&self) -> &[f32] {
         &self.obs
     }
@@ -442,7 +453,7 @@ impl EnvBatch {
         &self.has_final
     }
 
-    /// `N x OBS_DIM`; row `i` is meaningful only where `has_final[i]`.
+    /// `N x obs_dim`; row `i` is meaningful only where `has_final[i]`.
     pub fn final_observations(&self) -> &[f32] {
         &self.final_obs
     }

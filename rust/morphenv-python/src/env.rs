@@ -7,7 +7,7 @@
 //! `ParameterError` naming the key.
 
 use morphenv_core::batch::{AutoReset, EnvBatch, TERMINATIONS, termination_code};
-use morphenv_core::env::{Env, EnvConfig, OBS_DIM};
+use morphenv_core::env::{Env, EnvConfig, OBS_DIM, frame_dim, observation_names};
 use morphenv_core::{Error, Result};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -35,7 +35,7 @@ fn parse_config(config: Option<&Bound<'_, PyDict>>) -> Result<EnvConfig> {
 
 /// One environment of the paper's vehicle. `config`: see the module docs.
 ///
-/// `reset(seed=None)` returns the first observation (float32, shape `(18,)`); `step(action)`
+/// `reset(seed=None)` returns the first observation (float32, shape `(obs_dim,)`); `step(action)`
 /// returns `(obs, reward, terminated, truncated, info)` with `info["termination"]` always and
 /// `info["ase"]`, `info["atae"]`, `info["tec"]` at the end of an episode.
 #[pyclass(module = "morphenv._core", name = "Env")]
@@ -70,8 +70,7 @@ impl PyEnv {
         let n = self.inner.act_dim();
         let inner = &mut self.inner;
         let r = with_f64_slice("action", action, &[n], |a| guard(py, || inner.step(a)))?;
-        let mut obs = [0.0f32; OBS_DIM];
-        self.inner.observe(&mut obs);
+        let obs = self.inner.observation();
         let info = PyDict::new(py);
         info.set_item(pyo3::intern!(py, "termination"), r.termination.as_str())?;
         if r.terminated || r.truncated {
@@ -106,7 +105,7 @@ impl PyEnv {
         PyArray1::from_slice(py, &obs)
     }
 
-    /// The current observation (float32, `(18,)`).
+    /// The current observation (float32, `(obs_dim,)`).
     fn observe<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f32>> {
         PyArray1::from_slice(py, &self.inner.observation())
     }
@@ -132,9 +131,10 @@ impl PyEnv {
         Ok(d)
     }
 
+    /// Observation values: `frame_dim` times the config's `history`.
     #[getter]
     fn obs_dim(&self) -> usize {
-        OBS_DIM
+        self.inner.obs_dim()
     }
 
     #[getter]
@@ -233,7 +233,7 @@ pub struct PyEnvBatch {
 
 impl PyEnvBatch {
     fn obs_array<'py>(&self, py: Python<'py>, data: &[f32]) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        matrix(py, data, OBS_DIM)
+        matrix(py, data, self.inner.obs_dim())
     }
 }
 
@@ -249,7 +249,7 @@ impl PyEnvBatch {
     }
 
     /// Resets every sub-env (sub-env `i` with `seed + i`, or each continuing its stream when
-    /// `seed` is None) and returns the observations, float32 `(num_envs, 18)`.
+    /// `seed` is None) and returns the observations, float32 `(num_envs, obs_dim)`.
     #[pyo3(signature = (seed=None))]
     fn reset<'py>(&mut self, py: Python<'py>, seed: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyArray2<f32>>> {
         let seed = guard(py, || seed_arg(seed))?;
@@ -271,7 +271,7 @@ impl PyEnvBatch {
     }
 
     /// Steps every sub-env with its row of `actions` (float array-like, `(num_envs, act_dim)`).
-    /// Returns `(obs, rewards, terminated, truncated)`: float32 `(num_envs, 18)`, float64,
+    /// Returns `(obs, rewards, terminated, truncated)`: float32 `(num_envs, obs_dim)`, float64,
     /// bool, bool (copies). A NaN or infinity anywhere, or a wrong shape, raises ParameterError
     /// and changes nothing.
     fn step<'py>(&mut self, py: Python<'py>, actions: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTuple>> {
@@ -292,7 +292,7 @@ impl PyEnvBatch {
     }
 
     /// `same_step`: the last observation of each episode that ended this step (rows where
-    /// `has_final()`; other rows are stale), float32 `(num_envs, 18)`.
+    /// `has_final()`; other rows are stale), float32 `(num_envs, obs_dim)`.
     fn final_observations<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
         self.obs_array(py, self.inner.final_observations())
     }
@@ -406,7 +406,7 @@ impl PyEnvBatch {
 
     #[getter]
     fn obs_dim(&self) -> usize {
-        OBS_DIM
+        self.inner.obs_dim()
     }
 
     #[getter]
@@ -459,7 +459,8 @@ impl PyEnvBatch {
 }
 
 /// What a config dict means for an env, without building one: `config` (every field, validated),
-/// `act_dim`, `action_names`, `episode_control_steps` (of its scenario),
+/// `act_dim`, `action_names`, `obs_dim`, `obs_names` (every value's name, oldest frame first),
+/// `frame_dim` (values per frame), `episode_control_steps` (of its scenario),
 /// `control_steps_per_env_step` and `env_steps_per_episode` (an episode that runs to its end,
 /// the time limit included).
 #[pyfunction]
@@ -470,6 +471,10 @@ pub fn env_info<'py>(py: Python<'py>, config: Option<&Bound<'py, PyDict>>) -> Py
     d.set_item("config", config_to_py(py, &c)?)?;
     d.set_item("act_dim", c.kind.act_dim())?;
     d.set_item("action_names", c.kind.action_names().to_vec())?;
+    let frame = frame_dim(c.kind, c.observation);
+    d.set_item("frame_dim", frame)?;
+    d.set_item("obs_dim", frame * c.history)?;
+    d.set_item("obs_names", observation_names(c.kind, c.observation, c.history))?;
     d.set_item("episode_control_steps", guard(py, || c.episode_control_steps())?)?;
     d.set_item("control_steps_per_env_step", c.control_steps_per_env_step())?;
     d.set_item("env_steps_per_episode", c.env_steps_per_episode())?;
@@ -481,6 +486,7 @@ pub fn add_constants(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OBS_NAMES", morphenv_core::env::OBS_NAMES.to_vec())?;
     m.add("OBS_DIM", OBS_DIM)?;
     m.add("OBS_CLIP", morphenv_core::env::OBS_CLIP)?;
+    m.add("MAX_HISTORY", morphenv_core::env::MAX_HISTORY)?;
     m.add("OBS_SCALES", {
         use morphenv_core::env::{ERROR_SCALE, MORPH_RATE_SCALE, RATE_SCALE, REFERENCE_RATE_SCALE};
         let d = PyDict::new(m.py());

@@ -204,8 +204,7 @@ impl RudderBank {
         Ok(())
     }
 
-    /// The estimates `phi_c`, axis order (tests compare them with single loops).
-    #[cfg(test)]
+    /// The estimates `phi_c`, axis order.
     pub fn phi_hat(&self) -> [f64; 3] {
         channels(&self.phi_hat)
     }

@@ -1,6 +1,7 @@
 //! [`EnvConfig`]: everything that defines an environment, as a documented schema, and the
 //! scenario and controllers of its episodes.
 
+use super::observation::{MAX_HISTORY, ObservationKind};
 use super::{EnvKind, RewardWeights};
 use crate::error::{Error, Result};
 use crate::gains::GainSet;
@@ -63,6 +64,12 @@ crate::config_struct! {
         /// Control steps per GainTuning action (ignored by the other kinds). The last action of
         /// an episode may run fewer.
         decision_interval: usize = 10; "control steps"; Valid::closed(1.0, MAX_STEPS as f64),
+        /// What an observation frame holds: `blind` (the 18 values of the v2 envs) or `adaptive`
+        /// (those, the controllers' online estimates and the env's last action; see the module docs).
+        observation: ObservationKind = ObservationKind::Blind; ""; Valid::Any,
+        /// Frames per observation: the last `history` env steps' frames, oldest first (at reset
+        /// the first frame repeated).
+        history: usize = 1; "frames"; Valid::closed(1.0, MAX_HISTORY as f64),
         /// How torque commands become moments: `mfac` (the paper's rudder MFAC loop) or
         /// `ideal` (the command acts directly as a moment; the rudders stay at 0).
         actuator: Actuation = Actuation::RudderMfac; ""; Valid::Any,

@@ -86,7 +86,10 @@ mod reward;
 
 pub use action::{GAIN_TUNING_SPANS, gain_tuning_gains};
 pub use config::{EnvConfig, ScenarioKind};
-pub use observation::{ERROR_SCALE, MORPH_RATE_SCALE, OBS_CLIP, OBS_DIM, OBS_NAMES, RATE_SCALE, REFERENCE_RATE_SCALE};
+pub use observation::{
+    ERROR_SCALE, MAX_FRAME_DIM, MAX_HISTORY, MORPH_RATE_SCALE, OBS_CLIP, OBS_DIM, OBS_NAMES, ObservationKind, RATE_SCALE,
+    REFERENCE_RATE_SCALE, frame_dim, frame_names, observation_names,
+};
 pub use reward::RewardWeights;
 
 use crate::channel::PerChannel;
@@ -208,7 +211,13 @@ pub struct Env {
     needs_reset: bool,
     /// What each raw observation is multiplied by (see [`Env::observe`]): constant over an
     /// episode, so the observation costs no division.
-    obs_scale: [f64; OBS_DIM],
+    obs_scale: [f64; MAX_FRAME_DIM],
+    /// Values per frame ([`frame_dim`] of the config).
+    frame_dim: usize,
+    /// The `history - 1` frames before the current one, oldest first (empty without a history).
+    older_frames: Vec<f32>,
+    /// The last action, clipped to `[-1, 1]` (0 after reset): the `adaptive` frame's `last_*`.
+    last_action: [f64; 15],
 }
 
 impl Env {
@@ -224,6 +233,7 @@ impl Env {
         let controller = config.controller();
         let torque_limit = controller.torque_limit;
         let stream = StableRng::seed_from_u64(seed);
+        let (config_kind, config_observation, config_history) = (config.kind, config.observation, config.history);
         // The episode the first `reset(None)` will draw, built from a copy of the stream.
         let (episode_seed, noise_seed, scenario) = Self::draw_episode(&config, &mut stream.clone());
         let sim = Simulation::new(scenario, controller, noise_seed)?;
@@ -238,7 +248,10 @@ impl Env {
             last_torque: [0.0; 3],
             episode_return: 0.0,
             needs_reset: true,
-            obs_scale: [0.0; OBS_DIM],
+            obs_scale: [0.0; MAX_FRAME_DIM],
+            frame_dim: frame_dim(config_kind, config_observation),
+            older_frames: vec![0.0; frame_dim(config_kind, config_observation) * (config_history - 1)],
+            last_action: [0.0; 15],
         };
         env.obs_scale = env.observation_scale();
         Ok(env)
@@ -258,7 +271,13 @@ impl Env {
 
     /// Starts an episode and returns its first observation. `Some(seed)` reseeds the episode
     /// stream first; `None` continues it.
-    pub fn reset(&mut self, seed: Option<u64>) -> [f32; OBS_DIM] {
+    pub fn reset(&mut self, seed: Option<u64>) -> Vec<f32> {
+        self.start(seed);
+        self.observation()
+    }
+
+    /// [`Env::reset`] without making the observation (read it with [`Env::observe`]).
+    pub fn start(&mut self, seed: Option<u64>) {
         if let Some(s) = seed {
             self.stream = StableRng::seed_from_u64(s);
         }
@@ -277,12 +296,11 @@ impl Env {
             }
         }
         self.last_torque = [0.0; 3];
+        self.last_action = [0.0; 15];
         self.env_steps = 0;
         self.episode_return = 0.0;
         self.needs_reset = false;
-        let mut obs = [0.0; OBS_DIM];
-        self.observe(&mut obs);
-        obs
+        self.push_frame(true);
     }
 
     /// The episode stream's state just before the current episode was drawn: with
@@ -293,7 +311,7 @@ impl Env {
     }
 
     /// Sets the episode stream to `state` (from [`Env::episode_stream_state`]) and resets.
-    pub fn reset_from_stream_state(&mut self, state: [u64; 4]) -> [f32; OBS_DIM] {
+    pub fn reset_from_stream_state(&mut self, state: [u64; 4]) -> Vec<f32> {
         self.stream = StableRng::from_state(state);
         self.reset(None)
     }
@@ -311,6 +329,11 @@ impl Env {
             return Err(Error::state("step", "the episode has ended or not started: call reset first"));
         }
         self.check_action(action)?;
+        // The frame this action answers becomes history before the state moves on.
+        self.push_frame(false);
+        if self.frame_dim > OBS_DIM {
+            action.iter().zip(&mut self.last_action).for_each(|(a, last)| *last = a.clamp(-1.0, 1.0));
+        }
         let reward = match self.config.kind {
             EnvKind::Torque => {
                 let u = action::torque_command(action, self.torque_limit.to_array());

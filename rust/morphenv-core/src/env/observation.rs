@@ -1,13 +1,19 @@
-//! The observation (see [`crate::env`]): 18 values, each scaled to order 1 and clipped: the
-//! measured attitude against the reference, the morphing, the last commands and the time left.
+//! The observation (see [`crate::env`]): each value scaled to order 1 and clipped. The `blind`
+//! frame is 18 values: the measured attitude against the reference, the morphing, the last
+//! commands and the time left. The `adaptive` frame adds what the controllers have learnt online
+//! (their pseudo-partial-derivative estimates) and the env's own last action. With
+//! [`EnvConfig::history`](super::EnvConfig::history) `K > 1` the observation is the last `K`
+//! frames, oldest first.
 
-use super::Env;
+use super::{Env, EnvKind};
+use crate::error::{Error, Result};
+use crate::schema::Named;
 
-/// Number of observation values.
+/// Number of observation values of the `blind` frame (v2's observation).
 pub const OBS_DIM: usize = 18;
 /// Every observation value is clipped to `[-OBS_CLIP, OBS_CLIP]`.
 pub const OBS_CLIP: f32 = 10.0;
-/// Observation values by index; see the docs of [`crate::env`].
+/// The `blind` frame's values by index; see the docs of [`crate::env`].
 pub const OBS_NAMES: [&str; OBS_DIM] = [
     "error_roll",
     "error_yaw",
@@ -37,12 +43,106 @@ pub const REFERENCE_RATE_SCALE: f64 = 0.1;
 /// The span rate is divided by this, 1/s: the mean rate of the paper's 3 s, 50 % extension.
 pub const MORPH_RATE_SCALE: f64 = 0.5 / 3.0;
 
+/// Most frames [`EnvConfig::history`](super::EnvConfig::history) stacks: beyond a second (100
+/// control steps, 10 GainTuning decisions) a policy wants a recurrent state, not a wider input.
+pub const MAX_HISTORY: usize = 32;
+
+/// The rudder loop's estimates `phi_c / phi_c(1)`, added by the `adaptive` frame of every kind.
+const RUDDER_ESTIMATE_NAMES: [&str; 3] = ["rudder_estimate_roll", "rudder_estimate_yaw", "rudder_estimate_pitch"];
+/// MMFAC's estimates `phi_hat / phi_hat(1)`: only where MMFAC flies (GainTuning, Residual).
+const MMFAC_ESTIMATE_NAMES: [&str; 3] = ["mmfac_estimate_roll", "mmfac_estimate_yaw", "mmfac_estimate_pitch"];
+/// Residual's last action (clipped to `[-1, 1]`, 0 after reset).
+const LAST_RESIDUAL_NAMES: [&str; 3] = ["last_residual_roll", "last_residual_yaw", "last_residual_pitch"];
+/// GainTuning's last action (clipped to `[-1, 1]`, 0 after reset).
+const LAST_GAINS_NAMES: [&str; 15] = [
+    "last_roll_rho1",
+    "last_roll_rho2",
+    "last_roll_lam",
+    "last_roll_eta",
+    "last_roll_mu",
+    "last_yaw_rho1",
+    "last_yaw_rho2",
+    "last_yaw_lam",
+    "last_yaw_eta",
+    "last_yaw_mu",
+    "last_pitch_rho1",
+    "last_pitch_rho2",
+    "last_pitch_lam",
+    "last_pitch_eta",
+    "last_pitch_mu",
+];
+/// The widest frame: GainTuning's `adaptive` one.
+pub const MAX_FRAME_DIM: usize = OBS_DIM + 3 + 3 + 15;
+
+/// What one observation frame holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObservationKind {
+    /// The 18 values of v2 (see the docs of [`crate::env`]).
+    Blind,
+    /// Those, then the controllers' estimates and the env's last action (see the docs of
+    /// [`crate::env`]): what an agent needs to infer a hidden loss of control effectiveness.
+    Adaptive,
+}
+
+impl Named for ObservationKind {
+    const NAMES: &'static [&'static str] = &["blind", "adaptive"];
+
+    fn by_name(name: &str) -> Result<Self> {
+        match name {
+            "blind" => Ok(ObservationKind::Blind),
+            "adaptive" => Ok(ObservationKind::Adaptive),
+            other => Err(Error::unknown("observation", other, Self::NAMES)),
+        }
+    }
+
+    fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+}
+
+/// The groups of values one frame of `kind` holds after the blind 18, in order.
+fn additions(kind: EnvKind, observation: ObservationKind) -> &'static [&'static [&'static str]] {
+    match (observation, kind) {
+        (ObservationKind::Blind, _) => &[],
+        // MMFAC does not fly under Torque: its estimates would stay at their initial value.
+        (ObservationKind::Adaptive, EnvKind::Torque) => &[&RUDDER_ESTIMATE_NAMES],
+        (ObservationKind::Adaptive, EnvKind::Residual) => &[&RUDDER_ESTIMATE_NAMES, &MMFAC_ESTIMATE_NAMES, &LAST_RESIDUAL_NAMES],
+        (ObservationKind::Adaptive, EnvKind::GainTuning) => &[&RUDDER_ESTIMATE_NAMES, &MMFAC_ESTIMATE_NAMES, &LAST_GAINS_NAMES],
+    }
+}
+
+/// The names of one frame's values, in order.
+pub fn frame_names(kind: EnvKind, observation: ObservationKind) -> Vec<&'static str> {
+    let mut names = OBS_NAMES.to_vec();
+    additions(kind, observation).iter().for_each(|g| names.extend_from_slice(g));
+    names
+}
+
+/// Values per frame.
+pub fn frame_dim(kind: EnvKind, observation: ObservationKind) -> usize {
+    OBS_DIM + additions(kind, observation).iter().map(|g| g.len()).sum::<usize>()
+}
+
+/// The names of a stacked observation of `history` frames, oldest first: the newest frame's
+/// names as [`frame_names`], an older one's suffixed `@t-j` (`j` env steps ago).
+pub fn observation_names(kind: EnvKind, observation: ObservationKind, history: usize) -> Vec<String> {
+    let frame = frame_names(kind, observation);
+    (0..history)
+        .rev()
+        .flat_map(|lag| {
+            frame
+                .iter()
+                .map(move |n| if lag == 0 { n.to_string() } else { format!("{n}@t-{lag}") })
+        })
+        .collect()
+}
+
 impl Env {
-    /// The factors of [`Env::observe`], from this episode's scenario and the config.
-    pub(super) fn observation_scale(&self) -> [f64; OBS_DIM] {
+    /// The factors of [`Env::write_frame`], from this episode's scenario and the config.
+    pub(super) fn observation_scale(&self) -> [f64; MAX_FRAME_DIM] {
         let scenario = self.sim.scenario();
         let torque_limit = self.torque_limit.to_array();
-        let mut scale = [0.0; OBS_DIM];
+        let mut scale = [0.0; MAX_FRAME_DIM];
         for c in 0..3 {
             scale[c] = 1.0 / ERROR_SCALE;
             scale[3 + c] = 1.0 / RATE_SCALE;
@@ -53,13 +153,25 @@ impl Env {
         scale[9] = 1.0 / (scenario.plant.vehicle.span_max - 1.0);
         scale[10] = 1.0 / MORPH_RATE_SCALE;
         scale[17] = 1.0 / scenario.steps as f64;
+        if self.config.observation == ObservationKind::Adaptive {
+            // Each estimate relative to its start value: 1 after reset, below 1 where the
+            // channel's effectiveness (rudder loop) or its rate response (MMFAC) has dropped.
+            let gains = &self.config.gains;
+            let rudder = gains.rudder.to_array();
+            let mmfac = gains.mmfac.to_array();
+            for c in 0..3 {
+                scale[OBS_DIM + c] = 1.0 / rudder[c].phi_init;
+                scale[OBS_DIM + 3 + c] = 1.0 / mmfac[c].phi_init;
+            }
+            // The last action is in [-1, 1] already.
+            scale[OBS_DIM + 6..].fill(1.0);
+        }
         scale
     }
 
-    /// Writes the current observation (see the docs of [`crate::env`]) into `out`, which must hold
-    /// [`OBS_DIM`] values.
-    pub fn observe(&self, out: &mut [f32]) {
-        assert_eq!(out.len(), OBS_DIM, "observation buffer must hold OBS_DIM values");
+    /// Writes the current frame (see the docs of [`crate::env`]) into `out`, which must hold
+    /// [`Env::frame_dim`] values.
+    fn write_frame(&self, out: &mut [f32]) {
         let sim = &self.sim;
         let scenario = sim.scenario();
         let k = sim.step_index();
@@ -69,7 +181,7 @@ impl Env {
         let now = sim.reference_at(k);
         let (span, span_rate) = scenario.morphing.at(sim.time());
         let deflection = sim.deflection();
-        let mut v = [0.0f64; OBS_DIM];
+        let mut v = [0.0f64; MAX_FRAME_DIM];
         for c in 0..3 {
             v[c] = next[c] - m.attitude[c];
             v[3 + c] = m.attitude_rate[c];
@@ -81,19 +193,66 @@ impl Env {
         v[10] = span_rate;
         // The episode's own length, whatever time limit truncates it earlier.
         v[17] = scenario.steps.saturating_sub(k) as f64;
-        for (x, scale) in v.iter_mut().zip(&self.obs_scale) {
-            *x *= scale;
+        let dim = self.frame_dim;
+        if dim > OBS_DIM {
+            v[OBS_DIM..OBS_DIM + 3].copy_from_slice(&sim.rudder_estimates());
+            if self.config.kind != EnvKind::Torque {
+                // The env's controller is MMFAC (`EnvConfig::controller`): its estimates exist.
+                if let Some(phi) = sim.mmfac_estimates() {
+                    v[OBS_DIM + 3..OBS_DIM + 6].copy_from_slice(&phi);
+                }
+                let act = self.config.kind.act_dim();
+                v[OBS_DIM + 6..OBS_DIM + 6 + act].copy_from_slice(&self.last_action[..act]);
+            }
         }
         let clip = OBS_CLIP as f64;
-        for (o, x) in out.iter_mut().zip(v) {
+        for ((o, x), scale) in out.iter_mut().zip(&v[..dim]).zip(&self.obs_scale) {
+            let x = x * scale;
             *o = if x.is_nan() { 0.0 } else { x.clamp(-clip, clip) as f32 };
         }
     }
 
+    /// Values per frame: 18 (`blind`), more for `adaptive` (see the docs of [`crate::env`]).
+    pub fn frame_dim(&self) -> usize {
+        self.frame_dim
+    }
+
+    /// Values per observation: [`Env::frame_dim`] times [`EnvConfig::history`](super::EnvConfig::history).
+    pub fn obs_dim(&self) -> usize {
+        self.frame_dim * self.config.history
+    }
+
+    /// Writes the current observation (see the docs of [`crate::env`]) into `out`, which must hold
+    /// [`Env::obs_dim`] values: the earlier frames, oldest first, then the current one.
+    pub fn observe(&self, out: &mut [f32]) {
+        assert_eq!(out.len(), self.obs_dim(), "observation buffer must hold obs_dim values");
+        let (older, current) = out.split_at_mut(self.older_frames.len());
+        older.copy_from_slice(&self.older_frames);
+        self.write_frame(current);
+    }
+
     /// The current observation.
-    pub fn observation(&self) -> [f32; OBS_DIM] {
-        let mut obs = [0.0; OBS_DIM];
+    pub fn observation(&self) -> Vec<f32> {
+        let mut obs = vec![0.0; self.obs_dim()];
         self.observe(&mut obs);
         obs
+    }
+
+    /// With a history: the current frame becomes the newest of the older ones (before a step
+    /// moves on), or, at reset, every one of them.
+    pub(super) fn push_frame(&mut self, reset: bool) {
+        let d = self.frame_dim;
+        let n = self.older_frames.len();
+        if n == 0 {
+            return;
+        }
+        let mut frame = [0.0f32; MAX_FRAME_DIM];
+        self.write_frame(&mut frame[..d]);
+        if reset {
+            self.older_frames.chunks_exact_mut(d).for_each(|f| f.copy_from_slice(&frame[..d]));
+        } else {
+            self.older_frames.copy_within(d.., 0);
+            self.older_frames[n - d..].copy_from_slice(&frame[..d]);
+        }
     }
 }

@@ -285,6 +285,12 @@ impl Simulation {
         }
     }
 
+    /// The rudder loop's current estimates `phi_c`, axis order, N m/rad (their initial values
+    /// while it does not fly: under ideal actuation).
+    pub fn rudder_estimates(&self) -> [f64; 3] {
+        self.rudders.phi_hat()
+    }
+
     #[inline(always)]
     fn sense(&mut self) -> Measurement {
         let s = &self.state;
