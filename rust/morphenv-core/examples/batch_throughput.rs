@@ -9,7 +9,8 @@
 //! kind instead, otherwise the same (a GainTuning step runs its 10 control steps). `--actions
 //! random` steps it instead with [`RANDOM_ACTION_ROWS`] preallocated batches of actions uniform on
 //! `[-1, 1)` (seeded, so every run draws the same), taken in turn: such episodes mostly end early,
-//! by a divergence, so the batch spends part of its time in autoresets.
+//! by a divergence, so the batch spends part of its time in autoresets. `--observation adaptive`
+//! and `--history K` set those fields of the config (what the v3 envs observe).
 //!
 //! Two ways to run it:
 //!
@@ -33,8 +34,9 @@ use std::io::{BufRead, Write};
 use std::time::Instant;
 
 use morphenv_core::batch::{AutoReset, EnvBatch};
-use morphenv_core::env::{EnvConfig, EnvKind};
+use morphenv_core::env::{EnvConfig, EnvKind, ObservationKind};
 use morphenv_core::rng::StableRng;
+use morphenv_core::schema::Named;
 
 /// Batches of random actions `--actions random` cycles through: enough that no sub-env sees a
 /// short cycle within an episode that matters, few enough to stay in cache.
@@ -74,12 +76,8 @@ struct Bench {
 }
 
 impl Bench {
-    fn new(kind: EnvKind, num_envs: usize, threads: usize, which: Actions) -> Self {
-        let config = EnvConfig {
-            kind,
-            ..EnvConfig::default()
-        };
-        let mut batch = EnvBatch::new(config, num_envs, AutoReset::NextStep).expect("default config is valid");
+    fn new(config: &EnvConfig, num_envs: usize, threads: usize, which: Actions) -> Self {
+        let mut batch = EnvBatch::new(config.clone(), num_envs, AutoReset::NextStep).unwrap_or_else(|e| fail(&e.to_string()));
         batch.reset(Some(0), threads);
         let len = num_envs * batch.act_dim();
         let actions = match which {
@@ -142,7 +140,7 @@ fn parse<T: std::str::FromStr>(what: &str, s: Option<String>) -> T {
     s.parse().unwrap_or_else(|_| fail(&format!("bad {what}: {s:?}")))
 }
 
-fn serve(kind: EnvKind) {
+fn serve(config: &EnvConfig) {
     let mut benches: HashMap<(usize, usize, Actions), Bench> = HashMap::new();
     let stdout = std::io::stdout();
     for line in std::io::stdin().lock().lines() {
@@ -168,7 +166,7 @@ fn serve(kind: EnvKind) {
             fail(&format!("bad request {line:?}: N and STEPS must be >= 1"));
         }
         let bench = benches.entry((n, threads, which)).or_insert_with(|| {
-            let mut b = Bench::new(kind, n, threads, which);
+            let mut b = Bench::new(config, n, threads, which);
             b.run(3); // first steps start the thread pool and warm the caches
             b
         });
@@ -188,6 +186,8 @@ fn main() {
     let mut which = Actions::Zero;
     let mut fixed_steps: Option<usize> = None;
     let mut serving = false;
+    let mut observation = ObservationKind::Blind;
+    let mut history = 1usize;
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
         match arg.as_str() {
@@ -199,21 +199,32 @@ fn main() {
                 kind = EnvKind::by_name(&name).unwrap_or_else(|e| fail(&e.to_string()));
             }
             "--steps" => fixed_steps = Some(parse("--steps", args.next())),
+            "--observation" => {
+                let name: String = parse("--observation", args.next());
+                observation = ObservationKind::by_name(&name).unwrap_or_else(|e| fail(&e.to_string()));
+            }
+            "--history" => history = parse("--history", args.next()),
             "--actions" => {
                 let name: String = parse("--actions", args.next());
                 which = Actions::by_name(&name).unwrap_or_else(|| fail(&format!("bad --actions: {name:?} (zero or random)")));
             }
             "-h" | "--help" => {
                 println!(
-                    "usage: batch_throughput [N ...] [--threads T] [--seconds S] [--kind K] [--actions zero|random] [--steps K] | --serve [--kind K]"
+                    "usage: batch_throughput [N ...] [--threads T] [--seconds S] [--kind K] [--actions zero|random] [--steps K] [--observation O] [--history K] | --serve [--kind K]"
                 );
                 return;
             }
             other => sizes.push(parse::<usize>("N", Some(other.to_string()))),
         }
     }
+    let config = EnvConfig {
+        kind,
+        observation,
+        history,
+        ..EnvConfig::default()
+    };
     if serving {
-        return serve(kind);
+        return serve(&config);
     }
     if sizes.is_empty() {
         sizes = vec![1, 16, 256, 1024];
@@ -222,7 +233,7 @@ fn main() {
         if n == 0 {
             fail("N must be >= 1");
         }
-        let mut bench = Bench::new(kind, n, threads, which);
+        let mut bench = Bench::new(&config, n, threads, which);
         if let Some(steps) = fixed_steps {
             let elapsed = bench.run(steps);
             println!("{}", bench.report(steps, elapsed));

@@ -42,6 +42,14 @@
 //! divergence the observation is that of the last valid state), and the conversion maps a NaN to 0
 //! as a last line of defence.
 //!
+//! That is the `blind` frame ([`ObservationKind::Blind`], the default: the v2 envs'). The
+//! `adaptive` frame ([`EnvConfig::observation`]) appends, scaled the same way: the rudder loop's
+//! estimates `phi_c` per channel over their initial values (`rudder_estimate_*`); where MMFAC
+//! flies (GainTuning, Residual) its estimates `phi_hat` over theirs (`mmfac_estimate_*`) and the
+//! last action, clipped to `[-1, 1]`, 0 after reset (`last_*`). [`frame_names`] lists a kind's.
+//! With [`EnvConfig::history`] `K > 1` the observation is the last `K` frames, oldest first, the
+//! first frame standing in for the steps before the episode ([`observation_names`]).
+//!
 //! # Reward
 //! The reward is for learning; the paper's indices stay exact, apart from it, in
 //! [`Env::indices`] (and the `info` of the Python envs). Every control step `i` that does not
@@ -217,7 +225,7 @@ pub struct Env {
     /// The `history - 1` frames before the current one, oldest first (empty without a history).
     older_frames: Vec<f32>,
     /// The last action, clipped to `[-1, 1]` (0 after reset): the `adaptive` frame's `last_*`.
-    last_action: [f64; 15],
+    last_action: [f64; observation::MAX_ACT_DIM],
 }
 
 impl Env {
@@ -233,7 +241,8 @@ impl Env {
         let controller = config.controller();
         let torque_limit = controller.torque_limit;
         let stream = StableRng::seed_from_u64(seed);
-        let (config_kind, config_observation, config_history) = (config.kind, config.observation, config.history);
+        let frame = frame_dim(config.kind, config.observation);
+        let older_frames = vec![0.0; frame * (config.history - 1)];
         // The episode the first `reset(None)` will draw, built from a copy of the stream.
         let (episode_seed, noise_seed, scenario) = Self::draw_episode(&config, &mut stream.clone());
         let sim = Simulation::new(scenario, controller, noise_seed)?;
@@ -249,9 +258,9 @@ impl Env {
             episode_return: 0.0,
             needs_reset: true,
             obs_scale: [0.0; MAX_FRAME_DIM],
-            frame_dim: frame_dim(config_kind, config_observation),
-            older_frames: vec![0.0; frame_dim(config_kind, config_observation) * (config_history - 1)],
-            last_action: [0.0; 15],
+            frame_dim: frame,
+            older_frames,
+            last_action: [0.0; observation::MAX_ACT_DIM],
         };
         env.obs_scale = env.observation_scale();
         Ok(env)
@@ -296,7 +305,7 @@ impl Env {
             }
         }
         self.last_torque = [0.0; 3];
-        self.last_action = [0.0; 15];
+        self.last_action = [0.0; observation::MAX_ACT_DIM];
         self.env_steps = 0;
         self.episode_return = 0.0;
         self.needs_reset = false;
@@ -332,7 +341,10 @@ impl Env {
         // The frame this action answers becomes history before the state moves on.
         self.push_frame(false);
         if self.frame_dim > OBS_DIM {
-            action.iter().zip(&mut self.last_action).for_each(|(a, last)| *last = a.clamp(-1.0, 1.0));
+            action
+                .iter()
+                .zip(&mut self.last_action)
+                .for_each(|(a, last)| *last = a.clamp(-1.0, 1.0));
         }
         let reward = match self.config.kind {
             EnvKind::Torque => {

@@ -71,8 +71,10 @@ const LAST_GAINS_NAMES: [&str; 15] = [
     "last_pitch_eta",
     "last_pitch_mu",
 ];
+/// The longest action (GainTuning's), which the `adaptive` frame's last action holds.
+pub(super) const MAX_ACT_DIM: usize = LAST_GAINS_NAMES.len();
 /// The widest frame: GainTuning's `adaptive` one.
-pub const MAX_FRAME_DIM: usize = OBS_DIM + 3 + 3 + 15;
+pub const MAX_FRAME_DIM: usize = OBS_DIM + 3 + 3 + MAX_ACT_DIM;
 
 /// What one observation frame holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -137,6 +139,20 @@ pub fn observation_names(kind: EnvKind, observation: ObservationKind, history: u
         .collect()
 }
 
+/// `out[i] = v[i] * scale[i]` clipped to `[-OBS_CLIP, OBS_CLIP]`, NaN as 0, for as many values
+/// as `out` holds.
+#[inline(always)]
+fn scale_and_clip<const N: usize>(mut v: [f64; N], scale: &[f64; N], out: &mut [f32]) {
+    // Two loops, the first over a fixed length: the compiler vectorises it.
+    for (x, scale) in v.iter_mut().zip(scale) {
+        *x *= scale;
+    }
+    let clip = OBS_CLIP as f64;
+    for (o, x) in out.iter_mut().zip(v) {
+        *o = if x.is_nan() { 0.0 } else { x.clamp(-clip, clip) as f32 };
+    }
+}
+
 impl Env {
     /// The factors of [`Env::write_frame`], from this episode's scenario and the config.
     pub(super) fn observation_scale(&self) -> [f64; MAX_FRAME_DIM] {
@@ -169,9 +185,9 @@ impl Env {
         scale
     }
 
-    /// Writes the current frame (see the docs of [`crate::env`]) into `out`, which must hold
-    /// [`Env::frame_dim`] values.
-    fn write_frame(&self, out: &mut [f32]) {
+    /// The blind frame's 18 values before scaling.
+    #[inline(always)]
+    fn blind_values(&self) -> [f64; OBS_DIM] {
         let sim = &self.sim;
         let scenario = sim.scenario();
         let k = sim.step_index();
@@ -181,7 +197,7 @@ impl Env {
         let now = sim.reference_at(k);
         let (span, span_rate) = scenario.morphing.at(sim.time());
         let deflection = sim.deflection();
-        let mut v = [0.0f64; MAX_FRAME_DIM];
+        let mut v = [0.0f64; OBS_DIM];
         for c in 0..3 {
             v[c] = next[c] - m.attitude[c];
             v[3 + c] = m.attitude_rate[c];
@@ -193,21 +209,44 @@ impl Env {
         v[10] = span_rate;
         // The episode's own length, whatever time limit truncates it earlier.
         v[17] = scenario.steps.saturating_sub(k) as f64;
-        let dim = self.frame_dim;
-        if dim > OBS_DIM {
-            v[OBS_DIM..OBS_DIM + 3].copy_from_slice(&sim.rudder_estimates());
-            if self.config.kind != EnvKind::Torque {
-                // The env's controller is MMFAC (`EnvConfig::controller`): its estimates exist.
-                if let Some(phi) = sim.mmfac_estimates() {
-                    v[OBS_DIM + 3..OBS_DIM + 6].copy_from_slice(&phi);
-                }
-                let act = self.config.kind.act_dim();
-                v[OBS_DIM + 6..OBS_DIM + 6 + act].copy_from_slice(&self.last_action[..act]);
+        v
+    }
+
+    /// Writes the current frame (see the docs of [`crate::env`]) into `out`, which must hold
+    /// [`Env::frame_dim`] values.
+    #[inline(always)]
+    fn write_frame(&self, out: &mut [f32]) {
+        if self.frame_dim == OBS_DIM {
+            return self.write_blind_frame(out);
+        }
+        let blind = self.blind_values();
+        let sim = &self.sim;
+        let mut v = [0.0f64; MAX_FRAME_DIM];
+        v[..OBS_DIM].copy_from_slice(&blind);
+        v[OBS_DIM..OBS_DIM + 3].copy_from_slice(&sim.rudder_estimates());
+        if self.config.kind != EnvKind::Torque {
+            // The env's controller is MMFAC (`EnvConfig::controller`): its estimates exist.
+            if let Some(phi) = sim.mmfac_estimates() {
+                v[OBS_DIM + 3..OBS_DIM + 6].copy_from_slice(&phi);
             }
+            let act = self.config.kind.act_dim();
+            v[OBS_DIM + 6..OBS_DIM + 6 + act].copy_from_slice(&self.last_action[..act]);
+        }
+        scale_and_clip(v, &self.obs_scale, out);
+    }
+
+    /// [`Env::write_frame`] of the blind frame on its own (v2's observation): fixed sizes, a
+    /// function of its own, so that it costs what it did before the adaptive frame.
+    #[inline(never)]
+    fn write_blind_frame(&self, out: &mut [f32]) {
+        // A fixed length lets the compiler unroll the loops (a loop over `out` cost 70 instructions).
+        let out: &mut [f32; OBS_DIM] = out.try_into().expect("a blind frame holds OBS_DIM values");
+        let mut v = self.blind_values();
+        for (x, scale) in v.iter_mut().zip(&self.obs_scale) {
+            *x *= scale;
         }
         let clip = OBS_CLIP as f64;
-        for ((o, x), scale) in out.iter_mut().zip(&v[..dim]).zip(&self.obs_scale) {
-            let x = x * scale;
+        for (o, x) in out.iter_mut().zip(v) {
             *o = if x.is_nan() { 0.0 } else { x.clamp(-clip, clip) as f32 };
         }
     }
@@ -224,8 +263,18 @@ impl Env {
 
     /// Writes the current observation (see the docs of [`crate::env`]) into `out`, which must hold
     /// [`Env::obs_dim`] values: the earlier frames, oldest first, then the current one.
+    #[inline]
     pub fn observe(&self, out: &mut [f32]) {
         assert_eq!(out.len(), self.obs_dim(), "observation buffer must hold obs_dim values");
+        if self.older_frames.is_empty() && self.frame_dim == OBS_DIM {
+            return self.write_blind_frame(out);
+        }
+        self.observe_frames(out);
+    }
+
+    /// [`Env::observe`] of anything but a lone blind frame.
+    #[inline(never)]
+    fn observe_frames(&self, out: &mut [f32]) {
         let (older, current) = out.split_at_mut(self.older_frames.len());
         older.copy_from_slice(&self.older_frames);
         self.write_frame(current);
@@ -240,12 +289,13 @@ impl Env {
 
     /// With a history: the current frame becomes the newest of the older ones (before a step
     /// moves on), or, at reset, every one of them.
+    #[inline(always)]
     pub(super) fn push_frame(&mut self, reset: bool) {
-        let d = self.frame_dim;
         let n = self.older_frames.len();
         if n == 0 {
             return;
         }
+        let d = self.frame_dim;
         let mut frame = [0.0f32; MAX_FRAME_DIM];
         self.write_frame(&mut frame[..d]);
         if reset {
