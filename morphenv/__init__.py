@@ -8,7 +8,8 @@ A Rust core integrates the 6-DOF dynamics of the paper's morphing vehicle (Che e
 >>> traj.indices            # {"ase": ..., "atae": ..., "tec": ...}
 
 Importing the package registers the Gymnasium ids ``morphenv/Torque-v2``,
-``morphenv/GainTuning-v2`` and ``morphenv/Residual-v2`` (see :mod:`morphenv.envs`).
+``morphenv/GainTuning-v2`` and ``morphenv/Residual-v2``, and their ``-v3`` versions (the
+adaptive observation and frame history; see :mod:`morphenv.envs`).
 """
 
 from morphenv import control, envs, errors, suites

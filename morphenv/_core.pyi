@@ -265,7 +265,7 @@ class Env:
 
     def __new__(cls, config: dict[str, Any] | None = None) -> Env: ...
     def reset(self, seed: int | None = None) -> npt.NDArray[np.float32]:
-        """Starts an episode; a seed reseeds the episode stream, None continues it. Returns (18,)."""
+        """Starts an episode; a seed reseeds the episode stream, None continues it. Returns (obs_dim,)."""
     def step(self, action: npt.ArrayLike) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         """(obs, reward, terminated, truncated, info); info has "termination" and, at the end,
         "ase", "atae", "tec". A NaN/inf or wrong-shaped action raises ParameterError, no change."""
@@ -315,7 +315,7 @@ class EnvBatch:
 
     def __new__(cls, config: dict[str, Any] | None = None, num_envs: int = 1, threads: int = 0, autoreset: str = "next_step") -> EnvBatch: ...
     def reset(self, seed: int | None = None) -> npt.NDArray[np.float32]:
-        """(num_envs, 18) first observations."""
+        """(num_envs, obs_dim) first observations."""
     def reset_each(self, seeds: list[int]) -> npt.NDArray[np.float32]:
         """Resets sub-env i with seeds[i]."""
     def step(self, actions: npt.ArrayLike) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:

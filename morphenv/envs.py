@@ -27,6 +27,7 @@ and ``CHANGELOG.md`` say what changed.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -41,7 +42,9 @@ from morphenv.schema import defaults, describe, fields
 
 __all__ = [
     "ACTION_DIMS",
+    "ALL_ENV_IDS",
     "ENV_IDS",
+    "ENV_IDS_V3",
     "GainTuningEnv",
     "GainTuningEnvV3",
     "MorphEnv",
@@ -60,25 +63,26 @@ OBS_CLIP: float = _core.OBS_CLIP
 #: The random scenarios' ranges by default (``morphenv.schema.fields("randomization")`` documents each).
 RANDOMIZATION_DEFAULTS: dict[str, float] = defaults("randomization")
 
-#: Registered ids and their Rust kind.
+#: The v2 ids and their Rust kind (v2's observation: the 18 blind values, one frame).
 ENV_IDS: dict[str, str] = {
     "morphenv/Torque-v2": "torque",
     "morphenv/GainTuning-v2": "gain_tuning",
     "morphenv/Residual-v2": "residual",
-    "morphenv/Torque-v3": "torque",
-    "morphenv/GainTuning-v3": "gain_tuning",
-    "morphenv/Residual-v3": "residual",
 }
+#: The v3 ids and their Rust kind.
+ENV_IDS_V3: dict[str, str] = {env_id.replace("-v2", "-v3"): kind for env_id, kind in ENV_IDS.items()}
+#: Every registered id and its Rust kind, v2 first.
+ALL_ENV_IDS: dict[str, str] = {**ENV_IDS, **ENV_IDS_V3}
 #: The env config fields only the v3 ids take (v2's observation is frozen: ``blind``, one frame).
 V3_KWARGS = ("observation", "history")
 #: Where a v3 id's defaults differ from the core's (which are v2's).
 V3_DEFAULTS: dict[str, Any] = {"observation": "adaptive"}
 #: Each v3 id and the v2 id of its kind: v3 changes only the observation, so the v3 ids take
 #: v2's shipped hyperparameters where their files have no v3 entry (``morphenv.hyperparams.entry``).
-V2_OF: dict[str, str] = {env_id: env_id.replace("-v3", "-v2") for env_id in ENV_IDS if env_id.endswith("-v3")}
+V2_OF: dict[str, str] = {env_id: env_id.replace("-v3", "-v2") for env_id in ENV_IDS_V3}
 
 #: Action values per registered id (from the core).
-ACTION_DIMS: dict[str, int] = {env_id: _core.env_info({"kind": kind})["act_dim"] for env_id, kind in ENV_IDS.items()}
+ACTION_DIMS: dict[str, int] = {env_id: _core.env_info({"kind": kind})["act_dim"] for env_id, kind in ALL_ENV_IDS.items()}
 
 
 _D = defaults("env config")
@@ -111,8 +115,8 @@ def _kind_of(kind_or_id: str) -> tuple[str, tuple[str, ...], dict[str, Any]]:
         return kind_or_id, V3_KWARGS, {}
     env_id = resolve_env_id(kind_or_id)
     if env_id in V2_OF:
-        return ENV_IDS[env_id], V3_KWARGS, V3_DEFAULTS
-    return ENV_IDS[env_id], (), {}
+        return ALL_ENV_IDS[env_id], V3_KWARGS, V3_DEFAULTS
+    return ALL_ENV_IDS[env_id], (), {}
 
 
 def core_config(kind: str, **kwargs: Any) -> dict[str, Any]:
@@ -172,12 +176,12 @@ def resolve_env_id(env_id: str) -> str:
     if not isinstance(env_id, str):
         raise ParameterError(f"env id must be a string, got {env_id!r}", name="env_id")
     name = env_id.split(":", 1)[1] if env_id.startswith("morphenv:") else env_id
-    if name not in ENV_IDS and f"morphenv/{name}" in ENV_IDS:
+    if name not in ALL_ENV_IDS and f"morphenv/{name}" in ALL_ENV_IDS:
         name = f"morphenv/{name}"
-    if name not in ENV_IDS:
+    if name not in ALL_ENV_IDS:
         newer = name.replace("-v0", "-v2").replace("-v1", "-v2")
-        hint = f" ({env_id!r} was removed: use {newer!r}, see CHANGELOG.md)" if newer in ENV_IDS or f"morphenv/{newer}" in ENV_IDS else ""
-        raise ParameterError(f"unknown env id {env_id!r}: valid ids are {', '.join(ENV_IDS)}{hint}", name="env_id", valid=", ".join(ENV_IDS))
+        hint = f" ({env_id!r} was removed: use {newer!r}, see CHANGELOG.md)" if newer in ALL_ENV_IDS or f"morphenv/{newer}" in ALL_ENV_IDS else ""
+        raise ParameterError(f"unknown env id {env_id!r}: valid ids are {', '.join(ALL_ENV_IDS)}{hint}", name="env_id", valid=", ".join(ALL_ENV_IDS))
     return name
 
 
@@ -493,8 +497,12 @@ _TORQUE_ACTION = """
     paper's rudder MFAC loop turns them into rudder deflections; with ``actuator="ideal"`` they act
     directly as moments and the rudders stay at 0. One env step is one 0.01 s control step.
     """
-TorqueEnv.__doc__ = """``morphenv/Torque-v2``: the agent commands the three torques.
-    """ + _TORQUE_ACTION + _spec("torque")
+TorqueEnv.__doc__ = (
+    """``morphenv/Torque-v2``: the agent commands the three torques.
+    """
+    + _TORQUE_ACTION
+    + _spec("torque")
+)
 
 
 def _spans_table() -> str:
@@ -551,8 +559,12 @@ _GAIN_TUNING_ACTION = """
     episode of the default 36 s is 360 env steps.
     """.replace("{spans}", _spans_table())
 
-GainTuningEnv.__doc__ = """``morphenv/GainTuning-v2``: the agent tunes MMFAC's gains while MMFAC flies.
-    """ + _GAIN_TUNING_ACTION + _spec("gain_tuning")
+GainTuningEnv.__doc__ = (
+    """``morphenv/GainTuning-v2``: the agent tunes MMFAC's gains while MMFAC flies.
+    """
+    + _GAIN_TUNING_ACTION
+    + _spec("gain_tuning")
+)
 
 
 class ResidualEnv(MorphEnv):
@@ -590,8 +602,12 @@ _RESIDUAL_ACTION = """
     the 200 N m torque limit and realised by the rudder MFAC loop. The all-zero action is MMFAC
     itself.
     """
-ResidualEnv.__doc__ = """``morphenv/Residual-v2``: the agent adds a bounded torque to MMFAC's command.
-    """ + _RESIDUAL_ACTION + _spec("residual")
+ResidualEnv.__doc__ = (
+    """``morphenv/Residual-v2``: the agent adds a bounded torque to MMFAC's command.
+    """
+    + _RESIDUAL_ACTION
+    + _spec("residual")
+)
 
 
 class TorqueEnvV3(TorqueEnv):
@@ -618,18 +634,43 @@ class ResidualEnvV3(ResidualEnv):
         super().__init__(**kwargs)
 
 
-TorqueEnvV3.__doc__ = """``morphenv/Torque-v3``: the agent commands the three torques, observing the rudder loop's estimates.
+def _v3_signature(cls: type[MorphEnv]) -> None:
+    """The v3 ``__init__``'s signature as ``help`` and ``inspect`` show it: the v2 class's
+    keywords, then ``observation`` and ``history`` with v3's defaults."""
+    init = vars(cls)["__init__"]
+    v2 = inspect.signature(vars(cls.__mro__[1])["__init__"])
+    own = inspect.signature(init).parameters
+    params = [p for p in v2.parameters.values() if p.kind is not inspect.Parameter.VAR_KEYWORD]
+    init.__signature__ = v2.replace(parameters=[*params[:-1], own["observation"], own["history"], params[-1]])
+
+
+for _cls in (TorqueEnvV3, GainTuningEnvV3, ResidualEnvV3):
+    _v3_signature(_cls)
+
+TorqueEnvV3.__doc__ = (
+    """``morphenv/Torque-v3``: the agent commands the three torques, observing the rudder loop's estimates.
 
     The arguments are those of :class:`TorqueEnv` (``morphenv/Torque-v2``) and ``observation``, ``history``.
-    """ + _TORQUE_ACTION + _spec("torque", 3)
-GainTuningEnvV3.__doc__ = """``morphenv/GainTuning-v3``: the agent tunes MMFAC's gains, observing the loops' estimates.
+    """
+    + _TORQUE_ACTION
+    + _spec("torque", 3)
+)
+GainTuningEnvV3.__doc__ = (
+    """``morphenv/GainTuning-v3``: the agent tunes MMFAC's gains, observing the loops' estimates.
 
     The arguments are those of :class:`GainTuningEnv` (``morphenv/GainTuning-v2``) and ``observation``, ``history``.
-    """ + _GAIN_TUNING_ACTION + _spec("gain_tuning", 3)
-ResidualEnvV3.__doc__ = """``morphenv/Residual-v3``: the agent adds a torque to MMFAC's, observing the loops' estimates.
+    """
+    + _GAIN_TUNING_ACTION
+    + _spec("gain_tuning", 3)
+)
+ResidualEnvV3.__doc__ = (
+    """``morphenv/Residual-v3``: the agent adds a torque to MMFAC's, observing the loops' estimates.
 
     The arguments are those of :class:`ResidualEnv` (``morphenv/Residual-v2``) and ``observation``, ``history``.
-    """ + _RESIDUAL_ACTION + _spec("residual", 3)
+    """
+    + _RESIDUAL_ACTION
+    + _spec("residual", 3)
+)
 
 #: The class of every registered id.
 ENV_CLASSES: dict[str, type[MorphEnv]] = {c.env_id: c for c in (TorqueEnv, GainTuningEnv, ResidualEnv, TorqueEnvV3, GainTuningEnvV3, ResidualEnvV3)}
@@ -640,7 +681,7 @@ def register_envs() -> None:
     registered: each env ends its own episodes, so ``gym.make`` adds no ``TimeLimit`` unless
     asked (``gym.make(id, max_episode_steps=N)``, which then agrees with the env's own
     ``max_episode_steps=N``)."""
-    for env_id, kind in ENV_IDS.items():
+    for env_id, kind in ALL_ENV_IDS.items():
         if env_id in gym.registry:
             continue
         suffix = "_v3" if env_id in V2_OF else ""

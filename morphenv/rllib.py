@@ -43,14 +43,14 @@ import numpy as np
 
 from morphenv._checks import check_int
 from morphenv.algorithms import TRAINED_BY_RLLIB
-from morphenv.envs import ENV_IDS, GainTuningEnv, ResidualEnv, TorqueEnv, env_info, resolve_env_id
+from morphenv.envs import ALL_ENV_IDS, ENV_CLASSES, env_info, resolve_env_id
 from morphenv.errors import MorphenvError, ParameterError
 from morphenv.vector import MorphVectorEnv
 
 __all__ = ["ALGOS", "MissingRLlib", "RLlibPolicy", "RunnerVectorEnv", "make_env", "register_envs", "train_rllib"]
 
 #: What ``train_rllib`` trains by default: the GainTuning env.
-DEFAULT_ENV_ID = next(env_id for env_id, kind in ENV_IDS.items() if kind == "gain_tuning")
+DEFAULT_ENV_ID = next(env_id for env_id, kind in ALL_ENV_IDS.items() if kind == "gain_tuning")
 #: ``--algo`` names ``train_rllib`` takes.
 ALGOS = TRAINED_BY_RLLIB
 INSTALL_HINT = "pip install 'morphenv[rllib]' (in a virtualenv of its own, RLlib pins gymnasium==1.2.2: make setup-rllib)"
@@ -70,8 +70,6 @@ _OWN_KEYS = {
     "seed": "seed (--seed)",
     "framework": "(torch)",
 }
-
-
 
 
 class MissingRLlib(MorphenvError, ImportError):
@@ -132,7 +130,7 @@ def register_envs(ids: Any = None) -> list[str]:
     _require_rllib()
     from ray.tune.registry import register_env
 
-    names = [resolve_env_id(i) for i in (ENV_IDS if ids is None else ([ids] if isinstance(ids, str) else ids))]
+    names = [resolve_env_id(i) for i in (ALL_ENV_IDS if ids is None else ([ids] if isinstance(ids, str) else ids))]
     for env_id in names:
         # functools.partial of a module-level function: pickled by reference, imported by the runner
         register_env(env_id, functools.partial(make_env, env_id))

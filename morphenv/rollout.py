@@ -49,7 +49,7 @@ from typing import Any
 from morphenv import _core
 from morphenv._checks import check_int
 from morphenv.baselines import make_baseline
-from morphenv.envs import ENV_IDS, core_config, env_info
+from morphenv.envs import ALL_ENV_IDS, core_config, env_info
 from morphenv.errors import ParameterError
 from morphenv.policies import ACTION_KWARGS, fly, resolve, resolve_baseline
 from morphenv.statistics import summarize
@@ -102,7 +102,7 @@ def rollout(
 def eval_kwargs(env_id: str, train_kwargs: Mapping[str, Any] | None = None, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The env kwargs a policy is evaluated with: :data:`CARRIED_KWARGS` of its training kwargs
     that apply to ``env_id``, then ``overrides`` (which may set anything, e.g. ``randomization``)."""
-    kind = ENV_IDS[env_id]
+    kind = ALL_ENV_IDS[env_id]
     out = {k: v for k, v in (train_kwargs or {}).items() if k in CARRIED_KWARGS and _KIND_ONLY.get(k, kind) == kind}
     out.update(overrides or {})
     for key in ("scenario", "case"):
@@ -115,7 +115,7 @@ def eval_kwargs(env_id: str, train_kwargs: Mapping[str, Any] | None = None, over
 def _torque_kwargs(env_id: str, kwargs: Mapping[str, Any]) -> dict[str, Any]:
     """Torque-v2 kwargs flying the same scenarios as ``kwargs`` of ``env_id``: the common keys,
     with the episode length in control steps (a GainTuning step is ``decision_interval`` of them)."""
-    kind = ENV_IDS[env_id]
+    kind = ALL_ENV_IDS[env_id]
     # The baselines fly Torque-v2, whose observation (blind, one frame) they never read.
     out = {k: v for k, v in kwargs.items() if k not in ("decision_interval", "residual_limit", "observation", "history")}
     if kind == "gain_tuning":

@@ -25,7 +25,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 
 from morphenv import _core
 from morphenv._checks import check_int, check_seed
-from morphenv.envs import ENV_IDS, OBS_CLIP, MorphEnv, core_config, resolve_env_id
+from morphenv.envs import ALL_ENV_IDS, OBS_CLIP, MorphEnv, core_config, resolve_env_id
 from morphenv.errors import ParameterError, StateError
 
 __all__ = ["MorphVecEnv", "resolve_env_id"]
@@ -72,7 +72,7 @@ class MorphVecEnv(VecEnv):
 
     def __init__(self, env_id: str = "morphenv/Torque-v2", n_envs: int = 1, seed: int | None = None, threads: int = 0, **env_kwargs: Any) -> None:
         self.env_id = resolve_env_id(env_id)
-        self.kind = ENV_IDS[self.env_id]
+        self.kind = ALL_ENV_IDS[self.env_id]
         render_mode = env_kwargs.pop("render_mode", None)
         if render_mode is not None:
             raise ParameterError(f"MorphVecEnv does not render (render_mode={render_mode!r}); render a single env instead", name="render_mode")

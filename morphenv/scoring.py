@@ -40,7 +40,7 @@ import numpy as np
 from morphenv import _core
 from morphenv._checks import check_float, check_int
 from morphenv.confidence import N_RESAMPLES, TEC_MARGIN, failure_rate, holm, mean_ci, paired_difference, relative_change, verdict
-from morphenv.envs import COMMON_KWARGS, ENV_IDS, core_config
+from morphenv.envs import COMMON_KWARGS, core_config
 from morphenv.errors import ParameterError
 from morphenv.policies import ACTION_KWARGS, Policy, action_kwargs, fly, resolve, resolve_baseline
 from morphenv.report import fmt

@@ -67,7 +67,7 @@ from typing import Any
 from morphenv._checks import check_float, check_int
 from morphenv._files import write_atomic
 from morphenv.algorithms import DEFAULT_LIBRARY, LIBRARIES, TRAINED_BY_SB3
-from morphenv.envs import ENV_IDS
+from morphenv.envs import ALL_ENV_IDS
 from morphenv.errors import MorphenvError, ParameterError
 
 __all__ = ["ALGOS", "DEFAULT_ENV_ID", "MissingDependency", "planned_timesteps", "train"]
@@ -344,7 +344,7 @@ def _callbacks(
 
 
 #: The env ``morphenv train`` trains on when none is named: the gain tuner.
-DEFAULT_ENV_ID = next(env_id for env_id, kind in ENV_IDS.items() if kind == "gain_tuning")
+DEFAULT_ENV_ID = next(env_id for env_id, kind in ALL_ENV_IDS.items() if kind == "gain_tuning")
 #: Defaults where neither the arguments nor the hyperparameters say.
 DEFAULT_TIMESTEPS = 100_000
 DEFAULT_N_ENVS = 8

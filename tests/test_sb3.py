@@ -38,6 +38,8 @@ def single(env_id, **kwargs):
 def test_sb3_check_env_passes_without_warnings(env_id):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        # Gymnasium's own notice on gym.make of a v2 id now that v3 is registered; the env warns nothing.
+        warnings.filterwarnings("ignore", message=r".*is out of date\. You should consider upgrading", category=DeprecationWarning)
         check_env(gym.make(env_id).unwrapped)
         check_env(gym.make(env_id))  # through gym.make's wrappers too
 

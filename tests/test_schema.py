@@ -11,11 +11,11 @@ import pytest
 
 import morphenv
 from morphenv import _core, schema
-from morphenv.envs import GainTuningEnv, ResidualEnv, TorqueEnv
+from morphenv.envs import V3_DEFAULTS, V3_KWARGS, GainTuningEnv, GainTuningEnvV3, ResidualEnv, ResidualEnvV3, TorqueEnv, TorqueEnvV3
 from morphenv.errors import ParameterError
 from morphenv.simulation import OVERRIDES
 
-ENV_CLASSES = [TorqueEnv, GainTuningEnv, ResidualEnv]
+ENV_CLASSES = [TorqueEnv, GainTuningEnv, ResidualEnv, TorqueEnvV3, GainTuningEnvV3, ResidualEnvV3]
 
 
 def test_every_schema_field_has_a_meaning_a_type_and_a_valid_range():
@@ -40,7 +40,9 @@ def test_env_signatures_and_docstrings_agree_with_the_schema(cls):
             continue
         f = fields[name]
         if p.default is not None:
-            assert p.default == f["default"], name
+            # A v3 env's own defaults differ from the core's (which are v2's) where V3_DEFAULTS says.
+            v3 = cls.env_id.endswith("-v3")
+            assert p.default == (V3_DEFAULTS.get(name, f["default"]) if v3 else f["default"]), name
         # The docstring's argument list is rendered from the schema: its line for the field
         # names the default, the valid range and the meaning.
         entry = " ".join(schema.field_line(f).split())
@@ -48,10 +50,12 @@ def test_env_signatures_and_docstrings_agree_with_the_schema(cls):
     for section in ("Action space", "Observation space", "Reward", "Episode end", "Arguments", "Seeding", "Version history"):
         assert f"## {section}" in doc, section
     # and the other way round: every field of the core's env config is an argument of every env
-    # that takes it (the kind-only ones of their own kind)
+    # that takes it (the kind-only ones of their own kind, the v3-only ones of v3)
     from morphenv.envs import KIND_KWARGS
 
     others = {k for kind, names in KIND_KWARGS.items() if kind != cls.kind for k in names}
+    if not cls.env_id.endswith("-v3"):
+        others |= set(V3_KWARGS)
     missing = set(fields) - set(params) - others - {"kind"}
     assert not missing, missing
 

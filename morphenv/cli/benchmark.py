@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     from morphenv.benchmark import CONSTANT
-    from morphenv.envs import ENV_IDS
+    from morphenv.envs import ALL_ENV_IDS
     from morphenv.train import DEFAULT_ENV_ID
 
     p = subparsers.add_parser(
@@ -65,7 +65,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
             "Writes DIR/results.json, DIR/curves.csv and DIR/curves.png. Needs: pip install 'morphenv[sb3,tune]'."
         ),
     )
-    p.add_argument("--env", default=DEFAULT_ENV_ID, choices=tuple(ENV_IDS), metavar="ID", help=f"env id: {', '.join(ENV_IDS)} (default {DEFAULT_ENV_ID})")
+    ids = tuple(ALL_ENV_IDS)
+    p.add_argument("--env", default=DEFAULT_ENV_ID, choices=ids, metavar="ID", help=f"env id: {', '.join(ids)} (default {DEFAULT_ENV_ID})")
     p.add_argument(
         "--algo",
         default="ppo",

@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    from morphenv.envs import ENV_IDS
+    from morphenv.envs import ALL_ENV_IDS
     from morphenv.rl_study import SPACES
 
     p = subparsers.add_parser(
@@ -46,7 +46,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
             "on across sessions and processes. Needs: pip install 'morphenv[sb3,tune]'."
         ),
     )
-    p.add_argument("--env", default="morphenv/GainTuning-v2", choices=tuple(ENV_IDS), metavar="ID", help="env id (default morphenv/GainTuning-v2)")
+    p.add_argument("--env", default="morphenv/GainTuning-v2", choices=tuple(ALL_ENV_IDS), metavar="ID", help="env id (default morphenv/GainTuning-v2)")
     p.add_argument("--algo", default="ppo", choices=tuple(SPACES), help="algorithm (default ppo)")
     p.add_argument("--trials", type=int, default=16, metavar="N", help="trials to add (default 16)")
     p.add_argument("--timesteps", type=int, default=100_000, metavar="N", help="proxy budget per trial (default 100000)")

@@ -129,7 +129,7 @@ def _run_rllib(args: argparse.Namespace, env_kwargs: dict[str, Any], algo_kwargs
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    from morphenv.envs import ENV_IDS
+    from morphenv.envs import ALL_ENV_IDS
     from morphenv.train import DEFAULT_ENV_ID
 
     p = subparsers.add_parser(
@@ -149,7 +149,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         ),
     )
     p.add_argument("--framework", default="sb3", choices=("sb3", "rllib"), help="sb3 (stable-baselines3, default) or rllib (Ray RLlib, PPO)")
-    p.add_argument("--env", default=DEFAULT_ENV_ID, choices=tuple(ENV_IDS), metavar="ID", help=f"env id: {', '.join(ENV_IDS)} (default {DEFAULT_ENV_ID})")
+    ids = tuple(ALL_ENV_IDS)
+    p.add_argument("--env", default=DEFAULT_ENV_ID, choices=ids, metavar="ID", help=f"env id: {', '.join(ids)} (default {DEFAULT_ENV_ID})")
     p.add_argument("--algo", default="ppo", choices=tuple(TRAINED_BY_SB3), help=f"algorithm (default ppo; rllib: {', '.join(TRAINED_BY_RLLIB)} only)")
     p.add_argument("--timesteps", type=int, metavar="N", help="total env steps over all envs (default: the hyperparameters' n_timesteps, else 100000)")
     p.add_argument(

@@ -192,17 +192,17 @@ def entry(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, A
     """The entry of ``env_id`` in ``path`` (default: the shipped file of ``algo``), checked;
     ``{}`` when the file has none for that env. A v3 id without an entry of its own takes its
     v2 id's (:data:`morphenv.envs.V2_OF`: the versions differ only in the observation)."""
-    from morphenv.envs import ENV_IDS, V2_OF
+    from morphenv.envs import ALL_ENV_IDS, V2_OF
 
     _check_algo(algo)
     path = Path(path) if path is not None else shipped_file(algo)
     content, lines = load_file(path)
     for key in content:
-        if key not in ENV_IDS:
+        if key not in ALL_ENV_IDS:
             raise ParameterError(
-                f"hyperparameter file {path}:{lines.get((str(key),), '?')}: unknown env id {key!r}: valid ids are {', '.join(ENV_IDS)}",
+                f"hyperparameter file {path}:{lines.get((str(key),), '?')}: unknown env id {key!r}: valid ids are {', '.join(ALL_ENV_IDS)}",
                 name="env_id",
-                valid=", ".join(ENV_IDS),
+                valid=", ".join(ALL_ENV_IDS),
             )
     key = env_id if env_id in content else V2_OF.get(env_id, env_id)
     found = dict(content.get(key) or {})

@@ -277,9 +277,9 @@ def resolve_baseline(spec: Any) -> Policy:
 def action_kwargs(policy: Policy) -> dict[str, Any]:
     """The :data:`ACTION_KWARGS` of ``policy``'s training env kwargs that its env takes: what
     carries over to an evaluation (the evaluator defines the scenarios)."""
-    from morphenv.envs import COMMON_KWARGS, ENV_IDS, KIND_KWARGS, V2_OF, V3_KWARGS
+    from morphenv.envs import ALL_ENV_IDS, COMMON_KWARGS, KIND_KWARGS, V2_OF, V3_KWARGS
 
-    kind = ENV_IDS[policy.env_id]
+    kind = ALL_ENV_IDS[policy.env_id]
     allowed = COMMON_KWARGS + KIND_KWARGS[kind] + (V3_KWARGS if policy.env_id in V2_OF else ())
     return {k: v for k, v in policy.env_kwargs.items() if k in ACTION_KWARGS and k in allowed}
 

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from morphenv import _core
-from morphenv.envs import ENV_IDS, core_config, resolve_env_id
+from morphenv.envs import core_config, resolve_env_id
 
 __all__ = ["fly", "make_batch"]
 

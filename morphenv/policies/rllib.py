@@ -8,8 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from morphenv import _core
-from morphenv.envs import ENV_IDS, env_info, resolve_env_id
+from morphenv.envs import env_info, resolve_env_id
 from morphenv.errors import ParameterError
 from morphenv.policies import Policy
 from morphenv.rllib import _MODULE_PATH, CHECKPOINT_DIR, CONFIG_FILE, FRAMEWORK, INSTALL_HINT, RLlibPolicy

@@ -16,7 +16,6 @@ from typing import Any
 
 import numpy as np
 
-from morphenv import _core
 from morphenv.algorithms import BY_NAME, LIBRARIES, LOADED_BY_SCORE, library_of_module
 from morphenv.baselines import BASELINES
 from morphenv.envs import V2_OF, V3_KWARGS, env_info, resolve_env_id

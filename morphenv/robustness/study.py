@@ -113,7 +113,7 @@ def resolve_policy(spec: Any) -> Policy:
         resolved.gains.attitude_loop_for(resolved.controller)
         # a controller named by name flies the paper's gains, as evaluate_runs' default
         return Policy(text or resolved.label, resolved.controller, None if resolved.loader == "baseline" else resolved.gains.table())
-    from morphenv.envs import ENV_IDS, core_config
+    from morphenv.envs import core_config
 
     carried = policies.action_kwargs(resolved)  # only what gives the actions their meaning: the study defines the runs
     core_config(resolved.env_id, **carried)
@@ -128,7 +128,7 @@ ENV_OVERRIDES = ("vehicle_scale", "sensor_angle_std", "sensor_rate_std", "sensor
 def model_env_kwargs(policy: Policy, case: int, options: Mapping[str, Any]) -> dict[str, Any]:
     """The env kwargs of one run of ``policy`` (flown through its env) on paper case ``case``
     with the run's simulate ``options``; ParameterError naming an option the env does not take."""
-    from morphenv.envs import ENV_IDS, env_info
+    from morphenv.envs import ALL_ENV_IDS, env_info
 
     unknown = [k for k in options if k not in ENV_OVERRIDES]
     if unknown:
@@ -138,7 +138,7 @@ def model_env_kwargs(policy: Policy, case: int, options: Mapping[str, Any]) -> d
             name=unknown[0],
             valid=", ".join(ENV_OVERRIDES),
         )
-    kind = ENV_IDS[policy.model.env_id]
+    kind = ALL_ENV_IDS[policy.model.env_id]
     kwargs = {**(policy.env_kwargs or {}), "scenario": "paper", "case": case, **{k: v for k, v in options.items() if k != "steps"}}
     if "steps" in options:
         per = int(env_info(kind, **kwargs)["control_steps_per_env_step"])
@@ -153,7 +153,7 @@ def model_env_kwargs(policy: Policy, case: int, options: Mapping[str, Any]) -> d
 def _control_steps_per_env_step(policy: Policy, kwargs: Mapping[str, Any], record_every: int) -> int:
     """Control steps of one env step of ``policy``'s env; refused unless they divide ``record_every``
     (the error is seen only between env steps)."""
-    from morphenv.envs import ENV_IDS, env_info
+    from morphenv.envs import env_info
 
     per = int(env_info(policy.model.env_id, **kwargs)["control_steps_per_env_step"])
     if record_every and record_every % per:
@@ -180,12 +180,12 @@ def fly_model(policy: Policy, runs: Sequence[tuple[Mapping[str, Any], int]], rec
     controller.
     """
     from morphenv import _core
-    from morphenv.envs import ENV_IDS, env_info
+    from morphenv.envs import ALL_ENV_IDS, env_info
     from morphenv.evaluation import RunsResult
     from morphenv.policies import fly
 
     started = time.perf_counter()
-    kind = ENV_IDS[policy.model.env_id]
+    kind = ALL_ENV_IDS[policy.model.env_id]
     infos = [env_info(kind, **kw) for kw, _ in runs]
     per = _control_steps_per_env_step(policy, runs[0][0], record_every)
     n = len(runs)
