@@ -10,11 +10,14 @@ between a ``full`` and a ``none`` run (the warm-up only) is the cost of STEPS st
     PYTHONPATH=<checkout> valgrind --tool=callgrind python benchmarks/vec_step_profile.py full random 2000 1000 1
     PYTHONPATH=<checkout> valgrind --tool=callgrind python benchmarks/vec_step_profile.py none random 2000 1000 1
 
-(``raw`` steps ``env.unwrapped._batch`` instead, the Rust batch without the Python layer.)
+(``raw`` steps ``env.unwrapped._batch`` instead, the Rust batch without the Python layer.) An
+optional sixth argument names another env id and a seventh its keyword arguments as JSON, e.g.
+``... full zero 200 400 1 morphenv/Torque-v3 '{"observation": "blind"}'``.
 """
 
 from __future__ import annotations
 
+import json
 import sys
 
 import gymnasium as gym
@@ -27,7 +30,9 @@ from morphenv.envs import ENV_IDS
 def main() -> None:
     mode, actions, warm, steps, threads = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
     torque = next(i for i, k in ENV_IDS.items() if (k if isinstance(k, str) else k[0]) == "torque")
-    env = gym.make_vec(torque, num_envs=256, vectorization_mode="vector_entry_point", threads=threads)
+    env_id = sys.argv[6] if len(sys.argv) > 6 else torque
+    kwargs = json.loads(sys.argv[7]) if len(sys.argv) > 7 else {}
+    env = gym.make_vec(env_id, num_envs=256, vectorization_mode="vector_entry_point", threads=threads, **kwargs)
     env.reset(seed=0)
     space = env.action_space
     if actions == "zero":
