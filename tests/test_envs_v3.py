@@ -262,3 +262,13 @@ def test_train_a_v3_env_then_score_it(tmp_path, capsys):
     data = score_json(capsys, "--policy", str(out / "model.zip"), "--episodes", "1")
     assert data["env_id"] == "morphenv/Residual-v3" and data["env_kwargs"]["history"] == 2
     assert set(data["suites"][0]["scores"]) == {"policy", "mmfac", "pd-mfac"}
+
+
+def test_rllib_env_creators_take_the_v3_arguments():
+    from morphenv.rllib import RunnerVectorEnv, make_env
+
+    vector = make_env("morphenv/Residual-v3", {"num_envs": 2, "history": 2})
+    assert isinstance(vector, RunnerVectorEnv) and vector.single_observation_space.shape == (2 * ADAPTIVE_FRAME["residual"],)
+    assert vector.reset(seed=1)[0].shape == (2, 2 * ADAPTIVE_FRAME["residual"])
+    assert make_env("morphenv/GainTuning-v3", {"observation": "blind"}).observation_space.shape == (OBS_DIM,)
+    assert make_env("morphenv/Torque-v3").observation_space.shape == (ADAPTIVE_FRAME["torque"],)

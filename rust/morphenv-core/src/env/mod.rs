@@ -222,8 +222,9 @@ pub struct Env {
     obs_scale: [f64; MAX_FRAME_DIM],
     /// Values per frame ([`frame_dim`] of the config).
     frame_dim: usize,
-    /// The `history - 1` frames before the current one, oldest first (empty without a history).
-    older_frames: Vec<f32>,
+    /// With a history: the last `history` frames, oldest first, the current one last (empty
+    /// with one frame: [`Env::observe`] then makes it when asked).
+    frames: Vec<f32>,
     /// The last action, clipped to `[-1, 1]` (0 after reset): the `adaptive` frame's `last_*`.
     last_action: [f64; observation::MAX_ACT_DIM],
 }
@@ -242,7 +243,7 @@ impl Env {
         let torque_limit = controller.torque_limit;
         let stream = StableRng::seed_from_u64(seed);
         let frame = frame_dim(config.kind, config.observation);
-        let older_frames = vec![0.0; frame * (config.history - 1)];
+        let frames = vec![0.0; if config.history > 1 { frame * config.history } else { 0 }];
         // The episode the first `reset(None)` will draw, built from a copy of the stream.
         let (episode_seed, noise_seed, scenario) = Self::draw_episode(&config, &mut stream.clone());
         let sim = Simulation::new(scenario, controller, noise_seed)?;
@@ -259,7 +260,7 @@ impl Env {
             needs_reset: true,
             obs_scale: [0.0; MAX_FRAME_DIM],
             frame_dim: frame,
-            older_frames,
+            frames,
             last_action: [0.0; observation::MAX_ACT_DIM],
         };
         env.obs_scale = env.observation_scale();
@@ -338,8 +339,6 @@ impl Env {
             return Err(Error::state("step", "the episode has ended or not started: call reset first"));
         }
         self.check_action(action)?;
-        // The frame this action answers becomes history before the state moves on.
-        self.push_frame(false);
         if self.frame_dim > OBS_DIM {
             action
                 .iter()
@@ -379,6 +378,7 @@ impl Env {
         let reward = if terminated { -self.config.reward_weights.crash } else { reward };
         self.needs_reset = terminated || truncated;
         self.episode_return += reward;
+        self.push_frame(false);
         Ok(StepResult {
             reward,
             terminated,

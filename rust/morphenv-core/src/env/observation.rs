@@ -75,6 +75,10 @@ const LAST_GAINS_NAMES: [&str; 15] = [
 pub(super) const MAX_ACT_DIM: usize = LAST_GAINS_NAMES.len();
 /// The widest frame: GainTuning's `adaptive` one.
 pub const MAX_FRAME_DIM: usize = OBS_DIM + 3 + 3 + MAX_ACT_DIM;
+/// Torque's `adaptive` frame: the rudder loop's estimates only.
+const TORQUE_FRAME_DIM: usize = OBS_DIM + 3;
+/// Residual's `adaptive` frame: both loops' estimates and the 3 residuals.
+const RESIDUAL_FRAME_DIM: usize = OBS_DIM + 3 + 3 + 3;
 
 /// What one observation frame holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -219,20 +223,32 @@ impl Env {
         if self.frame_dim == OBS_DIM {
             return self.write_blind_frame(out);
         }
-        let blind = self.blind_values();
+        // One copy per frame length, so that each one's loops are unrolled.
+        match out.len() {
+            TORQUE_FRAME_DIM => self.write_adaptive_frame::<TORQUE_FRAME_DIM>(out),
+            RESIDUAL_FRAME_DIM => self.write_adaptive_frame::<RESIDUAL_FRAME_DIM>(out),
+            MAX_FRAME_DIM => self.write_adaptive_frame::<MAX_FRAME_DIM>(out),
+            n => unreachable!("no frame holds {n} values"),
+        }
+    }
+
+    /// [`Env::write_frame`] of an adaptive frame of `N` values.
+    #[inline(never)]
+    fn write_adaptive_frame<const N: usize>(&self, out: &mut [f32]) {
+        let out: &mut [f32; N] = out.try_into().expect("a frame of N values");
         let sim = &self.sim;
-        let mut v = [0.0f64; MAX_FRAME_DIM];
-        v[..OBS_DIM].copy_from_slice(&blind);
+        let mut v = [0.0f64; N];
+        v[..OBS_DIM].copy_from_slice(&self.blind_values());
         v[OBS_DIM..OBS_DIM + 3].copy_from_slice(&sim.rudder_estimates());
-        if self.config.kind != EnvKind::Torque {
+        if N > TORQUE_FRAME_DIM {
             // The env's controller is MMFAC (`EnvConfig::controller`): its estimates exist.
             if let Some(phi) = sim.mmfac_estimates() {
                 v[OBS_DIM + 3..OBS_DIM + 6].copy_from_slice(&phi);
             }
-            let act = self.config.kind.act_dim();
-            v[OBS_DIM + 6..OBS_DIM + 6 + act].copy_from_slice(&self.last_action[..act]);
+            v[OBS_DIM + 6..].copy_from_slice(&self.last_action[..N - OBS_DIM - 6]);
         }
-        scale_and_clip(v, &self.obs_scale, out);
+        let scale: &[f64; N] = self.obs_scale[..N].try_into().expect("N scales");
+        scale_and_clip(v, scale, out);
     }
 
     /// [`Env::write_frame`] of the blind frame on its own (v2's observation): fixed sizes, a
@@ -263,21 +279,22 @@ impl Env {
 
     /// Writes the current observation (see the docs of [`crate::env`]) into `out`, which must hold
     /// [`Env::obs_dim`] values: the earlier frames, oldest first, then the current one.
-    #[inline]
+    #[inline(always)]
     pub fn observe(&self, out: &mut [f32]) {
         assert_eq!(out.len(), self.obs_dim(), "observation buffer must hold obs_dim values");
-        if self.older_frames.is_empty() && self.frame_dim == OBS_DIM {
+        if self.frames.is_empty() && self.frame_dim == OBS_DIM {
             return self.write_blind_frame(out);
         }
-        self.observe_frames(out);
+        self.observe_more(out);
     }
 
-    /// [`Env::observe`] of anything but a lone blind frame.
+    /// [`Env::observe`] of an adaptive frame or a history: apart, so that the blind path stays small.
     #[inline(never)]
-    fn observe_frames(&self, out: &mut [f32]) {
-        let (older, current) = out.split_at_mut(self.older_frames.len());
-        older.copy_from_slice(&self.older_frames);
-        self.write_frame(current);
+    fn observe_more(&self, out: &mut [f32]) {
+        if self.frames.is_empty() {
+            return self.write_frame(out);
+        }
+        out.copy_from_slice(&self.frames);
     }
 
     /// The current observation.
@@ -287,22 +304,26 @@ impl Env {
         obs
     }
 
-    /// With a history: the current frame becomes the newest of the older ones (before a step
-    /// moves on), or, at reset, every one of them.
+    /// With a history: the current frame (after a step, or at reset) becomes the newest of the
+    /// kept frames, the oldest dropping out; at reset it fills them all. Made once here, so that
+    /// [`Env::observe`] only copies.
     #[inline(always)]
     pub(super) fn push_frame(&mut self, reset: bool) {
-        let n = self.older_frames.len();
-        if n == 0 {
-            return;
+        if !self.frames.is_empty() {
+            self.push_frame_into_history(reset);
         }
-        let d = self.frame_dim;
+    }
+
+    #[inline(never)]
+    fn push_frame_into_history(&mut self, reset: bool) {
+        let (n, d) = (self.frames.len(), self.frame_dim);
         let mut frame = [0.0f32; MAX_FRAME_DIM];
         self.write_frame(&mut frame[..d]);
         if reset {
-            self.older_frames.chunks_exact_mut(d).for_each(|f| f.copy_from_slice(&frame[..d]));
+            self.frames.chunks_exact_mut(d).for_each(|f| f.copy_from_slice(&frame[..d]));
         } else {
-            self.older_frames.copy_within(d.., 0);
-            self.older_frames[n - d..].copy_from_slice(&frame[..d]);
+            self.frames.copy_within(d.., 0);
+            self.frames[n - d..].copy_from_slice(&frame[..d]);
         }
     }
 }
