@@ -55,6 +55,7 @@ __all__ = [
     "OBS_NAMES",
     "OBS_DIM",
     "OBS_CLIP",
+    "MAX_HISTORY",
     "OBS_SCALES",
     "GAIN_TUNING_SPANS",
     "MAX_NUM_ENVS",
@@ -250,11 +251,14 @@ def integrate_open_loop(case: int, deflections: npt.NDArray[np.float64], substep
     """The paper plant with ``deflections`` ``(N, 3)`` (rad, x/y/z) held per step, no controllers:
     the states ``(N + 1, 12)`` in STATE_NAMES order."""
 
-#: Observation names in order (see morphenv.envs.MorphEnv for the table and scales).
+#: The blind frame's observation names in order (v2's whole observation; see morphenv.envs.MorphEnv for
+#: the table and scales, and env_info(config)["obs_names"] for any config's).
 OBS_NAMES: list[str]
 OBS_DIM: int
 #: Every observation value is clipped to [-OBS_CLIP, OBS_CLIP].
 OBS_CLIP: float
+#: Most frames an env config's ``history`` stacks.
+MAX_HISTORY: int
 #: What the observation divides by: error (rad), rate (rad/s), ref_rate (rad/s), morph_rate (1/s).
 OBS_SCALES: dict[str, float]
 #: GainTuning's action per channel, in order: (MMFAC gain, span); value a sets gain = base * span**a.
@@ -269,7 +273,8 @@ FAILURE_TERMINATIONS: list[str]
 
 def env_info(config: dict[str, Any] | None = None) -> dict[str, Any]:
     """What an Env config (fields of SCHEMAS["env config"]) means, without building an env:
-    config (every field), act_dim, action_names, episode_control_steps, control_steps_per_env_step,
+    config (every field), act_dim, action_names, obs_dim, obs_names (oldest frame first, an older
+    frame's names suffixed @t-j), frame_dim, episode_control_steps, control_steps_per_env_step,
     env_steps_per_episode."""
 
 @final
@@ -280,7 +285,7 @@ class Env:
 
     def __new__(cls, config: dict[str, Any] | None = None) -> Env: ...
     def reset(self, seed: int | None = None) -> npt.NDArray[np.float32]:
-        """Starts an episode; a seed reseeds the episode stream, None continues it. Returns (18,)."""
+        """Starts an episode; a seed reseeds the episode stream, None continues it. Returns (obs_dim,)."""
     def step(self, action: npt.ArrayLike) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         """(obs, reward, terminated, truncated, info); info has "termination" and, at the end,
         "ase", "atae", "tec". A NaN/inf or wrong-shaped action raises ParameterError, no change."""
@@ -332,7 +337,7 @@ class EnvBatch:
 
     def __new__(cls, config: dict[str, Any] | None = None, num_envs: int = 1, threads: int = 0, autoreset: str = "next_step") -> EnvBatch: ...
     def reset(self, seed: int | None = None) -> npt.NDArray[np.float32]:
-        """(num_envs, 18) first observations."""
+        """(num_envs, obs_dim) first observations."""
     def reset_each(self, seeds: list[int]) -> npt.NDArray[np.float32]:
         """Resets sub-env i with seeds[i]."""
     def step(self, actions: npt.ArrayLike) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:

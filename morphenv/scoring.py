@@ -40,7 +40,7 @@ import numpy as np
 from morphenv import _core
 from morphenv._checks import check_float, check_int
 from morphenv.confidence import N_RESAMPLES, TEC_MARGIN, failure_rate, holm, mean_ci, paired_difference, relative_change, verdict
-from morphenv.envs import COMMON_KWARGS, ENV_IDS, core_config
+from morphenv.envs import COMMON_KWARGS, core_config
 from morphenv.errors import ParameterError
 from morphenv.policies import ACTION_KWARGS, Policy, action_kwargs, fly, resolve, resolve_baseline
 from morphenv.report import fmt
@@ -345,7 +345,7 @@ def score_suites(
     base = action_kwargs(loaded)
     base.update(extra)
     if controller is None:
-        core_config(ENV_IDS[loaded.env_id], **base)  # refuses what the kind does not take, before any episode
+        core_config(loaded.env_id, **base)  # refuses what the kind does not take, before any episode
     compared = [b for b in baselines if not _is_baseline(loaded, specs[b])]
     labels = {**{b: specs[b].label for b in baselines}, "policy": loaded.label}
     settings = {"confidence": confidence, "alpha": alpha, "tec_margin": tec_margin, "n_resamples": n_resamples, "seed": seed}

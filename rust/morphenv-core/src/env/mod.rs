@@ -42,6 +42,14 @@
 //! divergence the observation is that of the last valid state), and the conversion maps a NaN to 0
 //! as a last line of defence.
 //!
+//! That is the `blind` frame ([`ObservationKind::Blind`], the default: the v2 envs'). The
+//! `adaptive` frame ([`EnvConfig::observation`]) appends, scaled the same way: the rudder loop's
+//! estimates `phi_c` per channel over their initial values (`rudder_estimate_*`); where MMFAC
+//! flies (GainTuning, Residual) its estimates `phi_hat` over theirs (`mmfac_estimate_*`) and the
+//! last action, clipped to `[-1, 1]`, 0 after reset (`last_*`). [`frame_names`] lists a kind's.
+//! With [`EnvConfig::history`] `K > 1` the observation is the last `K` frames, oldest first, the
+//! first frame standing in for the steps before the episode ([`observation_names`]).
+//!
 //! # Reward
 //! The reward is for learning; the paper's indices stay exact, apart from it, in
 //! [`Env::indices`] (and the `info` of the Python envs). Every control step `i` that does not
@@ -86,7 +94,10 @@ mod reward;
 
 pub use action::{GAIN_TUNING_SPANS, gain_tuning_gains};
 pub use config::{EnvConfig, ScenarioKind};
-pub use observation::{ERROR_SCALE, MORPH_RATE_SCALE, OBS_CLIP, OBS_DIM, OBS_NAMES, RATE_SCALE, REFERENCE_RATE_SCALE};
+pub use observation::{
+    ERROR_SCALE, MAX_FRAME_DIM, MAX_HISTORY, MORPH_RATE_SCALE, OBS_CLIP, OBS_DIM, OBS_NAMES, ObservationKind, RATE_SCALE,
+    REFERENCE_RATE_SCALE, frame_dim, frame_names, observation_names,
+};
 pub use reward::RewardWeights;
 
 use crate::channel::PerChannel;
@@ -211,7 +222,14 @@ pub struct Env {
     needs_reset: bool,
     /// What each raw observation is multiplied by (see [`Env::observe`]): constant over an
     /// episode, so the observation costs no division.
-    obs_scale: [f64; OBS_DIM],
+    obs_scale: [f64; MAX_FRAME_DIM],
+    /// Values per frame ([`frame_dim`] of the config).
+    frame_dim: usize,
+    /// With a history: the last `history` frames, oldest first, the current one last (empty
+    /// with one frame: [`Env::observe`] then makes it when asked).
+    frames: Vec<f32>,
+    /// The last action, clipped to `[-1, 1]` (0 after reset): the `adaptive` frame's `last_*`.
+    last_action: [f64; observation::MAX_ACT_DIM],
 }
 
 impl Env {
@@ -227,6 +245,8 @@ impl Env {
         let controller = config.controller();
         let torque_limit = controller.torque_limit;
         let stream = StableRng::seed_from_u64(seed);
+        let frame = frame_dim(config.kind, config.observation);
+        let frames = vec![0.0; if config.history > 1 { frame * config.history } else { 0 }];
         // The episode the first `reset(None)` will draw, built from a copy of the stream.
         let (episode_seed, noise_seed, scenario, conditions) = Self::draw_episode(&config, &mut stream.clone());
         let sim = Simulation::new(scenario, controller, noise_seed)?;
@@ -242,7 +262,10 @@ impl Env {
             last_torque: [0.0; 3],
             episode_return: 0.0,
             needs_reset: true,
-            obs_scale: [0.0; OBS_DIM],
+            obs_scale: [0.0; MAX_FRAME_DIM],
+            frame_dim: frame,
+            frames,
+            last_action: [0.0; observation::MAX_ACT_DIM],
         };
         env.obs_scale = env.observation_scale();
         Ok(env)
@@ -276,7 +299,13 @@ impl Env {
 
     /// Starts an episode and returns its first observation. `Some(seed)` reseeds the episode
     /// stream first; `None` continues it.
-    pub fn reset(&mut self, seed: Option<u64>) -> [f32; OBS_DIM] {
+    pub fn reset(&mut self, seed: Option<u64>) -> Vec<f32> {
+        self.start(seed);
+        self.observation()
+    }
+
+    /// [`Env::reset`] without making the observation (read it with [`Env::observe`]).
+    pub fn start(&mut self, seed: Option<u64>) {
         if let Some(s) = seed {
             self.stream = StableRng::seed_from_u64(s);
         }
@@ -296,12 +325,11 @@ impl Env {
             }
         }
         self.last_torque = [0.0; 3];
+        self.last_action = [0.0; observation::MAX_ACT_DIM];
         self.env_steps = 0;
         self.episode_return = 0.0;
         self.needs_reset = false;
-        let mut obs = [0.0; OBS_DIM];
-        self.observe(&mut obs);
-        obs
+        self.push_frame(true);
     }
 
     /// The episode stream's state just before the current episode was drawn: with
@@ -312,7 +340,7 @@ impl Env {
     }
 
     /// Sets the episode stream to `state` (from [`Env::episode_stream_state`]) and resets.
-    pub fn reset_from_stream_state(&mut self, state: [u64; 4]) -> [f32; OBS_DIM] {
+    pub fn reset_from_stream_state(&mut self, state: [u64; 4]) -> Vec<f32> {
         self.stream = StableRng::from_state(state);
         self.reset(None)
     }
@@ -330,6 +358,12 @@ impl Env {
             return Err(Error::state("step", "the episode has ended or not started: call reset first"));
         }
         self.check_action(action)?;
+        if self.frame_dim > OBS_DIM {
+            action
+                .iter()
+                .zip(&mut self.last_action)
+                .for_each(|(a, last)| *last = a.clamp(-1.0, 1.0));
+        }
         let reward = match self.config.kind {
             EnvKind::Torque => {
                 let u = action::torque_command(action, self.torque_limit.to_array());
@@ -363,6 +397,7 @@ impl Env {
         let reward = if terminated { -self.config.reward_weights.crash } else { reward };
         self.needs_reset = terminated || truncated;
         self.episode_return += reward;
+        self.push_frame(false);
         Ok(StepResult {
             reward,
             terminated,
