@@ -53,6 +53,11 @@ enum AttitudeLoops {
 ///   changes them mid-run, keeping every loop's estimate and history (gain scheduling, a tuning
 ///   agent); the next reset puts the base gains back in force.
 ///
+/// With [`ControllerConfig::fault_gains`] set, the scenario's first fault onset puts those gains
+/// in force as [`Simulation::set_gains`] would (whatever is in force then, estimates kept), at the
+/// step the fault sets in; a scenario without faults never switches, and the next reset starts
+/// from the base gains again.
+///
 /// So an agent that scales the base gains at each decision never compounds its own changes.
 pub struct Simulation {
     scenario: Scenario,
@@ -530,6 +535,10 @@ impl Simulation {
     fn set_in_faults(&mut self, k: usize) {
         if self.unfaulted.is_none() {
             self.unfaulted = Some(Box::new(self.scenario.clone()));
+            // The run's first fault: the second piece of a two-piece gain set starts here.
+            if let Some(gains) = self.config.fault_gains {
+                self.set_gains(gains).expect("validated with the config");
+            }
         }
         let dt = self.scenario.dt;
         let faults = self.scenario.faults;
@@ -645,6 +654,67 @@ mod tests {
         assert_eq!(sim.scenario().disturbance.len(), 1);
         let again = sim.run();
         assert_eq!(again.indices, b.indices);
+    }
+
+    /// Fault gains fly from the first fault's onset step on: the run equals the single-piece one
+    /// bit for bit before it and differs after; the fault gains equal to the base gains change
+    /// nothing, nor do any fault gains on a scenario without a fault; a reset starts from the base.
+    #[test]
+    fn fault_gains_switch_in_at_the_first_fault_onset_and_only_there() {
+        use crate::scenario::{DisturbanceFault, EffectivenessFault, Faults};
+        use crate::sim::COLUMNS;
+        let bits = |t: &Trajectory, rows: std::ops::Range<usize>| -> Vec<u64> {
+            COLUMNS
+                .iter()
+                .flat_map(|c| t.column(c).unwrap()[rows.clone()].iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+                .collect()
+        };
+        let plain = Scenario::paper(2).unwrap();
+        let faulted = Scenario {
+            faults: Faults {
+                effectiveness: Some(EffectivenessFault {
+                    channel: Channel::Pitch,
+                    fraction: 0.5,
+                    onset: 9.0,
+                }),
+                // The first onset is this one, not the effectiveness fault's.
+                disturbance: Some(DisturbanceFault {
+                    onset: 5.0,
+                    torque: [0.0, 0.0, 2.0],
+                    scale: 1.0,
+                }),
+            },
+            ..plain.clone()
+        };
+        let single = ControllerConfig::paper(AttitudeLaw::Mmfac);
+        let mut second = single.gains;
+        second.mmfac.pitch.rho1 *= 1.5;
+        second.rudder.pitch.rho *= 0.5;
+        let two_piece = ControllerConfig {
+            fault_gains: Some(second),
+            ..single.clone()
+        };
+        let n = plain.steps;
+        let a = Simulation::new(faulted.clone(), single.clone(), 0).unwrap().run();
+        let mut sim = Simulation::new(faulted.clone(), two_piece.clone(), 0).unwrap();
+        let b = sim.run();
+        assert_eq!(bits(&a, 0..500), bits(&b, 0..500));
+        assert_ne!(bits(&a, 500..501), bits(&b, 500..501));
+        assert_ne!(a.indices, b.indices);
+        assert_eq!(*sim.gains(), second);
+        sim.reset(0);
+        assert_eq!(*sim.gains(), single.gains);
+        assert_eq!(sim.run().indices, b.indices);
+
+        let same = ControllerConfig {
+            fault_gains: Some(single.gains),
+            ..single.clone()
+        };
+        let c = Simulation::new(faulted, same, 0).unwrap().run();
+        assert_eq!(bits(&a, 0..n), bits(&c, 0..n));
+        let d = Simulation::new(plain.clone(), single, 0).unwrap().run();
+        let e = Simulation::new(plain, two_piece, 0).unwrap().run();
+        assert_eq!(bits(&d, 0..n), bits(&e, 0..n));
     }
 
     /// The input delay delivers the command issued `d` steps earlier, zero before: a run with

@@ -66,6 +66,9 @@ pub struct ControllerConfig {
     pub law: AttitudeLaw,
     /// The gains a run starts with and returns to at every reset (see [`Simulation`](super::Simulation)).
     pub gains: GainSet,
+    /// The gains put in force at the scenario's first fault onset (see
+    /// [`Simulation`](super::Simulation)); None: a fault leaves the gains alone. Default None.
+    pub fault_gains: Option<GainSet>,
     /// The attitude controller's torque limit `kappa` per channel, N m, > 0. Default 200 (the paper's).
     pub torque_limit: PerChannel<f64>,
     /// How torque commands become moments. Default the rudder MFAC loop.
@@ -78,14 +81,18 @@ impl ControllerConfig {
         ControllerConfig {
             law,
             gains: GainSet::paper(),
+            fault_gains: None,
             torque_limit: PerChannel::from_fn(|_| PAPER_TORQUE_LIMIT),
             actuation: Actuation::RudderMfac,
         }
     }
 
-    /// Refuses (naming the gain or channel) a gain out of its range or a torque limit <= 0.
+    /// Refuses (naming the gain or channel; `fault_gains.` before a fault gain) a gain out of its range or a torque limit <= 0.
     pub fn validate(&self) -> Result<()> {
         self.gains.validate()?;
+        if let Some(g) = &self.fault_gains {
+            g.validate().map_err(|e| e.within("fault_gains"))?;
+        }
         for c in Channel::ALL {
             check::positive(format_args!("torque_limit.{}", c.name()), self.torque_limit[c])?;
         }

@@ -46,6 +46,11 @@ crate::config_struct! {
         inertia_rate_term: bool = false; ""; Valid::Any,
         /// The controllers' gains (the paper's Tables 3-5 unless overridden).
         gains: GainSet = GainSet::paper(); ""; Valid::Any,
+        /// The gains in force from the scenario's first fault onset on (effectiveness or
+        /// disturbance, whichever sets in first), switched at the step the fault sets in with every
+        /// loop's estimate kept: a two-piece gain set. None: the gains never change. A run without a
+        /// fault never uses it.
+        fault_gains: Option<GainSet> = None; ""; Valid::Any,
         /// Hidden conditions (vehicle scales, delays, sensor noise and bias, faults) drawn per
         /// scenario from its noise seed: a named dispersion, a spec table or, from Python, a JSON
         /// or TOML file (see `docs/conditions.md`); `none` draws nothing.
@@ -79,6 +84,7 @@ impl RunOptions {
         let config = ControllerConfig {
             actuation: self.actuator,
             gains: self.gains,
+            fault_gains: self.fault_gains,
             ..ControllerConfig::paper(law)
         };
         scenario.validate()?;
@@ -121,5 +127,21 @@ mod tests {
         o.set("gains.mmfac.pitch.rho1", &Value::Float(0.02)).unwrap();
         let (_, config) = o.build(1, AttitudeLaw::Mmfac).unwrap();
         assert_eq!(config.gains.mmfac.pitch.rho1, 0.02);
+        assert_eq!(config.fault_gains, None);
+    }
+
+    #[test]
+    fn fault_gains_reach_the_config_and_a_bad_one_is_refused_by_name() {
+        let mut o = RunOptions::default();
+        let table = Value::Table(vec![("mmfac.pitch.rho1".into(), Value::Float(0.02))]);
+        o.set("fault_gains", &table).unwrap();
+        let (_, config) = o.build(1, AttitudeLaw::Mmfac).unwrap();
+        assert_eq!(config.fault_gains.unwrap().mmfac.pitch.rho1, 0.02);
+        assert_eq!(config.gains, GainSet::paper());
+        let bad = Value::Table(vec![("mmfac.pitch.rho1".into(), Value::Float(-1.0))]);
+        let err = o.set("fault_gains", &bad).unwrap_err();
+        assert!(err.to_string().starts_with("fault_gains.mmfac.pitch.rho1"), "{err}");
+        o.set("fault_gains", &Value::None).unwrap();
+        assert_eq!(o, RunOptions::default());
     }
 }
