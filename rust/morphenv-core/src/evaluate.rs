@@ -124,7 +124,7 @@ pub fn run_episode(scenario: Scenario, config: ControllerConfig, noise_seed: u64
 }
 
 /// Flies every gain set of `gain_sets` on every scenario of `scenarios` with `law` and
-/// `options` (whose own `gains` are replaced by each gain set), on `threads` threads (0: one per
+/// `options` (whose own `gains` are replaced by each gain set; their `fault_gains` stay), on `threads` threads (0: one per
 /// core), and returns the outcomes gain set by gain set: episode `(g, s)` at `g * scenarios.len()
 /// + s`.
 ///

@@ -48,8 +48,8 @@ crate::config_struct! {
         gains: GainSet = GainSet::paper(); ""; Valid::Any,
         /// The gains in force from the scenario's first fault onset on (effectiveness or
         /// disturbance, whichever sets in first), switched at the step the fault sets in with every
-        /// loop's estimate kept: a two-piece gain set. None: the gains never change. A run without a
-        /// fault never uses it.
+        /// loop's estimate kept: a two-piece gain set; from Python, anything `gains` takes. None: the
+        /// gains never change. A run without a fault never uses it.
         fault_gains: Option<GainSet> = None; ""; Valid::Any,
         /// Hidden conditions (vehicle scales, delays, sensor noise and bias, faults) drawn per
         /// scenario from its noise seed: a named dispersion, a spec table or, from Python, a JSON
