@@ -221,7 +221,8 @@ def evaluate_gains(
     """Every gain table (overriding the paper's) flown on every scenario ``(kind, case, seed)``
     across ``threads`` threads (0: one per core), GIL released, indices only. Returns
     ``(indices (G, S, 3), termination codes (G, S), control steps flown (G, S))``; Ctrl-C raises
-    KeyboardInterrupt between episodes. morphenv.evaluate_gains wraps it."""
+    KeyboardInterrupt between episodes; the options' ``fault_gains`` (if any) follow every gain
+    set. morphenv.evaluate_gains wraps it."""
 
 def evaluate_runs(
     controller: str,

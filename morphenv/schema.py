@@ -32,6 +32,8 @@ def defaults(config: str) -> dict[str, Any]:
 
 def _default_text(f: Mapping[str, Any]) -> str:
     d = f["default"]
+    if d is None:
+        return "None"
     if f["type"] == "table":
         return f"morphenv.schema.defaults({f['table']!r})"
     if isinstance(d, float) and d == float("inf"):
@@ -42,7 +44,7 @@ def _default_text(f: Mapping[str, Any]) -> str:
 def field_line(f: Mapping[str, Any]) -> str:
     """One field as a sentence: ``name`` (unit; valid; default): meaning."""
     unit = f["unit"]
-    valid = f["valid"] if f["type"] != "table" else f"a table of {f['table']} fields"
+    valid = f["valid"] if f["type"] != "table" else f"a table of {f['table']} fields" + (", or None" if f.get("optional") else "")
     parts = [p for p in (unit if unit not in ("", "1") else "", valid, f"default {_default_text(f)}") if p]
     return f"``{f['name']}`` ({'; '.join(parts)}): {f['doc']}"
 

@@ -76,11 +76,20 @@ def run_options(overrides: Mapping[str, Any], controller: str | None = None) -> 
         options.update(split_sensor_noise(options.pop("sensor_noise")))
     if "dispersion" in options:
         options["dispersion"] = conditions.resolve(options["dispersion"])
-    if "gains" in options:
-        gain_set = gains_module.resolve(options["gains"])
-        if controller is not None:
-            gain_set.attitude_loop_for(controller)
-        options["gains"] = gain_set.table()
+    for key in ("gains", "fault_gains"):
+        if options.get(key) is not None:
+            try:
+                gain_set = gains_module.resolve(options[key])
+                if controller is not None:
+                    gain_set.attitude_loop_for(controller)
+            except ParameterError as exc:
+                if key == "gains":
+                    raise
+                # The same refusal as of gains=, under the name the caller used.
+                text, inner = str(exc), (exc.name or "gains").removeprefix("gains").lstrip(".")
+                text = "fault_" + text if text.startswith("gains") else f"fault_gains: {text}"
+                raise ParameterError(text, name="fault_gains" + (f".{inner}" if inner else ""), valid=exc.valid) from exc
+            options[key] = gain_set.table()
     return options
 
 

@@ -161,3 +161,39 @@ def test_an_onset_is_checked_against_the_episodes_length():
 def test_randomized_vehicle_scales_are_deprecated():
     with pytest.warns(DeprecationWarning, match="dispersion="):
         gym.make("morphenv/Torque-v2", randomization={"vehicle_scale_min": {"mass": 0.9}, "vehicle_scale_max": {"mass": 1.1}})
+
+
+def test_fault_gains_switch_at_the_first_onset_and_change_nothing_without_a_fault():
+    fault = _fault(channel="pitch", fraction=0.5, onset=10.0)
+    second = {"mmfac": {"pitch": {"rho1": 0.02}}}
+    one = morphenv.simulate(scenario="random", seed=SEED, dispersion=fault)
+    two = morphenv.simulate(scenario="random", seed=SEED, dispersion=fault, fault_gains=second)
+    k = 1000  # the onset's step
+    assert all(np.array_equal(one.columns[c][:k], two.columns[c][:k]) for c in one.columns)
+    assert not np.array_equal(one.columns["M_cmd_z"][k : k + 1], two.columns["M_cmd_z"][k : k + 1])
+    assert one.indices != two.indices
+    # the same gains as a second piece, or any on a scenario without a fault: the same bits
+    same = morphenv.simulate(scenario="random", seed=SEED, dispersion=fault, fault_gains="paper")
+    assert all(np.array_equal(one.columns[c], same.columns[c]) for c in one.columns)
+    plain = morphenv.simulate(scenario="random", seed=SEED)
+    ignored = morphenv.simulate(scenario="random", seed=SEED, fault_gains=second)
+    assert all(np.array_equal(plain.columns[c], ignored.columns[c]) for c in plain.columns)
+    assert morphenv.simulate(scenario="random", seed=SEED, fault_gains=None).indices == plain.indices
+    # evaluate_runs flies it per run, as simulate does
+    ref = morphenv.suites.ScenarioRef("random", SEED)
+    runs = morphenv.evaluation.evaluate_runs("mmfac", [(ref, {"dispersion": fault}), (ref, {"dispersion": fault, "fault_gains": second})])
+    assert [runs.atae[0], runs.atae[1]] == [one.indices["atae"], two.indices["atae"]]
+
+
+@pytest.mark.parametrize(
+    ("fault_gains", "name"),
+    [
+        ({"mmfac": {"pitch": {"rho1": -1.0}}}, "fault_gains.mmfac.pitch.rho1"),
+        ({"pd-mfac": {"pitch": {"k_y": 1.0}}}, "fault_gains.pd-mfac"),
+        ("no-such-gains", "fault_gains"),
+    ],
+)
+def test_bad_fault_gains_are_refused_by_name(fault_gains, name):
+    with pytest.raises(ParameterError, match="fault_gains") as e:
+        morphenv.simulate(scenario="random", seed=SEED, steps=10, fault_gains=fault_gains)
+    assert e.value.name == name and str(e.value).startswith("fault_gains")
