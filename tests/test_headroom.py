@@ -117,6 +117,7 @@ def test_a_delay_is_constrained_against_the_nominal_twin(tmp_path):
         ({"objective": "speed"}, "objective"),
         ({"reference": "median"}, "reference"),
         ({"overrides": {"fault_time": 5.0}}, "overrides"),
+        ({"overrides": {"fault_gains": {}}}, "overrides"),
         ({"out": None}, "out"),
     ],
 )
@@ -146,3 +147,80 @@ def test_cli_headroom_json_and_refusals(tmp_path, capsys):
     assert main([*common, "--controller", "pd-mfac", "--out", str(tmp_path / "s")]) == 2  # G is MMFAC's
     err = capsys.readouterr().err
     assert "controller 'mmfac'" in err and "gains: gains" not in err
+
+
+DISPERSED = "test-dispersed-v0"
+
+
+def _faulted():
+    """Which of the dispersed suite's first scenarios draw a fault, and the first onset of each."""
+    from morphenv import _core
+
+    suite = suites.get(DISPERSED)
+    out = []
+    for ref in suite.refs[:3]:
+        c = _core.scenario_conditions(ref.core(), {"dispersion": "default-v0"})
+        onsets = [c[k]["onset"] for k in ("effectiveness_fault", "disturbance_fault") if c.get(k)]
+        out.append(min(onsets) if onsets else None)
+    return out
+
+
+class CountingRuns:
+    """evaluate_runs, recording the scenario seeds it flies; raises KeyboardInterrupt on the first
+    call holding seed ``stop_at``."""
+
+    def __init__(self, stop_at=None):
+        self.seeds, self.stop_at = set(), stop_at
+
+    def __call__(self, controller, runs, **kw):
+        from morphenv.evaluation import evaluate_runs
+
+        seeds = {ref.seed for ref, _ in runs}
+        self.seeds |= seeds
+        if self.stop_at in seeds:
+            raise KeyboardInterrupt
+        return evaluate_runs(controller, runs, **kw)
+
+
+def test_a_fault_scenario_tunes_two_pieces_switching_at_its_onset(tmp_path):
+    from morphenv import simulate
+    from morphenv.tuning.headroom import _merge, format_headroom
+    from morphenv.tuning.space import space_for
+
+    onsets = _faulted()
+    assert onsets[0] is not None and onsets[1] is None  # the premise: a fault, then none
+    a = small(tmp_path / "a", suite=DISPERSED, overrides={})
+    b = small(tmp_path / "b", suite=DISPERSED, overrides={})
+    assert flown(a) == flown(b)
+    fault, plain = a["per_scenario"]
+    assert fault["two_piece"]["onset"] == onsets[0] and "effectiveness_fault" in fault["two_piece"]["faults"]
+    assert plain["two_piece"] is None and "fault_params" not in plain["best"]
+    assert a["summary"]["two_piece"] == 1 and f"two-piece, onset {onsets[0]:.1f} s" in format_headroom(a)
+    suite = suites.get(DISPERSED)
+    for i, r in enumerate(a["per_scenario"]):
+        assert r["episodes"] == 8 and ranked(r["best"]) <= ranked(r["fixed"])
+        # G flies the same bits through either path
+        assert r["fixed"]["atae"] == evaluate_gains("mmfac", [G], suite.one(i)).atae[0, 0]
+    # the best pair, flown by simulate with fault_gains, is what the search scored
+    g = a["gains_table"]
+    space = space_for("mmfac")
+    best = fault["best"]
+    assert not fault["best_is_fixed"] and set(best["fault_params"]) == set(best["params"])
+    pieces = {"gains": _merge(g, space.table(best["params"])), "fault_gains": _merge(g, space.table(best["fault_params"]))}
+    traj = simulate(**suite[0].simulate_kwargs(), controller="mmfac", dispersion="default-v0", **pieces)
+    assert traj.indices["atae"] == best["atae"]
+
+
+def test_a_dispersed_run_resumes_across_one_and_two_piece_scenarios(tmp_path):
+    onsets = _faulted()
+    assert onsets[2] is not None
+    suite = suites.get(DISPERSED)
+    whole = small(tmp_path / "whole", suite=DISPERSED, scenarios=3, overrides={})
+    stop = CountingRuns(stop_at=suite[2].seed)
+    with pytest.raises(KeyboardInterrupt):
+        small(tmp_path / "cut", suite=DISPERSED, scenarios=3, overrides={}, evaluate_runs=stop)
+    assert (tmp_path / "cut" / "scenario-00001.json").exists() and not (tmp_path / "cut" / "scenario-00002.json").exists()
+    runs, gains = CountingRuns(), Counting()
+    resumed = small(tmp_path / "cut", suite=DISPERSED, scenarios=3, overrides={}, evaluate_runs=runs, evaluate=gains)
+    assert runs.seeds == {suite[2].seed} and gains.suites == []  # only the unfinished scenario flies
+    assert flown(resumed) == flown(whole)

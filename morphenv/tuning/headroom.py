@@ -27,9 +27,15 @@ every scenario is done). A rerun with the same ``out`` and settings skips the fi
 Ctrl-C keeps them. Each scenario's search is seeded by ``(seed, its index)``: the same settings
 give the same bits, resumed or not.
 
-**Faults.** A fault scenario wants a two-piece gain set switching at the fault onset; the core
-cannot switch gains within a run yet, so an option naming a fault is refused
-(:data:`FAULT_PREFIX`) rather than flown with constant gains.
+**Faults.** On a scenario with a fault (an effectiveness or a disturbance fault drawn by the
+suite's dispersion, read from :func:`morphenv._core.scenario_conditions`) the search tunes a
+two-piece gain set: ``gains`` until the first fault onset, ``fault_gains`` from it on (the core
+switches at the step the fault sets in, estimates kept: docs/conditions.md). Both pieces start
+at ``G`` and are searched together, ``2 x`` the space's dimensions, with the same objective,
+constraint, population, budget and seed rule; the row says ``two-piece, onset 12.3 s``. Its
+candidates fly through :func:`morphenv.evaluation.evaluate_runs` (each its own pair); the other
+scenarios tune one piece as before. ``G`` itself is the pair ``(G, G)``, which flies bit for bit
+as ``G``.
 """
 
 from __future__ import annotations
@@ -41,6 +47,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -55,7 +62,7 @@ from morphenv.tuning.objective import INDICES, Evaluator, Score, parse_objective
 from morphenv.tuning.optimizers import SIGMA0, Cmaes, default_population
 from morphenv.tuning.space import space_for
 
-__all__ = ["CAVEAT", "DEFAULTS", "REFERENCES", "format_headroom", "headroom"]
+__all__ = ["CAVEAT", "DEFAULTS", "REFERENCES", "TwoPiece", "format_headroom", "headroom", "two_piece_evaluate"]
 
 #: The defaults of :func:`headroom` and ``morphenv headroom``. ``budget`` is episodes per
 #: scenario; ``population`` None is CMA-ES's ``4 + floor(3 ln d)``; ``scenarios`` None: all;
@@ -76,8 +83,10 @@ DEFAULTS: dict[str, Any] = {
 REFERENCES = ("gains", "paper")
 #: The smallest initial step ``sigma`` takes (on the unit cube).
 MIN_SIGMA = 1e-6
-#: Options whose name starts so describe a fault (none is flown yet: see the module docs).
-FAULT_PREFIX = "fault"
+#: How a fault scenario is tuned (recorded in the settings, so a run made before is not resumed).
+FAULT_CASE = "two-piece: gains, then fault_gains from the first fault onset"
+#: The fault entries of a scenario's drawn conditions.
+FAULT_KEYS = ("effectiveness_fault", "disturbance_fault")
 CAVEAT = (
     "a lower bound on what adaptation can win over the fixed gains: each scenario's gains are tuned on that scenario "
     "(clairvoyant) and scored on it, not a claim about held-out scenarios"
@@ -104,14 +113,53 @@ def _merge(base: Mapping[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _refuse_faults(options: Mapping[str, Any], where: str) -> None:
-    faults = [k for k in options if str(k).startswith(FAULT_PREFIX)]
-    if faults:
-        raise ParameterError(
-            f"{where}: {', '.join(faults)} describes a fault: headroom there needs a two-piece gain set switching at the fault onset, "
-            "which the core cannot fly yet (constant gains through a fault would understate it)",
-            name=where,
+@dataclass(frozen=True)
+class TwoPiece:
+    """A candidate of a fault scenario: ``gains`` until the first fault onset, ``fault_gains`` from it on."""
+
+    gains: Mapping[str, Any]
+    fault_gains: Mapping[str, Any]
+
+
+def _faults(ref: Any, options: Mapping[str, Any]) -> dict[str, Any]:
+    """The faults scenario ``ref`` draws with the run ``options`` (core ones), by entry; {} for none."""
+    from morphenv import _core
+
+    conditions = _core.scenario_conditions(ref.core(), dict(options)) or {}
+    return {k: conditions[k] for k in FAULT_KEYS if conditions.get(k) is not None}
+
+
+def two_piece_evaluate(evaluate_runs: Callable[..., Any] | None = None) -> Callable[..., Any]:
+    """``evaluate(controller, gain_sets, suite, threads=0, backend=None, **overrides)`` as
+    ``evaluate_gains`` (an :class:`~morphenv.evaluation.EvaluationResult`, arrays ``(G, S)``),
+    where a gain set may be a :class:`TwoPiece`: each episode one run of ``evaluate_runs``."""
+    from morphenv import evaluation
+    from morphenv import suites as suites_module
+
+    runner = evaluate_runs or evaluation.evaluate_runs
+
+    def evaluate(controller: str, gain_sets: Sequence[Any], suite: Any, threads: int = 0, backend: Any = None, **overrides: Any) -> Any:
+        suite = suites_module.get(suite)
+        runs = []
+        for g in gain_sets:
+            pieces = {"gains": g.gains, "fault_gains": g.fault_gains} if isinstance(g, TwoPiece) else ({} if g is None else {"gains": g})
+            runs.extend((ref, {**suite.options, **overrides, **pieces}) for ref in suite)
+        start = time.perf_counter()
+        res = runner(controller, runs, threads=threads, **({} if backend is None else {"backend": backend}))
+        shape = (len(gain_sets), len(suite))
+        return evaluation.EvaluationResult(
+            controller=controller,
+            suite=suite.name,
+            refs=suite.refs,
+            ase=np.asarray(res.ase, dtype=np.float64).reshape(shape),
+            atae=np.asarray(res.atae, dtype=np.float64).reshape(shape),
+            tec=np.asarray(res.tec, dtype=np.float64).reshape(shape),
+            termination=np.asarray(res.termination).reshape(shape),
+            steps=np.asarray(res.steps, dtype=np.int64).reshape(shape),
+            seconds=time.perf_counter() - start,
         )
+
+    return evaluate
 
 
 def _summary(results: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
@@ -125,6 +173,7 @@ def _summary(results: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         "best_failed": sum(r["best"]["failed"] > 0 for r in results),
         "fixed_infeasible": sum(not r["fixed"]["feasible"] for r in results),
         "best_is_fixed": sum(r["best_is_fixed"] for r in results),
+        "two_piece": sum(r.get("two_piece") is not None for r in results),
         "ratio": {},
     }
     for k in INDICES:
@@ -165,6 +214,7 @@ def headroom(
     overrides: Mapping[str, Any] | None = None,
     backend: Any = None,
     evaluate: Callable[..., Any] | None = None,
+    evaluate_runs: Callable[..., Any] | None = None,
     progress: bool = True,
     command: Sequence[str] | None = None,
 ) -> dict[str, Any]:
@@ -191,14 +241,17 @@ def headroom(
         threads, backend: where the episodes run, as ``morphenv tune`` takes them.
         overrides: simulate overrides on top of the suite's options (conditions count as the
             suite's: the nominal twin drops them too).
-        evaluate: replaces ``morphenv.evaluate_gains`` (same signature).
+        evaluate: replaces ``morphenv.evaluate_gains`` (same signature) on the one-piece scenarios.
+        evaluate_runs: replaces ``morphenv.evaluation.evaluate_runs`` (same signature), what the
+            two-piece scenarios fly through.
         progress: a line per finished scenario on stderr.
         command: the command line recorded in the outputs.
 
     Raises:
         ParameterError: naming the refused argument (``controller``, ``gains``, ``suite``,
             ``scenarios``, ``budget``, ``population``, ``seed``, ``objective``, ``reference``,
-            ``out``, ``params``), a fault option, or settings that differ from ``out``'s.
+            ``out``, ``params``), an unknown override or ``fault_gains`` among them (the search
+            gives it), or settings that differ from ``out``'s.
     """
     d = DEFAULTS
     from morphenv import suites as suites_module
@@ -229,18 +282,30 @@ def headroom(
     overrides = dict(overrides or {})
     if "gains" in overrides:
         raise ParameterError("overrides: gains is given as gains=, not as an override", name="overrides")
-    _refuse_faults(the_suite.options, "suite")
-    _refuse_faults(overrides, "overrides")
+    if "fault_gains" in overrides:
+        raise ParameterError("overrides: fault_gains is what the search tunes on a fault scenario, not an override", name="overrides")
+    from morphenv.simulation import run_options
+
+    try:
+        run_options(overrides, controller)
+        options = run_options({**the_suite.options, **overrides}, controller)
+    except ParameterError as exc:
+        raise ParameterError(f"overrides: {exc}", name="overrides", valid=exc.valid) from exc
     if out is None:
         raise ParameterError("out: give the output directory", name="out")
+    faults = [_faults(r, options) for r in the_suite.refs[:n]]
 
     from morphenv.backends import resolve_backend
 
     backend = resolve_backend(backend, needs="run")
     if backend is not None:
         from morphenv.evaluation import evaluate_gains
+        from morphenv.evaluation import evaluate_runs as runs_default
 
+        if any(faults):
+            resolve_backend(backend, needs="run_many")
         evaluate = functools.partial(evaluate or evaluate_gains, backend=backend)
+        evaluate_runs = functools.partial(evaluate_runs or runs_default, backend=backend)
     fixed_table = fixed.table()
     gains_name = gains if isinstance(gains, str) else ("paper" if gains is None else "G")
     settings = {
@@ -259,6 +324,7 @@ def headroom(
         "reference": reference,
         "space": space.describe(),
         "overrides": overrides,
+        "faults": FAULT_CASE,
     }
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -285,6 +351,7 @@ def headroom(
             results.append(json.loads(path.read_text()))
             continue
         one = the_suite.one(i)
+        chosen = two_piece_evaluate(evaluate_runs) if faults[i] else evaluate
         evaluator = Evaluator(
             controller,
             parsed,
@@ -292,9 +359,9 @@ def headroom(
             overrides,
             reference_gains=fixed_table if reference == "gains" else None,
             reference_name=gains_name if reference == "gains" else "paper",
-            **({"evaluate": evaluate} if evaluate is not None else {}),
+            **({"evaluate": chosen} if chosen is not None else {}),
         )
-        result = _one_scenario(i, one, evaluator, space, fixed_table, x0, budget, population, sigma, seed)
+        result = _one_scenario(i, one, evaluator, space, fixed_table, x0, budget, population, sigma, seed, faults[i])
         write_atomic(path, _json(result))
         results.append(result)
         if progress:
@@ -320,20 +387,43 @@ def headroom(
 
 
 def _one_scenario(
-    i: int, one: Any, evaluator: Evaluator, space: Any, fixed_table: Mapping[str, Any], x0: np.ndarray, budget: int, population: int, sigma: float, seed: int
+    i: int,
+    one: Any,
+    evaluator: Evaluator,
+    space: Any,
+    fixed_table: Mapping[str, Any],
+    x0: np.ndarray,
+    budget: int,
+    population: int,
+    sigma: float,
+    seed: int,
+    faults: Mapping[str, Any],
 ) -> dict[str, Any]:
     start = time.perf_counter()
+    pieces = 2 if faults else 1
     (fixed_score,), _ = evaluator.score([fixed_table], one)
-    best: tuple[Score, dict[str, float] | None] = (fixed_score, None)
-    optimizer = Cmaes(x0, seed=int(np.random.SeedSequence([seed, i]).generate_state(1)[0]), population=population, sigma0=sigma)
+    best: tuple[Score, list[dict[str, float]] | None] = (fixed_score, None)
+    optimizer = Cmaes(np.tile(x0, pieces), seed=int(np.random.SeedSequence([seed, i]).generate_state(1)[0]), population=population, sigma0=sigma)
+    d = len(space)
+
+    def decode(p: np.ndarray) -> list[dict[str, float]]:
+        return [
+            dict(zip(space.names, (dim.from_unit(x) for dim, x in zip(space.dimensions, p[j * d : (j + 1) * d], strict=True)), strict=True))
+            for j in range(pieces)
+        ]
+
+    def candidate(values: list[dict[str, float]]) -> Any:
+        tables = [_merge(fixed_table, space.table(v)) for v in values]
+        return TwoPiece(*tables) if pieces == 2 else tables[0]
+
     spent = 0
     while True:
         points = optimizer.ask()
         k = min(len(points), budget - spent)
         if k <= 0:
             break
-        values = [dict(zip(space.names, (dim.from_unit(x) for dim, x in zip(space.dimensions, p, strict=True)), strict=True)) for p in points[:k]]
-        scores, _ = evaluator.score([_merge(fixed_table, space.table(v)) for v in values], one)
+        values = [decode(p) for p in points[:k]]
+        scores, _ = evaluator.score([candidate(v) for v in values], one)
         spent += k
         for v, s in zip(values, scores, strict=True):
             if rank_key(s) < rank_key(best[0]):
@@ -341,7 +431,9 @@ def _one_scenario(
         if k == len(points):
             optimizer.tell(points, Evaluator.cma_values(scores))
     ref = one[0]
-    best_score, best_values = best
+    best_score, best_pieces = best
+    best_values = None if best_pieces is None else best_pieces[0]
+    onsets = [f["onset"] for f in faults.values()]
 
     def ratio(key: str) -> float:
         g = fixed_score.means[key]
@@ -351,8 +443,13 @@ def _one_scenario(
         "index": i,
         "scenario": {"kind": ref.kind, "seed": ref.seed, "case": ref.case, "label": ref.label},
         "fixed": fixed_score.as_dict(),
-        "best": {**best_score.as_dict(), "params": best_values},
-        "best_is_fixed": best_values is None,
+        "best": {
+            **best_score.as_dict(),
+            "params": best_values,
+            **({"fault_params": None if best_pieces is None else best_pieces[1]} if pieces == 2 else {}),
+        },
+        "best_is_fixed": best_pieces is None,
+        "two_piece": {"onset": min(onsets), "faults": dict(faults)} if pieces == 2 else None,
         "ratio": {k: ratio(k) for k in INDICES},
         "episodes": spent,
         "limits": dict(zip((c.text() for c in evaluator.objective.constraints), evaluator.limits(one), strict=True)),
@@ -382,6 +479,7 @@ def format_headroom(result: Mapping[str, Any]) -> str:
                 "best failed" if b["failed"] else "",
                 f"G over its limit ({g['violation']:+.1%})" if g["violation"] > 0 else "",
                 "G best" if r["best_is_fixed"] else "",
+                f"two-piece, onset {r['two_piece']['onset']:.1f} s" if r.get("two_piece") else "",
             )
             if t
         )
@@ -392,7 +490,7 @@ def format_headroom(result: Mapping[str, Any]) -> str:
     s = result["summary"]
     lines.append(
         f"  mean ratio best/G over {s['paired']} scenarios (failed: G {s['fixed_failed']}, best {s['best_failed']}; "
-        f"G over its limit on {s['fixed_infeasible']}, G unbeaten on {s['best_is_fixed']}), 95% bootstrap CI:"
+        f"G over its limit on {s['fixed_infeasible']}, G unbeaten on {s['best_is_fixed']}; two-piece on {s.get('two_piece', 0)}), 95% bootstrap CI:"
     )
     for k in ("atae", "ase", "tec"):
         e = s["ratio"][k]
