@@ -196,6 +196,7 @@ def test_a_fault_scenario_tunes_two_pieces_switching_at_its_onset(tmp_path):
     assert fault["two_piece"]["onset"] == onsets[0] and "effectiveness_fault" in fault["two_piece"]["faults"]
     assert plain["two_piece"] is None and "fault_params" not in plain["best"]
     assert a["summary"]["two_piece"] == 1 and f"two-piece, onset {onsets[0]:.1f} s" in format_headroom(a)
+    assert a["faults"].startswith("two-piece") and "faults" not in small(tmp_path / "n", scenarios=1)  # a nominal run's settings are as before
     suite = suites.get(DISPERSED)
     for i, r in enumerate(a["per_scenario"]):
         assert r["episodes"] == 8 and ranked(r["best"]) <= ranked(r["fixed"])

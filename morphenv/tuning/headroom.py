@@ -83,7 +83,8 @@ DEFAULTS: dict[str, Any] = {
 REFERENCES = ("gains", "paper")
 #: The smallest initial step ``sigma`` takes (on the unit cube).
 MIN_SIGMA = 1e-6
-#: How a fault scenario is tuned (recorded in the settings, so a run made before is not resumed).
+#: How a fault scenario is tuned (in the settings of a run with one, so a run made before, which
+#: flew constant gains through its faults, is not resumed).
 FAULT_CASE = "two-piece: gains, then fault_gains from the first fault onset"
 #: The fault entries of a scenario's drawn conditions.
 FAULT_KEYS = ("effectiveness_fault", "disturbance_fault")
@@ -324,7 +325,8 @@ def headroom(
         "reference": reference,
         "space": space.describe(),
         "overrides": overrides,
-        "faults": FAULT_CASE,
+        # only where a scenario has a fault: a nominal run made before this still resumes
+        **({"faults": FAULT_CASE} if any(faults) else {}),
     }
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
