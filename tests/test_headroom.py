@@ -101,6 +101,12 @@ def test_a_delay_is_constrained_against_the_nominal_twin(tmp_path):
     paper = small(tmp_path / "p", suite=delayed, reference="paper")
     twin = evaluate_gains("mmfac", [None], delayed.nominal(), **SHORT)
     assert paper["per_scenario"][0]["limits"]["tec<=1.05x"] == pytest.approx(1.05 * twin.tec[0, 0], rel=1e-12)
+    # "flown": G's own TEC on the delayed scenario itself, so G is feasible on every scenario
+    as_flown = small(tmp_path / "f", suite=delayed, reference="flown")
+    delayed_g = evaluate_gains("mmfac", [G], delayed, **SHORT)
+    assert not as_flown["constraint_reference"]["nominal_twin"] and "as flown" in as_flown["constraint_reference"]["text"]
+    for i, s in enumerate(as_flown["per_scenario"]):
+        assert s["limits"]["tec<=1.05x"] == pytest.approx(1.05 * delayed_g.tec[0, i], rel=1e-12)
 
 
 @pytest.mark.parametrize(

@@ -17,7 +17,10 @@ options, :meth:`morphenv.suites.Suite.nominal`), ``reference="gains"``: the per-
 spend at most that factor of the control effort ``G`` spends on the nominal task, so on a nominal
 scenario ``G`` is always feasible and the search cannot buy ATAE with TEC beyond the factor
 (``"atae;tec<=1x"``: at or below ``G``'s TEC). ``reference="paper"`` makes it the paper gains'
-instead, as ``morphenv tune`` has it. Under a condition (a delay, noise, a dispersion) ``G`` may
+instead, as ``morphenv tune`` has it; ``reference="flown"`` makes it ``G``'s mean on the scenario
+as flown, conditions included: the best may spend at most that factor of what ``G`` itself spends
+there, so ``G`` is feasible on every scenario (under conditions the question "what could other
+gains do here for the effort ``G`` spends"). Under a condition (a delay, noise, a dispersion) ``G`` may
 break the nominal limit it meets nominally (a delayed loop chatters); the best is then the best
 feasible candidate, and ``G``'s violation is reported.
 
@@ -80,7 +83,7 @@ DEFAULTS: dict[str, Any] = {
     "threads": 0,
 }
 #: What an ``x``-relative limit refers to: ``G`` itself, or the paper gains (both on the nominal twin).
-REFERENCES = ("gains", "paper")
+REFERENCES = ("gains", "paper", "flown")
 #: The smallest initial step ``sigma`` takes (on the unit cube).
 MIN_SIGMA = 1e-6
 #: How a fault scenario is tuned (in the settings of a run with one, so a run made before, which
@@ -359,8 +362,9 @@ def headroom(
             parsed,
             threads,
             overrides,
-            reference_gains=fixed_table if reference == "gains" else None,
-            reference_name=gains_name if reference == "gains" else "paper",
+            reference_gains=None if reference == "paper" else fixed_table,
+            reference_name="paper" if reference == "paper" else gains_name,
+            constraint_on_twin=reference != "flown",
             **({"evaluate": chosen} if chosen is not None else {}),
         )
         result = _one_scenario(i, one, evaluator, space, fixed_table, x0, budget, population, sigma, seed, faults[i])

@@ -224,6 +224,9 @@ class Evaluator:
     #: the gains the references fly (None: the paper's), and their name in the outputs
     reference_gains: Any = None
     reference_name: str = "paper"
+    #: whether an ``x``-relative limit refers to the nominal twin (True, the tuner's rule) or to
+    #: the reference gains on the scenarios as flown, conditions and all (headroom's ``flown``)
+    constraint_on_twin: bool = True
     _references: dict[tuple[Any, ...], dict[str, float]] = field(default_factory=dict)
     _twins: dict[tuple[Any, ...], dict[str, float]] = field(default_factory=dict)
     reference_episodes: int = 0
@@ -250,6 +253,8 @@ class Evaluator:
         twin of ``suite`` (:meth:`reference` itself when ``suite`` flies no condition)."""
         from morphenv.suites import nominal_options
 
+        if not self.constraint_on_twin:
+            return self.reference(suite)
         twin = suite.nominal()
         overrides = nominal_options(self.overrides)
         if twin is suite and len(overrides) == len(self.overrides) and self.nominal_evaluate is None:
@@ -267,6 +272,8 @@ class Evaluator:
         dispersed = self.nominal_evaluate is not None
         if not relative:
             text = "no relative constraint"
+        elif not self.constraint_on_twin:
+            text = f"the {gains} gains on the same scenarios as flown (conditions included)"
         elif self.removed_options or dispersed:
             dropped = ", ".join(sorted(self.removed_options)) or "none"
             text = f"the {gains} gains on the nominal twin of each scenario set (options dropped: {dropped}{'; undispersed' if dispersed else ''})"
@@ -275,7 +282,7 @@ class Evaluator:
         return {
             "gains": gains,
             "relative_constraints": relative,
-            "nominal_twin": bool(relative) and (bool(self.removed_options) or dispersed),
+            "nominal_twin": bool(relative) and self.constraint_on_twin and (bool(self.removed_options) or dispersed),
             "dropped_options": sorted(self.removed_options),
             "undispersed": dispersed,
             "text": text,
