@@ -26,8 +26,9 @@ def main() -> None:
     spec["input_delay_steps"] = {"dist": "uniform", "low": 0, "high": args.delay_max}
     name = f"delay0-{args.delay_max}"
     options = {"dispersion": spec}
-    train = suites.Suite(f"train-{name}", "train", f"train-v0 under default-v0, input delay 0-{args.delay_max}", seeds=suites.get("train-v0").seeds, options=options)
-    val = suites.Suite(f"val-{name}", "val", f"val-v0 under default-v0, input delay 0-{args.delay_max}", seeds=suites.get("val-v0").seeds, options=options)
+    what = f"under default-v0, input delay 0-{args.delay_max}"
+    train = suites.Suite(f"train-{name}", "train", f"train-v0 {what}", seeds=suites.get("train-v0").seeds, options=options)
+    val = suites.Suite(f"val-{name}", "val", f"val-v0 {what}", seeds=suites.get("val-v0").seeds, options=options)
     summary = tune(
         controller="mmfac",
         suite=train,
@@ -37,7 +38,8 @@ def main() -> None:
         test_suite="test-dispersed-v0",
         out=args.out,
         progress=False,
-        command=["python", "benchmarks/robust_delay_tradeoff.py", "--out", args.out, "--budget", str(args.budget), "--scenarios", str(args.scenarios), "--delay-max", str(args.delay_max)],
+        command=["python", "benchmarks/robust_delay_tradeoff.py", "--out", args.out, "--budget", str(args.budget)]
+        + ["--scenarios", str(args.scenarios), "--delay-max", str(args.delay_max)],
     )
     print({k: summary[k] for k in ("val", "test") if k in summary})
 

@@ -48,7 +48,7 @@ def gain_sets(controller: str) -> dict[str, GainSet]:
 
 
 def ci(d: dict) -> str:
-    return f"{d['mean']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}] (n {d['n']})"
+    return f"{d['mean']:+.4g} [{d['low']:+.4g}, {d['high']:+.4g}] (n {d['n']})"
 
 
 def paired(a, b, index: str) -> str:
@@ -111,7 +111,7 @@ def main() -> None:
                 results[(controller, label, name)] = res
                 fails = int(np.sum(res.failed[0]))
                 print(
-                    f"  {name:<18} {label:<22} ATAE {np.mean(res.atae[0]):8.3f}  ASE {np.mean(res.ase[0]):.6f}  "
+                    f"  {name:<18} {label:<24} ATAE {np.mean(res.atae[0]):8.3f}  ASE {np.mean(res.ase[0]):.6f}  "
                     f"TEC {np.mean(res.tec[0]):.4f}  failures {fails}/{len(suite)}"
                 )
         robust, paper = f"tuned-robust-{controller}-v0", "paper"

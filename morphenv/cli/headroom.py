@@ -90,7 +90,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "--reference",
         default=d["reference"],
         choices=REFERENCES,
-        help="what a relative limit (tec<=1.05x) multiplies: G's (gains) or the paper gains' (paper) mean on the scenario's nominal twin, or G's on the scenario as flown, conditions included (flown) (default gains)",
+        help=(
+            "what a relative limit (tec<=1.05x) multiplies: G's (gains) or the paper gains' (paper) mean on the scenario's "
+            "nominal twin, or G's on the scenario as flown, conditions included (flown) (default gains)"
+        ),
     )
     p.add_argument("--params", metavar="GLOBS", help="tune only these gains (as tune's --params); the others keep G's values")
     p.add_argument(
