@@ -199,14 +199,8 @@ def resolve_env_id(env_id: str) -> str:
     return name
 
 
-_OBS_V2 = """
-    ## Observation space
-
-    ``Box(-10, 10, (18,), float32)``; every value is normalised to order 1 and clipped to the
-    bounds. Triplets are in body-axis order roll, yaw, pitch (x, y, z: the order of ``M_x, M_y,
-    M_z`` and of every action); measured values carry the scenario's sensor noise and delay
-    (exactly what the controllers see).
-
+#: v2's 18 observation values, the first 18 of every v3 frame.
+_OBS_V2_TABLE = """
     | index | name | value | scale |
     |---|---|---|---|
     | 0-2 | ``error_roll/yaw/pitch`` | next reference minus measured angle | / 0.1 rad |
@@ -218,6 +212,16 @@ _OBS_V2 = """
     | 14-16 | ``deflection_*`` | last rudder deflections | / rudder limit (0.52 rad) |
     | 17 | ``time_left`` | fraction of the episode's own length left (1 after reset, 0 at its end) | 1 |
 """
+
+_OBS_V2 = """
+    ## Observation space
+
+    ``Box(-10, 10, (18,), float32)``; every value is normalised to order 1 and clipped to the
+    bounds. Triplets are in body-axis order roll, yaw, pitch (x, y, z: the order of ``M_x, M_y,
+    M_z`` and of every action); measured values carry the scenario's sensor noise and delay
+    (exactly what the controllers see).
+
+{v2_table}"""
 
 _OBS_V3 = """
     ## Observation space
@@ -246,17 +250,7 @@ _OBS_V3 = """
 
     The first 18 values of a frame, in either mode:
 
-    | index | name | value | scale |
-    |---|---|---|---|
-    | 0-2 | ``error_roll/yaw/pitch`` | next reference minus measured angle | / 0.1 rad |
-    | 3-5 | ``rate_*`` | measured Euler-angle rates | / 0.5 rad/s |
-    | 6-8 | ``ref_rate_*`` | reference rates (0 between the reference's steps) | / 0.1 rad/s |
-    | 9 | ``morph`` | morphing fraction (span ratio - 1) / 0.5: 0 = State I, 1 = State II | 1 |
-    | 10 | ``morph_rate`` | span-ratio rate | / (0.5 / 3 s) |
-    | 11-13 | ``torque_*`` | last torque command | / torque limit (200 N m) |
-    | 14-16 | ``deflection_*`` | last rudder deflections | / rudder limit (0.52 rad) |
-    | 17 | ``time_left`` | fraction of the episode's own length left (1 after reset, 0 at its end) | 1 |
-"""
+{v2_table}"""
 
 _ADDITION_DOCS = {
     "rudder_estimate": ("the rudder MFAC loop's estimate ``phi_c``", "/ its initial value (``gains`` ``rudder.*.phi_init``)"),
@@ -368,9 +362,9 @@ def _spec(kind: str, version: int = 2) -> str:
     names = [n for n in COMMON_KWARGS if n in _D] + list(KIND_KWARGS[kind]) + (list(V3_KWARGS) if version >= 3 else [])
     rest = _SPEC.format(reward=describe("reward_weights"), arguments=describe("env config", names), **_core.DIVERGENCE_LIMITS)
     if version < 3:
-        return _OBS_V2 + rest
+        return _OBS_V2.format(v2_table=_OBS_V2_TABLE) + rest
     history = fields("env config")["history"]
-    return _OBS_V3.format(additions=_additions_table(kind), history=history["default"], max_history=_core.MAX_HISTORY) + rest
+    return _OBS_V3.format(additions=_additions_table(kind), history=history["default"], max_history=_core.MAX_HISTORY, v2_table=_OBS_V2_TABLE) + rest
 
 
 class MorphEnv(gym.Env[np.ndarray, np.ndarray]):

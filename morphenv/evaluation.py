@@ -90,6 +90,23 @@ class EvaluationResult:
     steps: np.ndarray
     seconds: float
 
+    @classmethod
+    def from_runs(cls, controller: str, suite: Any, runs: Any, gain_sets: int, seconds: float) -> EvaluationResult:
+        """``evaluate_runs``' result of ``gain_sets`` x ``len(suite)`` runs (gain set by gain set,
+        each over the suite's scenarios in order) as the ``(G, S)`` arrays ``evaluate_gains`` gives."""
+        shape = (gain_sets, len(suite))
+        return cls(
+            controller=controller,
+            suite=suite.name,
+            refs=suite.refs,
+            ase=np.asarray(runs.ase, dtype=np.float64).reshape(shape),
+            atae=np.asarray(runs.atae, dtype=np.float64).reshape(shape),
+            tec=np.asarray(runs.tec, dtype=np.float64).reshape(shape),
+            termination=np.asarray(runs.termination).reshape(shape),
+            steps=np.asarray(runs.steps, dtype=np.int64).reshape(shape),
+            seconds=seconds,
+        )
+
     @property
     def failed(self) -> np.ndarray:
         return self.termination != "none"

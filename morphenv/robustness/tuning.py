@@ -18,8 +18,6 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-import numpy as np
-
 from morphenv import suites as suites_module
 from morphenv.robustness import dispersions as disp
 
@@ -62,17 +60,6 @@ def dispersed_evaluate(spec: Any, seed: int) -> Callable[..., Any]:
                 runs.append((ref, o))
         start = time.perf_counter()
         res = evaluation.evaluate_runs(controller, runs, threads=threads, backend=backend)
-        shape = (len(gain_sets), len(suite))
-        return evaluation.EvaluationResult(
-            controller=controller,
-            suite=suite.name,
-            refs=suite.refs,
-            ase=np.asarray(res.ase, dtype=np.float64).reshape(shape),
-            atae=np.asarray(res.atae, dtype=np.float64).reshape(shape),
-            tec=np.asarray(res.tec, dtype=np.float64).reshape(shape),
-            termination=np.asarray(res.termination).reshape(shape),
-            steps=np.asarray(res.steps, dtype=np.int64).reshape(shape),
-            seconds=time.perf_counter() - start,
-        )
+        return evaluation.EvaluationResult.from_runs(controller, suite, res, len(gain_sets), time.perf_counter() - start)
 
     return evaluate

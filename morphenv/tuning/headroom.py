@@ -150,18 +150,7 @@ def two_piece_evaluate(evaluate_runs: Callable[..., Any] | None = None) -> Calla
             runs.extend((ref, {**suite.options, **overrides, **pieces}) for ref in suite)
         start = time.perf_counter()
         res = runner(controller, runs, threads=threads, **({} if backend is None else {"backend": backend}))
-        shape = (len(gain_sets), len(suite))
-        return evaluation.EvaluationResult(
-            controller=controller,
-            suite=suite.name,
-            refs=suite.refs,
-            ase=np.asarray(res.ase, dtype=np.float64).reshape(shape),
-            atae=np.asarray(res.atae, dtype=np.float64).reshape(shape),
-            tec=np.asarray(res.tec, dtype=np.float64).reshape(shape),
-            termination=np.asarray(res.termination).reshape(shape),
-            steps=np.asarray(res.steps, dtype=np.int64).reshape(shape),
-            seconds=time.perf_counter() - start,
-        )
+        return evaluation.EvaluationResult.from_runs(controller, suite, res, len(gain_sets), time.perf_counter() - start)
 
     return evaluate
 
