@@ -34,7 +34,8 @@ def main() -> None:
     print(f"{args.preset} on {suite.name}: " + ", ".join(f"{k.upper()} {v:.6g}" for k, v in preset.items()) + f", failures {int((~ok).sum())}")
     ratios = {k: [s["means"][k] / preset[k] for s in results["per_seed"]] for k in INDICES}
     for s in results["per_seed"]:
-        print(f"  seed {s['seed']}: " + ", ".join(f"{k.upper()} {s['means'][k] / preset[k]:.4f}" for k in INDICES) + f" x {args.preset}, failures {s['failures']}")
+        ratio = ", ".join(f"{k.upper()} {s['means'][k] / preset[k]:.4f}" for k in INDICES)
+        print(f"  seed {s['seed']}: {ratio} x {args.preset}, failures {s['failures']}")
     for k in INDICES:
         c = iqm_ci(np.array(ratios[k]))
         print(f"  IQM {k.upper()} ratio over {len(ratios[k])} seeds: {c['iqm']:.4f} [{c['low']:.4f}, {c['high']:.4f}]")
