@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import textwrap
 from types import ModuleType
 
 from morphenv import _core
@@ -52,15 +53,32 @@ def command(name: str) -> ModuleType:
     return importlib.import_module(COMMANDS[name])
 
 
+class HelpFormatter(argparse.HelpFormatter):
+    """argparse's formatter, but a line never breaks inside a hyphenated name: the names users
+    copy from the help (``pd-mfac``, ``tuned-robust-mmfac-v0``, ``test-dispersed-v0``) stay whole."""
+
+    def _split_lines(self, text: str, width: int) -> list[str]:
+        return textwrap.wrap(self._whitespace_matcher.sub(" ", text).strip(), width, break_on_hyphens=False)
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        text = self._whitespace_matcher.sub(" ", text).strip()
+        return textwrap.fill(text, width, initial_indent=indent, subsequent_indent=indent, break_on_hyphens=False)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=PROG,
         description="morphenv: attitude control of large-scale morphing unmanned vehicles (Rust core).",
+        formatter_class=HelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {_core.__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         command(name).add_parser(subparsers)
+    for sub in subparsers.choices.values():
+        # argparse formats help when it is asked for, so the class can be set after construction
+        if sub.formatter_class is argparse.HelpFormatter:
+            sub.formatter_class = HelpFormatter
     return parser
 
 
