@@ -41,6 +41,16 @@ fn parse_config(config: Option<&Bound<'_, PyDict>>) -> Result<EnvConfig> {
 #[pyclass(module = "morphenv._core", name = "Env")]
 pub struct PyEnv {
     inner: Env,
+    /// The observation written in place each step before numpy copies it out (no allocation a step).
+    obs: Vec<f32>,
+}
+
+impl PyEnv {
+    /// The current observation as a new numpy array.
+    fn obs_array<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray1<f32>> {
+        self.inner.observe(&mut self.obs);
+        PyArray1::from_slice(py, &self.obs)
+    }
 }
 
 #[pymethods]
@@ -49,9 +59,9 @@ impl PyEnv {
     #[pyo3(signature = (config=None))]
     fn new(py: Python<'_>, config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         guard(py, || {
-            Ok(PyEnv {
-                inner: Env::new(parse_config(config)?)?,
-            })
+            let inner = Env::new(parse_config(config)?)?;
+            let obs = vec![0.0; inner.obs_dim()];
+            Ok(PyEnv { inner, obs })
         })
     }
 
@@ -60,8 +70,11 @@ impl PyEnv {
     #[pyo3(signature = (seed=None))]
     fn reset<'py>(&mut self, py: Python<'py>, seed: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyArray1<f32>>> {
         let seed = guard(py, || seed_arg(seed))?;
-        let obs = guard(py, || Ok(self.inner.reset(seed)))?;
-        Ok(PyArray1::from_slice(py, &obs))
+        guard(py, || {
+            self.inner.start(seed);
+            Ok(())
+        })?;
+        Ok(self.obs_array(py))
     }
 
     /// Applies `action` (any float array-like of shape `(act_dim,)`, values clipped to [-1, 1]).
@@ -70,7 +83,7 @@ impl PyEnv {
         let n = self.inner.act_dim();
         let inner = &mut self.inner;
         let r = with_f64_slice("action", action, &[n], |a| guard(py, || inner.step(a)))?;
-        let obs = self.inner.observation();
+        let obs = self.obs_array(py);
         let info = PyDict::new(py);
         info.set_item(pyo3::intern!(py, "termination"), r.termination.as_str())?;
         if r.terminated || r.truncated {
@@ -82,7 +95,7 @@ impl PyEnv {
         PyTuple::new(
             py,
             [
-                PyArray1::from_slice(py, &obs).into_any(),
+                obs.into_any(),
                 r.reward.into_pyobject(py)?.into_any(),
                 PyBool::new(py, r.terminated).to_owned().into_any(),
                 PyBool::new(py, r.truncated).to_owned().into_any(),
@@ -112,8 +125,8 @@ impl PyEnv {
     }
 
     /// The current observation (float32, `(obs_dim,)`).
-    fn observe<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f32>> {
-        PyArray1::from_slice(py, &self.inner.observation())
+    fn observe<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray1<f32>> {
+        self.obs_array(py)
     }
 
     /// For rendering: `t` (s), `state` (12 values, `STATE_NAMES` order), `attitude` and
