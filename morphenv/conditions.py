@@ -21,7 +21,7 @@ from typing import Any
 from morphenv import _core
 from morphenv.errors import ParameterError
 
-__all__ = ["DISPERSIONS", "NAMES", "QUANTITIES", "resolve", "spec"]
+__all__ = ["DISPERSIONS", "NAMES", "QUANTITIES", "read_table", "resolve", "spec"]
 
 #: Every dispersible quantity by name: ``nominal``, ``valid`` (its range, in words), ``unit``,
 #: ``integer`` and ``doc``, as the core declares them (they are run options).
@@ -34,17 +34,22 @@ DISPERSIONS: Mapping[str, dict[str, Any]] = _core.DISPERSIONS
 NAMES: tuple[str, ...] = tuple(DISPERSIONS)
 
 
-def _load(path: Path) -> dict[str, Any]:
+def read_table(path: str | os.PathLike[str], what: str = "dispersion") -> dict[str, Any]:
+    """The table a spec file holds: ``.toml`` is TOML, anything else JSON. A file that cannot be
+    read, parsed, or holds no table is refused naming it (``ParameterError`` named ``what``);
+    ``morphenv robustness``'s ``dispersions`` files are read here too."""
+    path = Path(path)
+    kind = "TOML" if path.suffix.lower() == ".toml" else "JSON"
     try:
         text = path.read_text()
     except OSError as exc:
-        raise ParameterError(f"dispersion file {str(path)!r} cannot be read: {exc}", name="dispersion") from None
+        raise ParameterError(f"{what} file {str(path)!r} cannot be read: {exc.strerror or exc}", name=what) from None
     try:
-        data = tomllib.loads(text) if path.suffix == ".toml" else json.loads(text)
+        data = tomllib.loads(text) if kind == "TOML" else json.loads(text)
     except (ValueError, tomllib.TOMLDecodeError) as exc:
-        raise ParameterError(f"dispersion file {str(path)!r} is not valid {'TOML' if path.suffix == '.toml' else 'JSON'}: {exc}", name="dispersion") from None
+        raise ParameterError(f"{what} file {str(path)!r} is not valid {kind}: {exc}", name=what) from None
     if not isinstance(data, dict):
-        raise ParameterError(f"dispersion file {str(path)!r} must hold a table, got {type(data).__name__}", name="dispersion")
+        raise ParameterError(f"{what} file {str(path)!r} must hold a table, got {type(data).__name__}", name=what)
     return data
 
 
@@ -63,7 +68,7 @@ def resolve(dispersion: Any) -> str | dict[str, Any] | None:
                 name="dispersion",
                 valid=", ".join(NAMES),
             )
-        dispersion = _load(path)
+        dispersion = read_table(path)
     if not isinstance(dispersion, Mapping):
         raise ParameterError(f"dispersion must be a name, a dict or a file path, got {type(dispersion).__name__}", name="dispersion")
     spec_dict = dict(dispersion)

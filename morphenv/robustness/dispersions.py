@@ -36,18 +36,16 @@ function of ``(seed, i)``: the same on any backend, in any chunking, after any r
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from morphenv.conditions import QUANTITIES as _CORE_QUANTITIES
+from morphenv.conditions import read_table
 from morphenv.errors import ParameterError
 from morphenv.vehicle import PARAMETERS as _VEHICLE_PARAMETERS
 
@@ -324,18 +322,10 @@ def parse(spec: Any, source: str = "dict") -> Dispersions:
 
 
 def load(path: str | os.PathLike[str]) -> Dispersions:
-    """A spec file: ``.toml`` is TOML, anything else JSON. A file that cannot be read or parsed
-    is refused naming it."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ParameterError(f"dispersions file {str(path)!r} cannot be read: {exc.strerror or exc}", name="dispersions") from exc
-    try:
-        content = tomllib.loads(text) if path.suffix.lower() == ".toml" else json.loads(text)
-    except (ValueError, tomllib.TOMLDecodeError) as exc:
-        kind = "TOML" if path.suffix.lower() == ".toml" else "JSON"
-        raise ParameterError(f"dispersions file {str(path)!r} is not valid {kind}: {exc}", name="dispersions") from exc
+    """A spec file: ``.toml`` is TOML, anything else JSON (read by
+    :func:`morphenv.conditions.read_table`). A file that cannot be read or parsed is refused
+    naming it."""
+    content = read_table(path, "dispersions")
     try:
         return parse(content, str(path))
     except ParameterError as exc:
