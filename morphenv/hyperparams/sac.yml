@@ -27,7 +27,10 @@ morphenv/GainTuning-v2:
   # decisions), centred on the tuned gains as PPO's entry is; not tuned here. The throughput
   # configuration of issue 19, measured by benchmarks/bench_train.py against 5ff5767's (4 envs,
   # gradient_steps 1, [256, 256], SB3): sbx (JAX, its updates JIT-compiled), 32 envs and 8
-  # gradient steps a round, the same 0.25 gradient steps per env step, a [64, 64] net.
+  # gradient steps a round, the same 0.25 gradient steps per env step, a [64, 64] net. The
+  # entropy coefficient starts at 0.001 (SB3's default "auto" starts it at 1): chosen on val-v0
+  # among six candidates, 2 seeds each at 50 000 steps (docs/rl.md, "SAC GainTuning-v2, chosen on
+  # val-v0"): IQM ATAE 1.55 of MMFAC's on its first 30 scenarios against the default start's 2.20.
   library: sbx
   env_kwargs: {gains: tuned-mmfac-v0}
   n_envs: 32
@@ -41,6 +44,7 @@ morphenv/GainTuning-v2:
   tau: 0.005
   train_freq: 1
   gradient_steps: 8
+  ent_coef: auto_0.001
   policy_kwargs: {net_arch: [64, 64]}
 
 morphenv/Residual-v2:
