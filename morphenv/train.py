@@ -26,7 +26,9 @@ writes into ``out``:
 
 The hyperparameters are the shipped entry of ``(algo, env_id)`` (:mod:`morphenv.hyperparams`,
 the RL Zoo's YAML format) unless ``hyperparams`` names another file; ``algo_kwargs`` overrides
-their keys; ``config.json`` records the entry, the overrides and where they came from.
+their keys; ``config.json`` records the entry, the overrides and where they came from. PPO's
+``zero_init_action`` and ``critic_warmup_steps`` (morphenv's own keys) change only how a model
+starts and learns: the saved model loads, flies and scores as any other.
 
 The periodic evaluation (every ``eval_freq`` environment steps, counted over all envs) flies the
 deterministic policy on the paper's two cases and the first ``eval_episodes`` scenarios of the
@@ -183,13 +185,15 @@ def _callbacks(
     checkpoint_freq: int = 0,
     resumed: Mapping[str, Any] | None = None,
     wall_s: Callable[[], float] = lambda: 0.0,
+    critic_warmup_steps: int = 0,
 ):
     """The callbacks of a run: the evaluation (periodic when ``eval_freq`` > 0; it also runs the
     final one), the checkpoints (every ``checkpoint_freq`` steps, 0: none), and, unless
     ``progress == "none"``, the progress display (``total`` steps, a lower bound unless ``exact``).
     ``normalizer``: the run's ``VecNormalize``, whose statistics the evaluated policy sees its
     observations through; ``resumed``: the checkpoint's state, which the callbacks continue from;
-    ``wall_s``: the run's training wall clock so far (a checkpoint records it)."""
+    ``wall_s``: the run's training wall clock so far (a checkpoint records it);
+    ``critic_warmup_steps``: the critic warm-up (:class:`CriticWarmup`; 0: none)."""
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
@@ -335,12 +339,52 @@ def _callbacks(
         def _on_step(self) -> bool:
             return True
 
+    class CriticWarmup(BaseCallback):
+        """``critic_warmup_steps``: every update whose rollout ended at or before that step
+        trains the value function only. A gradient hook zeroes the actor's gradients then, so
+        Adam leaves the actor exactly where it was (its moments stay 0); the hooks go once
+        training ends (they are not part of the saved model)."""
+
+        def _on_training_start(self) -> None:
+            self.handles = [p.register_hook(self._gate) for p in actor_parameters(self.model)]
+
+        def _gate(self, grad: Any) -> Any:
+            return grad.mul(0.0) if self.model.num_timesteps <= critic_warmup_steps else grad
+
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_training_end(self) -> None:
+            for handle in self.handles:
+                handle.remove()
+
     shown = None
     if progress != "none":
         shown = Progress(_Bar() if progress == "bar" else _Line())
     evaluator = IndicesEvalCallback(shown)
     callbacks: list[BaseCallback] = [evaluator, Checkpoints()] + ([shown] if shown is not None else [])
+    if critic_warmup_steps > 0:
+        callbacks.append(CriticWarmup())
     return callbacks, evaluator
+
+
+def actor_parameters(model: Any) -> list[Any]:
+    """The parameters of a PPO model's actor: its own network (``mlp_extractor.policy_net``, which
+    SB3 builds apart from the critic's; MlpPolicy's features extractor has no parameters),
+    ``action_net`` and ``log_std``."""
+    policy = model.policy
+    std = [policy.log_std] if hasattr(policy, "log_std") else []
+    return [*policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters(), *std]
+
+
+def zero_init_action(model: Any) -> None:
+    """``zero_init_action``: the policy's last action layer (``action_net``, weight and bias)
+    set to zero, so the initial mean action is exactly 0 whatever the observation."""
+    import torch
+
+    with torch.no_grad():
+        model.policy.action_net.weight.zero_()
+        model.policy.action_net.bias.zero_()
 
 
 #: The env ``morphenv train`` trains on when none is named: the gain tuner.
@@ -366,9 +410,11 @@ RUN_KEYS = (
     "eval_episodes",
     "validation_suite",
     "checkpoint_freq",
+    "zero_init_action",
+    "critic_warmup_steps",
 )
 #: A ``RUN_KEYS`` key a run's ``config.json`` may lack (written before the key was), and its value then.
-RUN_KEY_DEFAULTS = {"library": DEFAULT_LIBRARY}
+RUN_KEY_DEFAULTS = {"library": DEFAULT_LIBRARY, "zero_init_action": False, "critic_warmup_steps": 0}
 #: The suite the periodic evaluation validates on (its first ``eval_episodes`` scenarios), and
 #: ``best_model.zip`` is chosen on: validation scenarios, outside the training seed range.
 VALIDATION_SUITE = "val-v0"
@@ -674,6 +720,8 @@ def train(
         # a run validated elsewhere (before this key: seeds 20 000 + i, training seeds) is not resumed
         "validation_suite": VALIDATION_SUITE,
         "checkpoint_freq": int(checkpoint_freq),
+        "zero_init_action": bool(own.get("zero_init_action", False)),
+        "critic_warmup_steps": int(own.get("critic_warmup_steps", 0)),
     }
     config_path = out / "config.json"
     previous = _previous_run(config_path) if resume else None
@@ -751,6 +799,8 @@ def train(
             model = Algo("MlpPolicy", env, seed=int(seed), device=device, verbose=verbose, **algo_kwargs)
         except (TypeError, ValueError, AssertionError) as exc:
             raise ParameterError(f"bad algo kwargs for {lib.__name__}.{ALGOS[algo]}: {exc}") from None
+        if run["zero_init_action"]:
+            zero_init_action(model)
     write_atomic(config_path, json.dumps(_finite(config), indent=2) + "\n")
     normalizer = env if normalize is not None else None
     wall_before = float(resumed.get("wall_s", 0.0)) if resumed else 0.0  # the cut-off run's time up to its checkpoint
@@ -770,6 +820,7 @@ def train(
         checkpoint_freq=int(checkpoint_freq),
         resumed=resumed,
         wall_s=lambda: wall_before + time.time() - learning_since,
+        critic_warmup_steps=int(run["critic_warmup_steps"]),
     )
     try:
         with warnings.catch_warnings():

@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from morphenv.cli import main
-from morphenv.envs import ENV_IDS
+from morphenv.envs import ALL_ENV_IDS, ENV_IDS
 from morphenv.policies.sb3 import _zip_algo
 
 needs_sb3 = pytest.mark.skipif(importlib.util.find_spec("stable_baselines3") is None, reason="stable-baselines3 is not installed")
@@ -514,6 +514,106 @@ def test_train_without_hyperparameter_flags_uses_the_shipped_entry_and_its_norma
     assert config["normalize"] is None and config["num_timesteps"] == 32 * shipped["n_envs"]
     assert config["hyperparams"]["overrides"] == {"normalize": False, "n_steps": 32}
     assert not (tmp_path / "plain" / "vecnormalize.pkl").exists()
+
+
+# --------------------------------------------------------------------------------------------
+# zero_init_action and critic_warmup_steps (morphenv's own PPO keys)
+
+#: The residual env, from the registry.
+RESIDUAL_V3 = next(env_id for env_id, kind in ALL_ENV_IDS.items() if kind == "residual" and env_id not in ENV_IDS)
+
+
+def _ppo_model(env_id, env_kwargs, seed, algo_kwargs):
+    """The model ``morphenv train`` builds before it learns (same seed: same initial weights)."""
+    from stable_baselines3 import PPO
+
+    from morphenv.sb3 import MorphVecEnv
+
+    return PPO("MlpPolicy", MorphVecEnv(env_id, n_envs=4, seed=seed, **env_kwargs), seed=seed, device="cpu", **algo_kwargs)
+
+
+@needs_sb3
+def test_zero_init_action_flies_the_base_controller_and_critic_warmup_keeps_the_actor(tmp_path, capsys):
+    import numpy as np
+    from stable_baselines3 import PPO
+
+    env_kwargs = {"max_episode_steps": 40, "residual_limit": 10.0}
+    algo_kwargs = {"n_steps": 64, "batch_size": 64, "n_epochs": 2, "policy_kwargs": {"net_arch": [16]}}
+    out = tmp_path / "warm"
+    argv = train_argv(
+        out, RESIDUAL_V3, "ppo", 512, 4, env_kwargs, {**algo_kwargs, "zero_init_action": True, "critic_warmup_steps": 512}, "--eval-episodes", "0"
+    )
+    assert main(argv) == 0
+    config = json.loads((out / "config.json").read_text())
+    assert config["num_timesteps"] == 512 and config["zero_init_action"] is True and config["critic_warmup_steps"] == 512
+    model = PPO.load(out / "model.zip", device="cpu")
+    init = _ppo_model(RESIDUAL_V3, env_kwargs, 3, {k: v for k, v in tiny(**algo_kwargs).items()})
+    # every update was inside the warm-up: the actor is exactly where it started (zeroed head,
+    # SB3's initial log_std), the critic has learnt
+    assert not model.policy.action_net.weight.any() and not model.policy.action_net.bias.any()
+    for mine, theirs in zip(model.policy.mlp_extractor.policy_net.parameters(), init.policy.mlp_extractor.policy_net.parameters(), strict=True):
+        assert np.array_equal(mine.detach().numpy(), theirs.detach().numpy())
+    assert np.array_equal(model.policy.log_std.detach().numpy(), init.policy.log_std.detach().numpy())
+    assert any(
+        not np.array_equal(a.detach().numpy(), b.detach().numpy())
+        for a, b in zip(model.policy.value_net.parameters(), init.policy.value_net.parameters(), strict=True)
+    )
+    obs = np.random.default_rng(0).normal(size=(5, *model.observation_space.shape)).astype(np.float32)
+    assert not model.predict(obs, deterministic=True)[0].any()  # the mean action is exactly 0
+
+    # so it scores exactly as the zero residual: MMFAC with the env's gains (the shipped entry's)
+    zero = tmp_path / "zero.json"
+    zero.write_text(json.dumps({"constant_action": [0.0, 0.0, 0.0], "env_id": RESIDUAL_V3, "env_kwargs": config["env_kwargs"]}))
+    scored = score_json(capsys, "--policy", str(out), "--episodes", "2")
+    baseline = score_json(capsys, "--policy", str(zero), "--episodes", "2")
+    for mine, theirs in zip(scored["suites"], baseline["suites"], strict=True):
+        assert mine["scores"]["policy"]["records"] == theirs["scores"]["policy"]["records"]
+
+    # past the warm-up the actor learns
+    out = tmp_path / "after"
+    argv = train_argv(
+        out, RESIDUAL_V3, "ppo", 512, 4, env_kwargs, {**algo_kwargs, "zero_init_action": True, "critic_warmup_steps": 256}, "--eval-episodes", "0"
+    )
+    assert main(argv) == 0
+    assert PPO.load(out / "model.zip", device="cpu").policy.action_net.weight.any()
+
+
+@needs_sb3
+@needs_yaml
+@pytest.mark.parametrize(
+    "algo, entry, message",
+    [
+        ("ppo", {"zero_init_action": 1}, "zero_init_action must be true or false"),
+        ("ppo", {"zero_init_action": "yes"}, "zero_init_action must be true or false"),
+        ("ppo", {"critic_warmup_steps": -1}, "critic_warmup_steps must be an integer >= 0"),
+        ("ppo", {"critic_warmup_steps": 1.5}, "critic_warmup_steps must be an integer >= 0"),
+        ("ppo", {"critic_warmup_steps": True}, "critic_warmup_steps must be an integer >= 0"),
+        ("sac", {"zero_init_action": True}, "zero_init_action applies to ppo"),
+        ("td3", {"critic_warmup_steps": 100}, "critic_warmup_steps applies to ppo"),
+    ],
+)
+def test_bad_zero_init_and_warmup_are_refused_by_name(tmp_path, algo, entry, message):
+    from morphenv import hyperparams as hp
+    from morphenv.errors import ParameterError
+
+    key = next(iter(entry))
+    with pytest.raises(ParameterError, match=message) as info:
+        hp.check_entry(algo, TORQUE, entry, "hyperparams")
+    assert info.value.name == key
+    # in a file, with its line
+    path = tmp_path / "bad.yml"
+    path.write_text(f"{TORQUE}:\n  n_envs: 2\n  {key}: {json.dumps(entry[key])}\n")
+    with pytest.raises(ParameterError, match=rf"bad\.yml:3: .*{message}"):
+        hp.entry(algo, TORQUE, path)
+    assert (
+        hp.entry("ppo", TORQUE, _written(tmp_path / "ok.yml", f"{TORQUE}:\n  zero_init_action: true\n  critic_warmup_steps: 100000\n"))["critic_warmup_steps"]
+        == 100000
+    )
+
+
+def _written(path, text):
+    path.write_text(text)
+    return path
 
 
 # --------------------------------------------------------------------------------------------

@@ -2,27 +2,39 @@
 (``ppo.yml``, ``sac.yml``, ``td3.yml`` beside this module), keyed by env id, each entry the
 keyword arguments of the SB3 algorithm plus a few keys of ``morphenv train`` itself:
 
-=================== ===========================================================================
-key                 meaning
-=================== ===========================================================================
-``n_envs``          sub-environments (default 8); ``--n-envs`` overrides it
-``n_timesteps``     the training budget (default 100 000); ``--timesteps`` overrides it
-``normalize``       ``true`` / ``false``, or a mapping of SB3 ``VecNormalize`` kwargs
-                    (``norm_obs``, ``norm_reward``, ``clip_obs``, ``clip_reward``, ``gamma``,
-                    ``epsilon``): the env is wrapped in ``VecNormalize`` and its statistics saved
-                    beside the model (``vecnormalize.pkl``)
-``env_kwargs``      the env's keyword arguments the entry was found with (e.g. ``gains`` to centre
-                    GainTuning on a gains file); ``--env-kwargs`` overrides keys
-``policy``          only ``MlpPolicy``
-``library``         SAC/TD3: ``sb3`` (default: stable-baselines3, torch) or ``sbx`` (the same
-                    algorithm in JAX, its updates JIT-compiled: the ``sbx`` extra); the
-                    algorithm's keyword arguments are then that library's
-``action_noise``    SAC/TD3: Gaussian exploration noise, std as a fraction of the action range
-``policy_kwargs``   a mapping (not the Zoo's Python string: nothing here is ``eval``-ed);
-                    ``activation_fn`` by name (``relu``, ``tanh``, ``elu``, ``leaky_relu``: the
-                    torch module, or with ``sbx`` the flax function, of that name)
-anything else       a keyword argument of the algorithm's constructor (checked against it)
-=================== ===========================================================================
+======================== ==========================================================================
+key                      meaning
+======================== ==========================================================================
+``n_envs``               sub-environments (default 8); ``--n-envs`` overrides it
+``n_timesteps``          the training budget (default 100 000); ``--timesteps`` overrides it
+``normalize``            ``true`` / ``false``, or a mapping of SB3 ``VecNormalize`` kwargs
+                         (``norm_obs``, ``norm_reward``, ``clip_obs``, ``clip_reward``, ``gamma``,
+                         ``epsilon``): the env is wrapped in ``VecNormalize`` and its statistics saved
+                         beside the model (``vecnormalize.pkl``)
+``env_kwargs``           the env's keyword arguments the entry was found with (e.g. ``gains`` to centre
+                         GainTuning on a gains file); ``--env-kwargs`` overrides keys
+``policy``               only ``MlpPolicy``
+``library``              SAC/TD3: ``sb3`` (default: stable-baselines3, torch) or ``sbx`` (the same
+                         algorithm in JAX, its updates JIT-compiled: the ``sbx`` extra); the
+                         algorithm's keyword arguments are then that library's
+``action_noise``         SAC/TD3: Gaussian exploration noise, std as a fraction of the action range
+``zero_init_action``     PPO: ``true`` sets the policy's last action layer (``action_net``'s weight
+                         and bias) to zero once the model is built, so the initial mean action is
+                         exactly 0: the base controller (Residual) or the centre gains (GainTuning),
+                         as residual policy learning starts (Silver et al. 2018,
+                         k-r-allen/residual-policy-learning); default ``false`` (SB3's orthogonal
+                         init, gain 0.01)
+``critic_warmup_steps``  PPO: for the first N env steps (counted over all envs) only the value
+                         function learns: the actor's gradients (its network, ``action_net``,
+                         ``log_std``) are zeroed in every update whose rollout ended at or before step
+                         N, so the critic learns the returns of the initial policy (with
+                         ``zero_init_action``, the base controller's) before the actor moves;
+                         default 0 (none)
+``policy_kwargs``        a mapping (not the Zoo's Python string: nothing here is ``eval``-ed);
+                         ``activation_fn`` by name (``relu``, ``tanh``, ``elu``, ``leaky_relu``: the
+                         torch module, or with ``sbx`` the flax function, of that name)
+anything else            a keyword argument of the algorithm's constructor (checked against it)
+======================== ==========================================================================
 
 >>> from morphenv.hyperparams import entry
 >>> entry("ppo", "morphenv/Torque-v2")            # doctest: +SKIP
@@ -43,14 +55,16 @@ from typing import Any
 from morphenv.algorithms import BY_NAME, DEFAULT_LIBRARY, LIBRARIES, WITH_HYPERPARAMS
 from morphenv.errors import ParameterError
 
-__all__ = ["ALGOS", "HYPERPARAMS_DIR", "MORPHENV_KEYS", "NORMALIZE_KEYS", "entry", "library", "load_file", "shipped_file", "split"]
+__all__ = ["ALGOS", "HYPERPARAMS_DIR", "MORPHENV_KEYS", "NORMALIZE_KEYS", "PPO_ONLY_KEYS", "entry", "library", "load_file", "shipped_file", "split"]
 
 #: Where the shipped files live.
 HYPERPARAMS_DIR = Path(__file__).parent
 #: The algorithms with a shipped file, and their SB3 class names.
 ALGOS = WITH_HYPERPARAMS
 #: Keys ``morphenv train`` reads itself (the rest go to the algorithm).
-MORPHENV_KEYS = ("n_envs", "n_timesteps", "normalize", "policy", "action_noise", "env_kwargs", "library")
+MORPHENV_KEYS = ("n_envs", "n_timesteps", "normalize", "policy", "action_noise", "env_kwargs", "library", "zero_init_action", "critic_warmup_steps")
+#: The keys of :data:`MORPHENV_KEYS` that only PPO (SB3's, torch) takes, and their defaults.
+PPO_ONLY_KEYS = {"zero_init_action": False, "critic_warmup_steps": 0}
 #: ``VecNormalize`` keyword arguments a ``normalize`` mapping may set.
 NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
 #: ``policy_kwargs.activation_fn`` names and their torch modules (sbx: the flax.linen function
@@ -178,6 +192,16 @@ def check_entry(
         refuse(("normalize",), f"normalize must be true, false or a mapping of VecNormalize kwargs, got {normalize!r}")
     if "action_noise" in entry_ and algo == "ppo":
         refuse(("action_noise",), "action_noise applies to sac and td3, not ppo")
+    for key in PPO_ONLY_KEYS:
+        if key in entry_ and (algo != "ppo" or library_ != DEFAULT_LIBRARY):
+            refuse((key,), f"{key} applies to ppo ({DEFAULT_LIBRARY}) only")
+    if "zero_init_action" in entry_ and not isinstance(entry_["zero_init_action"], bool):
+        refuse(("zero_init_action",), f"zero_init_action must be true or false, got {entry_['zero_init_action']!r}", "true, false")
+    warmup = entry_.get("critic_warmup_steps", 0)
+    if isinstance(warmup, float) and warmup.is_integer():  # YAML's 1.0e+5
+        warmup = int(warmup)
+    if not isinstance(warmup, int) or isinstance(warmup, bool) or warmup < 0:
+        refuse(("critic_warmup_steps",), f"critic_warmup_steps must be an integer >= 0, got {warmup!r}", ">= 0")
     if not isinstance(entry_.get("env_kwargs", {}), dict):
         refuse(("env_kwargs",), f"env_kwargs must be a mapping, got {entry_['env_kwargs']!r}")
     policy_kwargs = entry_.get("policy_kwargs", {})
