@@ -237,12 +237,13 @@ def test_pickled_v3_env_continues_bit_for_bit():
         assert np.array_equal(a, b)
 
 
-def test_v3_ids_take_v2s_shipped_hyperparameters():
-    from morphenv.hyperparams import entry
+def test_v3_ids_take_v2s_shipped_hyperparameters_unless_they_have_their_own():
+    from morphenv.hyperparams import entry, load_file, shipped_file
 
     for algo in ("ppo", "sac"):
+        content, _ = load_file(shipped_file(algo))
         for env_id in V3:
-            assert entry(algo, env_id) == entry(algo, V2_OF[env_id])
+            assert entry(algo, env_id) == (content[env_id] if env_id in content else entry(algo, V2_OF[env_id]))
 
 
 @pytest.mark.skipif(importlib.util.find_spec("stable_baselines3") is None, reason="stable-baselines3 is not installed")

@@ -397,7 +397,8 @@ def test_every_shipped_hyperparameter_file_loads_and_names_registered_envs():
     assert {p.stem for p in hp.HYPERPARAMS_DIR.glob("*.yml")} == set(ALGOS)
     for algo in ALGOS:
         content, _ = hp.load_file(hp.shipped_file(algo))
-        assert set(content) == set(ENV_IDS), algo  # every key a registered env, every env an entry
+        # every key a registered env, every v2 env an entry (a v3 id without one takes its v2 id's)
+        assert set(ENV_IDS) <= set(content) <= set(ALL_ENV_IDS), algo
         for env_id in content:
             entry = hp.entry(algo, env_id)  # every key checked against the algorithm's constructor
             assert entry["n_envs"] >= 1 and "normalize" in entry
@@ -405,7 +406,7 @@ def test_every_shipped_hyperparameter_file_loads_and_names_registered_envs():
     for algo in ALGOS:
         lines = hp.shipped_file(algo).read_text().splitlines()
         for i, line in enumerate(lines):
-            if line.rstrip(":") in ENV_IDS:
+            if line.rstrip(":") in ALL_ENV_IDS:
                 assert lines[i + 1].lstrip().startswith("#"), f"{algo}.yml: {line} says nothing of where its values came from"
 
 
@@ -547,7 +548,7 @@ def test_zero_init_action_flies_the_base_controller_and_critic_warmup_keeps_the_
     config = json.loads((out / "config.json").read_text())
     assert config["num_timesteps"] == 512 and config["zero_init_action"] is True and config["critic_warmup_steps"] == 512
     model = PPO.load(out / "model.zip", device="cpu")
-    init = _ppo_model(RESIDUAL_V3, env_kwargs, 3, {k: v for k, v in tiny(**algo_kwargs).items()})
+    init = _ppo_model(RESIDUAL_V3, config["env_kwargs"], 3, config["algo_kwargs"])  # the shipped entry's, then the test's
     # every update was inside the warm-up: the actor is exactly where it started (zeroed head,
     # SB3's initial log_std), the critic has learnt
     assert not model.policy.action_net.weight.any() and not model.policy.action_net.bias.any()

@@ -73,3 +73,51 @@ morphenv/Residual-v2:
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: {net_arch: [64, 64], log_std_init: -3.0}
+
+morphenv/GainTuning-v3:
+  # issue 20, learned agents under the default-v0 dispersion: GainTuning-v2's entry (its Optuna
+  # study's exploration, discount and step size) centred on the robust preset, trained on the full
+  # dispersion, with the adaptive observation, 4 frames of history and the action head zeroed
+  # (zero_init_action: the first policy flies tuned-robust-mmfac-v0 exactly). Chosen on
+  # val-dispersed-v0 (its first 60 scenarios, 3 seeds a candidate) among 8 candidates, docs/rl.md
+  # "Under the default-v0 dispersion": the lowest IQM ATAE ratio to tuned-robust-mmfac-v0, 1.0024
+  # [0.9991, 1.0045]; no candidate was below 1.
+  env_kwargs: {gains: tuned-robust-mmfac-v0, dispersion: default-v0, history: 4}
+  n_envs: 128
+  n_timesteps: 600000
+  normalize: {norm_obs: true, norm_reward: false}
+  n_steps: 32
+  batch_size: 2048
+  n_epochs: 5
+  gamma: 0.962
+  gae_lambda: 0.95
+  learning_rate: 2.1e-05
+  clip_range: 0.12
+  ent_coef: 0.0
+  zero_init_action: true
+  policy_kwargs: {net_arch: [64, 64], log_std_init: -3.67}
+
+morphenv/Residual-v3:
+  # issue 20: a residual over MMFAC with tuned-robust-mmfac-v0, on the full default-v0
+  # dispersion, adaptive observation with 4 frames, the literature's residual recipe: the head
+  # zeroed (the first policy is the preset exactly), a small action scale (15 N m, not 50), and
+  # the critic warmed up on the preset's returns for the first 1 000 000 steps at a learning rate
+  # (3e-4) at which it fits them (at Residual-v2's 3e-5 its explained variance averaged 0.07-0.16
+  # over the last ten updates), then a clip range of 0.05 to keep the actor's steps small. The best Residual candidate on
+  # val-dispersed-v0 (its first 60 scenarios, 3 seeds), docs/rl.md "Under the default-v0
+  # dispersion": IQM ATAE ratio to tuned-robust-mmfac-v0 1.0029 [1.0016, 1.0039], i.e. no gain.
+  env_kwargs: {gains: tuned-robust-mmfac-v0, dispersion: default-v0, residual_limit: 15, history: 4}
+  n_envs: 256
+  n_timesteps: 2000000
+  normalize: {norm_obs: true, norm_reward: false}
+  n_steps: 64
+  batch_size: 4096
+  n_epochs: 5
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: 0.0003
+  clip_range: 0.05
+  ent_coef: 0.0
+  zero_init_action: true
+  critic_warmup_steps: 1000000
+  policy_kwargs: {net_arch: [64, 64], log_std_init: -3.0}
