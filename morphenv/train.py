@@ -186,6 +186,7 @@ def _callbacks(
     resumed: Mapping[str, Any] | None = None,
     wall_s: Callable[[], float] = lambda: 0.0,
     critic_warmup_steps: int = 0,
+    privileged: Any = None,
 ):
     """The callbacks of a run: the evaluation (periodic when ``eval_freq`` > 0; it also runs the
     final one), the checkpoints (every ``checkpoint_freq`` steps, 0: none), and, unless
@@ -193,7 +194,9 @@ def _callbacks(
     ``normalizer``: the run's ``VecNormalize``, whose statistics the evaluated policy sees its
     observations through; ``resumed``: the checkpoint's state, which the callbacks continue from;
     ``wall_s``: the run's training wall clock so far (a checkpoint records it);
-    ``critic_warmup_steps``: the critic warm-up (:class:`CriticWarmup`; 0: none)."""
+    ``critic_warmup_steps``: the critic warm-up (:class:`CriticWarmup`; 0: none);
+    ``privileged``: the training dispersion of a privileged run (the evaluated policy observes
+    its episodes' conditions, :class:`morphenv.privileged.PrivilegedPolicy`), else None."""
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
@@ -239,6 +242,10 @@ def _callbacks(
             # One batch per set, as morphenv score does (so the paper cases score identically there).
             policy = fast_predictor(self.model)
             policy = policy if normalizer is None else NormalizedObservations(policy, normalizer)
+            if privileged is not None:
+                from morphenv.privileged import PrivilegedPolicy
+
+                policy = PrivilegedPolicy(policy, privileged)
             results = [rollout(policy, env_id, [(s["kwargs"], s["seeds"])], deterministic=True)[0] for s in self.sets]
             entry: dict[str, Any] = {"timesteps": int(self.num_timesteps), "time": time.time()}
             for s, records in zip(self.sets, results, strict=True):
@@ -412,9 +419,10 @@ RUN_KEYS = (
     "checkpoint_freq",
     "zero_init_action",
     "critic_warmup_steps",
+    "privileged",
 )
 #: A ``RUN_KEYS`` key a run's ``config.json`` may lack (written before the key was), and its value then.
-RUN_KEY_DEFAULTS = {"library": DEFAULT_LIBRARY, "zero_init_action": False, "critic_warmup_steps": 0}
+RUN_KEY_DEFAULTS = {"library": DEFAULT_LIBRARY, "zero_init_action": False, "critic_warmup_steps": 0, "privileged": False}
 #: The suite the periodic evaluation validates on (its first ``eval_episodes`` scenarios), and
 #: ``best_model.zip`` is chosen on: validation scenarios, outside the training seed range.
 VALIDATION_SUITE = "val-v0"
@@ -722,6 +730,7 @@ def train(
         "checkpoint_freq": int(checkpoint_freq),
         "zero_init_action": bool(own.get("zero_init_action", False)),
         "critic_warmup_steps": int(own.get("critic_warmup_steps", 0)),
+        "privileged": bool(own.get("privileged", False)),
     }
     config_path = out / "config.json"
     previous = _previous_run(config_path) if resume else None
@@ -742,6 +751,10 @@ def train(
         raise ParameterError(f"{out / 'model.zip'} exists: choose another --out, pass --overwrite, or --resume a cut-off run")
 
     venv = MorphVecEnv(env_id, n_envs=int(n_envs), seed=int(seed), **env_kwargs)  # validates env_kwargs
+    if run["privileged"]:
+        from morphenv.privileged import PrivilegedObservations
+
+        venv = PrivilegedObservations(venv, env_kwargs.get("dispersion"))
     out.mkdir(parents=True, exist_ok=True)
     if checkpoint is None:
         _clear_run(out)
@@ -821,6 +834,7 @@ def train(
         resumed=resumed,
         wall_s=lambda: wall_before + time.time() - learning_since,
         critic_warmup_steps=int(run["critic_warmup_steps"]),
+        privileged=env_kwargs.get("dispersion") if run["privileged"] else None,
     )
     try:
         with warnings.catch_warnings():

@@ -30,6 +30,10 @@ key                      meaning
                          N, so the critic learns the returns of the initial policy (with
                          ``zero_init_action``, the base controller's) before the actor moves;
                          default 0 (none)
+``privileged``           ``true``: the observation has the episode's hidden conditions appended
+                         (:mod:`morphenv.privileged`: a teacher that sees what the controller does not;
+                         needs a dispersion in ``env_kwargs``); the saved model is flown with them
+                         wherever it is scored; default ``false``
 ``policy_kwargs``        a mapping (not the Zoo's Python string: nothing here is ``eval``-ed);
                          ``activation_fn`` by name (``relu``, ``tanh``, ``elu``, ``leaky_relu``: the
                          torch module, or with ``sbx`` the flax function, of that name)
@@ -62,7 +66,18 @@ HYPERPARAMS_DIR = Path(__file__).parent
 #: The algorithms with a shipped file, and their SB3 class names.
 ALGOS = WITH_HYPERPARAMS
 #: Keys ``morphenv train`` reads itself (the rest go to the algorithm).
-MORPHENV_KEYS = ("n_envs", "n_timesteps", "normalize", "policy", "action_noise", "env_kwargs", "library", "zero_init_action", "critic_warmup_steps")
+MORPHENV_KEYS = (
+    "n_envs",
+    "n_timesteps",
+    "normalize",
+    "policy",
+    "action_noise",
+    "env_kwargs",
+    "library",
+    "zero_init_action",
+    "critic_warmup_steps",
+    "privileged",
+)
 #: The keys of :data:`MORPHENV_KEYS` that only PPO (SB3's, torch) takes, and their defaults.
 PPO_ONLY_KEYS = {"zero_init_action": False, "critic_warmup_steps": 0}
 #: ``VecNormalize`` keyword arguments a ``normalize`` mapping may set.
@@ -197,6 +212,8 @@ def check_entry(
             refuse((key,), f"{key} applies to ppo ({DEFAULT_LIBRARY}) only")
     if "zero_init_action" in entry_ and not isinstance(entry_["zero_init_action"], bool):
         refuse(("zero_init_action",), f"zero_init_action must be true or false, got {entry_['zero_init_action']!r}", "true, false")
+    if "privileged" in entry_ and not isinstance(entry_["privileged"], bool):
+        refuse(("privileged",), f"privileged must be true or false, got {entry_['privileged']!r}", "true, false")
     warmup = entry_.get("critic_warmup_steps", 0)
     if isinstance(warmup, float) and warmup.is_integer():  # YAML's 1.0e+5
         warmup = int(warmup)

@@ -69,6 +69,11 @@ def fly(
     obs = np.empty((total, *_obs_shape(batches[0])), dtype=np.float32) if batches else np.empty((0, 0), dtype=np.float32)
     for g, (batch, (_, seeds)) in enumerate(zip(batches, groups, strict=True)):
         obs[bounds[g] : bounds[g + 1]] = batch.reset_each([int(s) for s in seeds])
+    # A privileged policy (morphenv.privileged) observes each episode's hidden conditions too;
+    # a sub-env flies one episode here, so they are read once, at reset.
+    observe = getattr(policy, "observe_conditions", None) or getattr(getattr(policy, "policy", None), "observe_conditions", None)
+    if observe is not None:
+        observe([c for batch in batches for c in batch.conditions()])
     act_shape = (total, *_act_shape(batches[0])) if batches else (0, 0)
     starts = np.ones(total, dtype=bool)
     done = np.zeros(total, dtype=bool)

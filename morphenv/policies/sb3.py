@@ -92,13 +92,17 @@ def _zip_algo(path: Path) -> str | None:
     return None
 
 
-def _check_spaces(model: Any, env_id: str | None, path: Path, env_kwargs: dict[str, Any]) -> None:
+def _check_spaces(model: Any, env_id: str | None, path: Path, env_kwargs: dict[str, Any], privileged: Any = None) -> None:
     if env_id is None:
         raise ParameterError(f"cannot tell which env {path} was trained on (action shape {model.action_space.shape}): pass --env")
     # The observation's shape depends on the training env's observation and history (v3).
     carried = {k: v for k, v in env_kwargs.items() if k in V3_KWARGS and env_id in V2_OF}
     info = env_info(env_id, **carried)
     obs_dim, act_dim = info["obs_dim"], info["act_dim"]
+    if privileged is not None:  # the conditions' vector, appended (morphenv.privileged)
+        from morphenv.privileged import names
+
+        obs_dim += len(names(privileged))
     if tuple(model.observation_space.shape) != (obs_dim,) or tuple(model.action_space.shape) != (act_dim,):
         raise ParameterError(
             f"{path} has observation shape {model.observation_space.shape} and action shape {model.action_space.shape}; "
@@ -135,12 +139,17 @@ def load(spec: str | Path, *, env_id: str | None, device: str) -> Policy:
     if env_id is None:
         env_id = env_id_for_action_dim(model.action_space.shape[0])
     train_kwargs = config.get("env_kwargs") or {}
-    _check_spaces(model, env_id, model_path, train_kwargs)
+    privileged = train_kwargs.get("dispersion") if config.get("privileged") else None
+    _check_spaces(model, env_id, model_path, train_kwargs, privileged)
     stats = normalization_file(model_path)
     if stats.is_file():
         model = NormalizedObservations(model, _load_normalization(stats))
     elif config.get("normalize"):
         raise ParameterError(f"{model_path} was trained on normalised observations (config.json: normalize) but {stats} is missing")
+    if config.get("privileged"):
+        from morphenv.privileged import PrivilegedPolicy
+
+        model = PrivilegedPolicy(model, privileged)
     return Policy(model, env_id, ALGOS[algo], env_kwargs=train_kwargs, source=str(model_path), algo=algo, loader="sb3")
 
 
