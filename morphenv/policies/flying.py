@@ -43,7 +43,9 @@ def fly(
     step to step, and ``episode_start`` is True for a sub-env whose episode begins (every one
     at the first step), which is where a recurrent policy resets its state. A group whose
     episodes have all ended is no longer stepped; the rows of ended sub-envs are still predicted
-    on (the batch stays fixed) and never flown.
+    on (the batch stays fixed) and never flown. A policy (or a Policy's ``policy``) with
+    ``observe_conditions`` is handed every sub-env's hidden conditions (``batch.conditions()``, in
+    its rows' order) once, after the reset: :class:`morphenv.privileged.PrivilegedPolicy`.
 
     Args:
         policy: a :class:`~morphenv.policies.Policy`, or any object with ``predict``.
