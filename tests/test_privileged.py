@@ -134,6 +134,28 @@ def test_train_records_it_and_score_flies_the_model_with_it(tmp_path, capsys):
     (records,) = (s["scores"]["policy"]["records"] for s in scored["suites"])
     assert len(records) == 2
 
+    # what fly flies is what the training env showed: one single env per seed, its observation
+    # and the vector of its reset's conditions, through the saved normalisation
+    import gymnasium as gym
+
+    from morphenv.policies import resolve
+    from morphenv.rollout import rollout
+
+    policy = resolve(str(tmp_path / "on"))
+    env_kwargs = json.loads((tmp_path / "on" / "config.json").read_text())["env_kwargs"]
+    seeds = [11, 12]
+    (flown,) = rollout(policy, GAIN_TUNING_V3, [(env_kwargs, seeds)])
+    plan, normalized = privileged.layout("default-v0"), policy.policy.model
+    env = gym.make(GAIN_TUNING_V3, **env_kwargs)
+    for seed, record in zip(seeds, flown, strict=True):
+        obs, info = env.reset(seed=seed)
+        extra, total, done = privileged.vector(plan, info["conditions"]), 0.0, False
+        while not done:
+            action, _ = normalized.predict(np.concatenate([obs, extra])[None, :], deterministic=True)
+            obs, reward, terminated, truncated, _ = env.step(action[0])
+            total, done = total + reward, terminated or truncated
+        assert record["return"] == pytest.approx(total, rel=1e-9)
+
 
 @pytest.mark.parametrize(
     "entry, env_kwargs, message",
