@@ -30,7 +30,7 @@ LAYERS = [
         },
     ),
     ("model", {"gains", "vehicle", "simulation", "paper", "plots", "suites", "evaluation"}),
-    ("envs", {"envs", "vector", "sb3", "baselines", "rllib"}),
+    ("envs", {"envs", "vector", "sb3", "baselines", "rllib", "privileged"}),
     ("policies", {"policies", "hyperparams"}),
     ("flying and scoring", {"rollout", "scoring", "report", "robustness", "constant_action", "tuning"}),
     ("training", {"train", "benchmark", "rl_study"}),
