@@ -12,7 +12,7 @@ read those, so adding an algorithm is one line of :data:`ALGORITHMS`.
 >>> TRAINED_BY_RLLIB
 ('ppo',)
 >>> {name: a.libraries for name, a in BY_NAME.items() if a.trains}
-{'ppo': ('sb3',), 'sac': ('sb3', 'sbx'), 'td3': ('sb3', 'sbx')}
+{'ppo': ('sb3', 'sbx'), 'sac': ('sb3', 'sbx'), 'td3': ('sb3', 'sbx')}
 """
 
 from __future__ import annotations
@@ -54,9 +54,10 @@ class Library:
     deps: tuple[str, ...] = ()
 
 
-#: The libraries, by the name the hyperparameters' ``library`` key takes. sbx is SB3's SAC/TD3
-#: in JAX: the same interface and replay buffer, its updates JIT-compiled (issue 19: SB3's torch
-#: SAC is bound by per-gradient-step dispatch, which sbx compiles away).
+#: The libraries, by the name the hyperparameters' ``library`` key takes. sbx is SB3's PPO,
+#: SAC and TD3 in JAX: the same interface and buffers, its updates JIT-compiled (issue 19: SB3's
+#: torch SAC, and PPO in small minibatches, are bound by per-update dispatch, which sbx compiles
+#: away).
 LIBRARIES: dict[str, Library] = {
     "sb3": Library("sb3", "stable_baselines3", "stable-baselines3", "sb3", ("torch",)),
     "sbx": Library("sbx", "sbx", "sbx-rl", "sbx", ("jax", "jaxlib", "flax", "optax")),
@@ -91,7 +92,7 @@ class Algorithm:
 
 #: Every algorithm, in the order the choices and messages list them.
 ALGORITHMS: tuple[Algorithm, ...] = (
-    Algorithm("ppo", "PPO", trains=True, rllib=True, hyperparams="ppo.yml"),
+    Algorithm("ppo", "PPO", trains=True, rllib=True, hyperparams="ppo.yml", libraries=("sb3", "sbx")),
     Algorithm("sac", "SAC", trains=True, hyperparams="sac.yml", libraries=("sb3", "sbx")),
     Algorithm("td3", "TD3", trains=True, hyperparams="td3.yml", libraries=("sb3", "sbx")),
     # Loaded only: models saved by RL Zoo or by hand.

@@ -39,7 +39,7 @@ conditions (:func:`morphenv.rollout.eval_kwargs`), 36 s each, and logs ``eval/as
 and ``eval/paper_case{1,2}_{ase,atae,tec}``; ``best_model.zip`` is the model of the best
 validation mean return (the validation set is for choosing a model, never for reporting one).
 
-SAC and TD3 train with stable-baselines3 (torch) unless the hyperparameters say ``library: sbx``:
+PPO, SAC and TD3 train with stable-baselines3 (torch) unless the hyperparameters say ``library: sbx``:
 sbx, the same algorithms with SB3's interface in JAX, their gradient steps JIT-compiled
 (:data:`morphenv.algorithms.LIBRARIES`); ``config.json`` records the library, and everything
 above (checkpoints, ``--resume``, the evaluations, ``morphenv score``) works alike for both.

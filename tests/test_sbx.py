@@ -1,4 +1,4 @@
-"""`library: sbx` (SB3's SAC/TD3 in JAX) end to end: `morphenv train` writes what it writes with
+"""`library: sbx` (SB3's PPO/SAC/TD3 in JAX) end to end: `morphenv train` writes what it writes with
 SB3 (model.zip, best_model.zip, checkpoints, config.json), the same seed gives the same bits, a
 cut-off run resumes from its checkpoint reproducibly, and `morphenv score` / `resolve` load what it
 wrote. Skipped without sbx; the missing-dependency messages are tested without it."""
@@ -27,6 +27,8 @@ TINY = {
     "gradient_steps": 2,
     "policy_kwargs": {"net_arch": [16, 16]},
 }
+#: PPO's: rollouts of 2 x 64 steps in minibatches of 32
+TINY_PPO = {"library": "sbx", "n_steps": 64, "batch_size": 32, "n_epochs": 2, "policy_kwargs": {"net_arch": [16, 16], "ortho_init": True}}
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -52,7 +54,7 @@ def tiny_train(out, algo="sac", timesteps=256, **kwargs):
     from morphenv.train import train
 
     options = {"eval_freq": 0, "eval_episodes": 0, "checkpoint_freq": 0, **kwargs}
-    algo_kwargs = {**TINY, **options.pop("algo_kwargs", {})}
+    algo_kwargs = {**(TINY_PPO if algo == "ppo" else TINY), **options.pop("algo_kwargs", {})}
     return train(
         GAIN_TUNING,
         algo,
@@ -188,6 +190,52 @@ def test_td3_trains_with_sbx_too(tmp_path, capsys):
     assert data["policy"] == "TD3"
 
 
+def ppo_parameters(path):
+    """Every array of an sbx PPO model: actor (its log_std included) and value function."""
+    import jax
+    import sbx
+
+    model = sbx.PPO.load(path, device="cpu")
+    trees = (model.policy.actor_state.params, model.policy.vf_state.params)
+    return [np.asarray(leaf) for leaf in jax.tree_util.tree_leaves(trees)]
+
+
+@needs_sbx
+@needs_yaml
+def test_ppo_trains_with_sbx_the_same_bits_twice_and_resumes_so(tmp_path, capsys, monkeypatch):
+    import morphenv.train
+
+    for name in ("a", "b"):
+        config = tiny_train(tmp_path / name, algo="ppo", algo_kwargs={})
+    assert config["library"] == "sbx" and config["algo"] == "ppo" and config["num_timesteps"] == 256
+    a, b = ppo_parameters(tmp_path / "a" / "model.zip"), ppo_parameters(tmp_path / "b" / "model.zip")
+    assert len(a) == len(b) > 0
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
+    data, _ = score_records(capsys, tmp_path / "a")
+    assert data["policy"] == "PPO"
+
+    # cut off at its checkpoint after the first rollout, then resumed twice from copies: the same
+    # bits (not the uninterrupted run's: the episodes in flight at the cut are lost, as with SB3)
+    real = morphenv.train._write_checkpoint
+
+    def cut_off(*args, **kwargs):
+        real(*args, **kwargs)
+        raise KeyboardInterrupt
+
+    run = {"algo_kwargs": {"normalize": True}, "checkpoint_freq": 128}
+    monkeypatch.setattr(morphenv.train, "_write_checkpoint", cut_off)
+    with pytest.raises(KeyboardInterrupt):
+        tiny_train(tmp_path / "cut", algo="ppo", **run)
+    monkeypatch.setattr(morphenv.train, "_write_checkpoint", real)
+    shutil.copytree(tmp_path / "cut", tmp_path / "twin")
+    for where in ("cut", "twin"):
+        config = tiny_train(tmp_path / where, algo="ppo", resume=True, **run)
+        assert config["status"] == "finished" and config["num_timesteps"] == 256 and config["resumed"][0]["from_timesteps"] == 128
+    for x, y in zip(ppo_parameters(tmp_path / "cut" / "model.zip"), ppo_parameters(tmp_path / "twin" / "model.zip"), strict=True):
+        np.testing.assert_array_equal(x, y)
+
+
 @needs_sbx
 @needs_yaml
 def test_sbx_keyword_arguments_are_checked_against_sbx(tmp_path, capsys):
@@ -197,14 +245,16 @@ def test_sbx_keyword_arguments_are_checked_against_sbx(tmp_path, capsys):
     assert "unknown hyperparameter 'optimize_memory_usage'" in capsys.readouterr().err
     assert main([*argv, "--algo-kwargs", json.dumps({"library": "sb3", "qf_learning_rate": 0.001})]) == 2
     assert "unknown hyperparameter 'qf_learning_rate'" in capsys.readouterr().err
+    # PPO's own keys that reach into SB3's torch policy are refused with sbx, by name
+    ppo = [*argv[:4], "ppo", *argv[5:]]
+    assert main([*ppo, "--algo-kwargs", json.dumps({"library": "sbx", "zero_init_action": True})]) == 2
+    assert "zero_init_action applies to ppo (sb3) only" in capsys.readouterr().err
 
 
 @needs_sb3
 @needs_yaml
 def test_a_library_the_algorithm_has_not_is_refused_by_name(tmp_path, capsys):
     argv = ["train", "--env", GAIN_TUNING, "--out", str(tmp_path / "x"), "--timesteps", "10"]
-    assert main([*argv, "--algo", "ppo", "--algo-kwargs", json.dumps({"library": "sbx"})]) == 2
-    assert "library 'sbx': ppo trains with sb3" in capsys.readouterr().err
     assert main([*argv, "--algo", "sac", "--algo-kwargs", json.dumps({"library": "jax"})]) == 2
     assert "library 'jax': sac trains with sb3, sbx" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()

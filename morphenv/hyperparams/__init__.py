@@ -14,7 +14,7 @@ key                      meaning
 ``env_kwargs``           the env's keyword arguments the entry was found with (e.g. ``gains`` to centre
                          GainTuning on a gains file); ``--env-kwargs`` overrides keys
 ``policy``               only ``MlpPolicy``
-``library``              SAC/TD3: ``sb3`` (default: stable-baselines3, torch) or ``sbx`` (the same
+``library``              ``sb3`` (default: stable-baselines3, torch) or ``sbx`` (the same
                          algorithm in JAX, its updates JIT-compiled: the ``sbx`` extra); the
                          algorithm's keyword arguments are then that library's
 ``action_noise``         SAC/TD3: Gaussian exploration noise, std as a fraction of the action range
