@@ -31,6 +31,10 @@ morphenv/GainTuning-v2:
   # entropy coefficient starts at 0.001 (SB3's default "auto" starts it at 1): chosen on val-v0
   # among six candidates, 2 seeds each at 50 000 steps (docs/rl.md, "SAC GainTuning-v2, chosen on
   # val-v0"): IQM ATAE 1.55 of MMFAC's on its first 30 scenarios against the default start's 2.20.
+  # Layer normalisation in the critics (sbx's layer_norm): chosen on val-v0 among the entry and seven
+  # candidates, 3 seeds each, for the lowest upper CI bound of the IQM ATAE ratio (the quantity
+  # issue 19's learning-per-minute floor reads): 1.52 [1.40, 1.65] against this entry's 1.94
+  # [1.29, 2.74] without it; 16 gradient steps a round had the lowest IQM, 1.46 [0.92, 2.19].
   library: sbx
   env_kwargs: {gains: tuned-mmfac-v0}
   n_envs: 32
@@ -45,7 +49,7 @@ morphenv/GainTuning-v2:
   train_freq: 1
   gradient_steps: 8
   ent_coef: auto_0.001
-  policy_kwargs: {net_arch: [64, 64]}
+  policy_kwargs: {net_arch: [64, 64], layer_norm: true}
 
 morphenv/Residual-v2:
   # placeholder: as Torque-v2 (the same control rate and observation); not tuned here.
