@@ -41,6 +41,8 @@ SCHEMAS: dict[str, list[dict[str, Any]]]
 CONDITION_QUANTITIES: list[dict[str, Any]]
 #: The named dispersions' specs ("none", "default-v0"), as spec dicts.
 DISPERSIONS: dict[str, dict[str, Any]]
+#: The fault entries a dispersion spec may hold besides the quantities.
+FAULTS: list[str]
 #: The faults' parameter ranges, in words.
 FAULT_RANGES: dict[str, str]
 __version__: str
@@ -75,6 +77,7 @@ __all__ = [
     "scenario_conditions",
     "CONDITION_QUANTITIES",
     "DISPERSIONS",
+    "FAULTS",
     "FAULT_RANGES",
     "COLUMNS",
     "STATE_NAMES",

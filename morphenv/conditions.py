@@ -21,11 +21,14 @@ from typing import Any
 from morphenv import _core
 from morphenv.errors import ParameterError
 
-__all__ = ["DISPERSIONS", "NAMES", "QUANTITIES", "read_table", "resolve", "spec"]
+__all__ = ["DISPERSIONS", "FAULTS", "NAMES", "QUANTITIES", "read_table", "resolve", "spec"]
 
 #: Every dispersible quantity by name: ``nominal``, ``valid`` (its range, in words), ``unit``,
 #: ``integer`` and ``doc``, as the core declares them (they are run options).
 QUANTITIES: dict[str, dict[str, Any]] = {q["name"]: q for q in _core.CONDITION_QUANTITIES}
+
+#: The fault entries a spec may hold besides the quantities, as the core declares them.
+FAULTS: tuple[str, ...] = tuple(_core.FAULTS)
 
 #: The named dispersions' specs, from the core.
 DISPERSIONS: Mapping[str, dict[str, Any]] = _core.DISPERSIONS

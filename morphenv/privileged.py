@@ -36,7 +36,7 @@ from morphenv.errors import ParameterError, StateError
 
 __all__ = ["PrivilegedObservations", "PrivilegedPolicy", "layout", "names", "vector"]
 
-FAULTS = ("effectiveness_fault", "disturbance_fault")
+FAULTS = conditions_module.FAULTS
 CHANNELS = tuple(_core.CHANNELS)
 
 

@@ -71,6 +71,7 @@ from morphenv._files import write_atomic
 from morphenv.algorithms import DEFAULT_LIBRARY, LIBRARIES, TRAINED_BY_SB3
 from morphenv.envs import ALL_ENV_IDS
 from morphenv.errors import MorphenvError, ParameterError
+from morphenv.hyperparams import PPO_ONLY_KEYS
 
 __all__ = ["ALGOS", "DEFAULT_ENV_ID", "MissingDependency", "planned_timesteps", "train"]
 
@@ -422,7 +423,7 @@ RUN_KEYS = (
     "privileged",
 )
 #: A ``RUN_KEYS`` key a run's ``config.json`` may lack (written before the key was), and its value then.
-RUN_KEY_DEFAULTS = {"library": DEFAULT_LIBRARY, "zero_init_action": False, "critic_warmup_steps": 0, "privileged": False}
+RUN_KEY_DEFAULTS = {"library": DEFAULT_LIBRARY, **PPO_ONLY_KEYS, "privileged": False}
 #: The suite the periodic evaluation validates on (its first ``eval_episodes`` scenarios), and
 #: ``best_model.zip`` is chosen on: validation scenarios, outside the training seed range.
 VALIDATION_SUITE = "val-v0"
@@ -728,9 +729,9 @@ def train(
         # a run validated elsewhere (before this key: seeds 20 000 + i, training seeds) is not resumed
         "validation_suite": VALIDATION_SUITE,
         "checkpoint_freq": int(checkpoint_freq),
-        "zero_init_action": bool(own.get("zero_init_action", False)),
-        "critic_warmup_steps": int(own.get("critic_warmup_steps", 0)),
-        "privileged": bool(own.get("privileged", False)),
+        "zero_init_action": bool(own.get("zero_init_action", RUN_KEY_DEFAULTS["zero_init_action"])),
+        "critic_warmup_steps": int(own.get("critic_warmup_steps", RUN_KEY_DEFAULTS["critic_warmup_steps"])),
+        "privileged": bool(own.get("privileged", RUN_KEY_DEFAULTS["privileged"])),
     }
     config_path = out / "config.json"
     previous = _previous_run(config_path) if resume else None

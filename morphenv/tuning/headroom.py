@@ -60,6 +60,7 @@ from morphenv import gains as gains_module
 from morphenv._checks import check_choice, check_float, check_int
 from morphenv._files import write_atomic
 from morphenv._provenance import git_commit, versions
+from morphenv.conditions import FAULTS
 from morphenv.errors import ParameterError
 from morphenv.tuning.objective import INDICES, Evaluator, Score, parse_objective, rank_key
 from morphenv.tuning.optimizers import SIGMA0, Cmaes, default_population
@@ -89,8 +90,6 @@ MIN_SIGMA = 1e-6
 #: How a fault scenario is tuned (in the settings of a run with one, so a run made before, which
 #: flew constant gains through its faults, is not resumed).
 FAULT_CASE = "two-piece: gains, then fault_gains from the first fault onset"
-#: The fault entries of a scenario's drawn conditions.
-FAULT_KEYS = ("effectiveness_fault", "disturbance_fault")
 CAVEAT = (
     "a lower bound on what adaptation can win over the fixed gains: each scenario's gains are tuned on that scenario "
     "(clairvoyant) and scored on it, not a claim about held-out scenarios"
@@ -130,7 +129,7 @@ def _faults(ref: Any, options: Mapping[str, Any]) -> dict[str, Any]:
     from morphenv import _core
 
     conditions = _core.scenario_conditions(ref.core(), dict(options)) or {}
-    return {k: conditions[k] for k in FAULT_KEYS if conditions.get(k) is not None}
+    return {k: conditions[k] for k in FAULTS if conditions.get(k) is not None}
 
 
 def two_piece_evaluate(evaluate_runs: Callable[..., Any] | None = None) -> Callable[..., Any]:

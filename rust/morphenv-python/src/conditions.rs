@@ -1,7 +1,7 @@
 //! `morphenv._core`'s view of the core's hidden conditions: the dispersible quantities, the named
 //! dispersions' specs, a spec checked and normalised, and the conditions a scenario draws.
 
-use morphenv_core::conditions::{Conditions, Dispersion, quantities};
+use morphenv_core::conditions::{Conditions, Dispersion, FAULTS, quantities};
 use morphenv_core::evaluate::ScenarioRef;
 use morphenv_core::scenario::{FAULT_FRACTION_RANGE, FAULT_SCALE_RANGE, FAULT_TORQUE_RANGE};
 use morphenv_core::sim::{AttitudeLaw, RunOptions};
@@ -53,7 +53,8 @@ pub fn scenario_conditions<'py>(
 }
 
 /// `CONDITION_QUANTITIES` (each quantity's name, nominal, valid range, unit, integer, doc),
-/// `DISPERSIONS` (each named dispersion's spec) and `FAULT_RANGES`.
+/// `DISPERSIONS` (each named dispersion's spec), `FAULTS` (the fault entries a spec may hold) and
+/// `FAULT_RANGES`.
 pub fn add_conditions(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     let list = PyList::empty(py);
@@ -74,6 +75,7 @@ pub fn add_conditions(m: &Bound<'_, PyModule>) -> PyResult<()> {
         specs.set_item(name, value_to_py(py, &spec)?)?;
     }
     m.add("DISPERSIONS", specs)?;
+    m.add("FAULTS", FAULTS.to_vec())?;
     let faults = PyDict::new(py);
     faults.set_item("effectiveness_fault.fraction", FAULT_FRACTION_RANGE.to_string())?;
     faults.set_item("disturbance_fault.scale", FAULT_SCALE_RANGE.to_string())?;
