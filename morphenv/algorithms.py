@@ -45,6 +45,9 @@ class Library:
         distribution: its package on PyPI (``"sbx-rl"``), for ``config.json``'s versions.
         extra: the morphenv extra that installs it (``pip install 'morphenv[sbx]'``).
         deps: the other distributions whose versions a run records (its numerical back end).
+        trainers: classes ``morphenv train`` trains with in place of the library's own, by SB3
+            class name, as ``"module:Class"``: the same algorithm, results and saved models,
+            faster (their models load with the library's own class).
     """
 
     name: str
@@ -52,15 +55,21 @@ class Library:
     distribution: str
     extra: str
     deps: tuple[str, ...] = ()
+    trainers: tuple[tuple[str, str], ...] = ()
+
+    def trainer(self, sb3_class: str) -> str:
+        """The ``"module:Class"`` that trains ``sb3_class`` (``"PPO"``) with this library."""
+        return dict(self.trainers).get(sb3_class, f"{self.module}:{sb3_class}")
 
 
 #: The libraries, by the name the hyperparameters' ``library`` key takes. sbx is SB3's PPO,
 #: SAC and TD3 in JAX: the same interface and buffers, its updates JIT-compiled (issue 19: SB3's
 #: torch SAC, and PPO in small minibatches, are bound by per-update dispatch, which sbx compiles
-#: away).
+#: away). Its PPO trains as :class:`morphenv.sbx_ppo.PPO`, the same updates bit for bit with
+#: each rollout's epochs and each step's sampling compiled whole.
 LIBRARIES: dict[str, Library] = {
     "sb3": Library("sb3", "stable_baselines3", "stable-baselines3", "sb3", ("torch",)),
-    "sbx": Library("sbx", "sbx", "sbx-rl", "sbx", ("jax", "jaxlib", "flax", "optax")),
+    "sbx": Library("sbx", "sbx", "sbx-rl", "sbx", ("jax", "jaxlib", "flax", "optax"), (("PPO", "morphenv.sbx_ppo:PPO"),)),
 }
 #: The library of a hyperparameters entry without a ``library`` key (and of every run before it).
 DEFAULT_LIBRARY = "sb3"

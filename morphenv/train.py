@@ -115,6 +115,14 @@ def _require_library(name: str):
     return module
 
 
+def _trainer_class(library: str, sb3_class: str) -> type:
+    """The class that trains ``sb3_class`` with ``library`` (:meth:`Library.trainer`)."""
+    import importlib
+
+    module, _, name = LIBRARIES[library].trainer(sb3_class).partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
 #: Where JAX keeps its compiled updates between models and processes unless the user set
 #: ``JAX_COMPILATION_CACHE_DIR`` (or jax's ``jax_compilation_cache_dir``) already.
 JAX_CACHE_DIR = Path.home() / ".cache" / "morphenv" / "jax"
@@ -790,7 +798,7 @@ def train(
         "status": "running",
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
-    Algo = getattr(lib, ALGOS[algo])
+    Algo = _trainer_class(library, ALGOS[algo])
     resumed = None
     if checkpoint is not None:
         state = pickle.loads((checkpoint / "state.pkl").read_bytes())

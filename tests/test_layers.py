@@ -33,7 +33,7 @@ LAYERS = [
     ("envs", {"envs", "vector", "sb3", "baselines", "rllib", "privileged"}),
     ("policies", {"policies", "hyperparams"}),
     ("flying and scoring", {"rollout", "scoring", "report", "robustness", "constant_action", "tuning"}),
-    ("training", {"train", "benchmark", "rl_study"}),
+    ("training", {"train", "sbx_ppo", "benchmark", "rl_study"}),
     ("front doors", {"cli", "__main__", "evaluate", ""}),  # "": the package itself, the public API
 ]
 #: Imports of the package itself from below, each with its reason.

@@ -278,3 +278,50 @@ def test_without_sbx_train_and_score_name_the_extra(tmp_path, capsys, monkeypatc
 
     with pytest.raises(ParameterError, match=r"pip install 'morphenv\[sbx\]'"):
         resolve(run)
+
+
+@needs_sbx
+@pytest.mark.parametrize("normalize_advantage", [True, False])
+def test_the_compiled_ppo_is_sbx_ppo(normalize_advantage):
+    """morphenv.sbx_ppo.PPO (each rollout's epochs one compiled scan, each step's key split
+    compiled) against sbx's own loop, through early terminations, time limits inside a rollout
+    and a last minibatch shorter than the others (2 x 48 steps in minibatches of 40): the same
+    keys, episodes and returns bit for bit, the same parameters to XLA's rounding of a sum
+    inside the scan."""
+    import jax
+    import sbx
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from morphenv.sb3 import MorphVecEnv
+    from morphenv.sbx_ppo import PPO, _flat
+
+    def trained(cls):
+        venv = VecNormalize(MorphVecEnv("morphenv/Torque-v2", n_envs=2, seed=3, max_episode_steps=30), norm_obs=True, norm_reward=False)
+        kwargs = {"n_steps": 48, "batch_size": 40, "n_epochs": 3, "learning_rate": 1e-3, "normalize_advantage": normalize_advantage}
+        model = cls("MlpPolicy", venv, seed=1, device="cpu", policy_kwargs={"net_arch": [16, 16], "ortho_init": True}, **kwargs)
+        model.learn(3 * 2 * 48)
+        keys = [np.asarray(model.policy.key), np.asarray(model.policy.noise_key)]
+        leaves = [np.asarray(leaf) for leaf in jax.tree_util.tree_leaves((model.policy.actor_state, model.policy.vf_state))]
+        return keys, leaves, model.rollout_buffer.returns.copy(), [(e["r"], e["l"]) for e in model.ep_info_buffer]  # not their wall times
+
+    ours, theirs = trained(PPO), trained(sbx.PPO)
+    for x, y in zip(ours[0], theirs[0], strict=True):
+        np.testing.assert_array_equal(x, y)
+    # sbx's buffer.get() flattens the buffer in place (env-major); ours is left as collected
+    np.testing.assert_array_equal(_flat(ours[2]).reshape(-1), theirs[2].reshape(-1))
+    assert len(ours[3]) > 2 and ours[3] == theirs[3]  # episodes ended inside the rollouts
+    assert len(ours[1]) == len(theirs[1]) > 0
+    for x, y in zip(ours[1], theirs[1], strict=True):
+        np.testing.assert_allclose(x, y, rtol=1e-5, atol=1e-7)
+
+
+@needs_sbx
+def test_the_compiled_ppo_leaves_target_kl_to_sbx():
+    """target_kl adapts the learning rate between minibatches on the host: sbx's own loop runs it."""
+    from morphenv.sb3 import MorphVecEnv
+    from morphenv.sbx_ppo import PPO
+
+    model = PPO("MlpPolicy", MorphVecEnv("morphenv/Torque-v2", n_envs=2, seed=0), n_steps=32, batch_size=32, n_epochs=2, target_kl=0.01, seed=0, device="cpu")
+    assert not model._fused()
+    model.learn(64)
+    assert model.num_timesteps == 64

@@ -158,7 +158,8 @@ def test_same_seed_same_model(tmp_path):
             256,
             2,
             {"max_episode_steps": 30},
-            {"n_steps": 64, "batch_size": 64, "n_epochs": 1},
+            # SB3's torch PPO (the shipped Torque-v2 entry trains with sbx: tests/test_sbx.py)
+            {"library": "sb3", "n_steps": 64, "batch_size": 64, "n_epochs": 1},
             "--eval-episodes",
             "0",
             "--eval-freq",
@@ -266,7 +267,7 @@ def test_ppo_bar_counts_whole_rollouts_and_shows_the_update_and_evaluation(tmp_p
         eval_freq=200,
         eval_episodes=0,
         torch_threads=1,
-        algo_kwargs=tiny(n_steps=64, batch_size=64, n_epochs=1),
+        algo_kwargs=tiny(library="sb3", n_steps=64, batch_size=64, n_epochs=1),  # SB3's PPO.train, patched above
     )
     (bar,) = recording_bar
     assert bar.total == config["planned_timesteps"] == config["num_timesteps"] == bar.n == 384
@@ -304,7 +305,7 @@ def test_ppo_progress_line_counts_whole_rollouts_and_names_the_update(tmp_path, 
         eval_freq=0,
         eval_episodes=0,
         torch_threads=1,
-        algo_kwargs=tiny(n_steps=32, batch_size=48, n_epochs=1),
+        algo_kwargs=tiny(library="sb3", n_steps=32, batch_size=48, n_epochs=1),  # SB3's PPO.train, patched above
         progress="print",
     )
     shown.append(capsys.readouterr().err)

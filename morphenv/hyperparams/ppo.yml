@@ -7,25 +7,27 @@
 # rollout shapes: `python benchmarks/bench_train.py` measures them against 5ff5767's.
 
 morphenv/Torque-v2:
-  # issue 19, training at the env's pace: 256 envs stepped together in Rust and minibatches of
-  # 2 048, so that the learner's per-update overhead stops setting the pace (5ff5767's 8 envs x
-  # 1024 steps in minibatches of 256 for 10 epochs spent most of its time in 320 small updates
-  # per rollout of 8 192). Six epochs over each rollout of 32 768 and a learning rate of 1e-3:
-  # at 300 000 steps on one seed, fewer or larger updates learned visibly less on val-v0's first
-  # 10 scenarios (8 to 10 of 10 diverged), ten epochs as well at a third less speed (docs/rl.md
-  # lists the candidates).
-  n_envs: 256
+  # issue 19, training at the env's pace. Learning here needs many policy updates: at 300 000
+  # steps the entries that beat 5ff5767's score do 6 000-12 000 minibatch updates (docs/rl.md,
+  # "Torque-v2 at the row's 300 000 steps"), which in SB3's torch loop cost more than the old
+  # entry's wall clock allows. With `library: sbx` this trains as morphenv.sbx_ppo.PPO (sbx's
+  # PPO, each rollout's epochs one compiled scan), where those updates are cheap: 64 envs x 128
+  # steps in minibatches of 256 for 10 epochs (11 840 updates at 300 000 steps), lr 5e-4,
+  # SB3's orthogonal initialisation. Chosen on val-v0's first 30 scenarios among eight such
+  # layouts, 3 seeds each, by the lowest upper CI bound of the IQM ATAE ratio (F5 in docs/rl.md).
+  library: sbx
+  n_envs: 64
   n_timesteps: 1000000
   normalize: {norm_obs: true, norm_reward: false}
   n_steps: 128
-  batch_size: 2048
-  n_epochs: 6
+  batch_size: 256
+  n_epochs: 10
   gamma: 0.99
   gae_lambda: 0.95
-  learning_rate: 0.001
+  learning_rate: 0.0005
   clip_range: 0.2
   ent_coef: 0.0
-  policy_kwargs: {net_arch: [64, 64]}
+  policy_kwargs: {net_arch: [64, 64], ortho_init: true}
 
 morphenv/GainTuning-v2:
   # centred on the tuned gains (a schedule learned around the best fixed gains). From the
@@ -121,3 +123,21 @@ morphenv/Residual-v3:
   zero_init_action: true
   critic_warmup_steps: 1000000
   policy_kwargs: {net_arch: [64, 64], log_std_init: -3.0}
+
+morphenv/Torque-v3:
+  # issue 20's from-scratch row (docs/results/ppo-torque-v3-dispersed: it diverges on 86-298 of
+  # 300 scenarios a seed) was trained with the Torque-v2 entry of its day, which v3 took by
+  # fallback; kept here so that row's command still reproduces it. Torque-v2's entry has since
+  # moved to sbx (issue 19); Torque-v3 under it is not measured.
+  n_envs: 256
+  n_timesteps: 1000000
+  normalize: {norm_obs: true, norm_reward: false}
+  n_steps: 128
+  batch_size: 2048
+  n_epochs: 6
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: 0.001
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64]}
