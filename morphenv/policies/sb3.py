@@ -22,7 +22,17 @@ from morphenv.envs import V2_OF, V3_KWARGS, env_info, resolve_env_id
 from morphenv.errors import ParameterError
 from morphenv.policies import Policy
 
-__all__ = ["ALGOS", "DeterministicActions", "NormalizedObservations", "env_id_for_action_dim", "fast_predictor", "load", "matches", "normalization_file"]
+__all__ = [
+    "ALGOS",
+    "DeterministicActions",
+    "DeterministicJaxActions",
+    "NormalizedObservations",
+    "env_id_for_action_dim",
+    "fast_predictor",
+    "load",
+    "matches",
+    "normalization_file",
+]
 
 #: SB3 algorithms the ``sb3`` loader recognises, by the name ``morphenv train`` records.
 ALGOS = LOADED_BY_SCORE
@@ -224,6 +234,58 @@ class DeterministicActions:
         return getattr(self.model, name)
 
 
+class DeterministicJaxActions:
+    """An sbx model whose deterministic ``predict`` on a batch of observations skips sbx's
+    per-call overhead: ``prepare_obs``'s copy and checks, and handing the actor's whole
+    ``TrainState`` (parameters and optimiser state, a few dozen arrays) to the compiled action
+    function, which flattens every array of it on every call. It compiles the same function on the
+    parameters alone (the distribution's mode, as sbx's ``select_action``) and makes the same clip
+    or rescale as sbx's ``predict``, so its actions are sbx's bit for bit (tests/test_sbx.py); about
+    a third of a call's time, which a 3600-step evaluation pays once a step. Anything else is
+    sbx's own ``predict``; every other attribute is the model's."""
+
+    def __init__(self, model: Any, distribution: bool) -> None:
+        self.model = model
+        self._distribution = distribution  # the actor returns a distribution (take its mode), not the action
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = False) -> Any:
+        policy = self.model.policy
+        if not deterministic or state is not None or getattr(observation, "ndim", 0) != 2:
+            return self.model.predict(observation, state=state, episode_start=episode_start, deterministic=deterministic)
+        actor = policy.actor_state
+        actions = np.array(_jax_action(actor.apply_fn, self._distribution, actor.params, np.asarray(observation)))
+        actions = actions.reshape((-1, *policy.action_space.shape))
+        if policy.squash_output:
+            return policy.unscale_action(np.clip(actions, -1, 1)), None
+        return np.clip(actions, policy.action_space.low, policy.action_space.high), None
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.model, name)
+
+
+def _jax_action(apply_fn: Any, distribution: bool, params: Any, observation: Any) -> Any:
+    """sbx's ``select_action`` on the parameters alone, compiled once per actor function."""
+    global _jax_action_compiled
+    if _jax_action_compiled is None:
+        import functools
+
+        import jax
+
+        @functools.partial(jax.jit, static_argnums=(0, 1))
+        def action(apply_fn: Any, distribution: bool, params: Any, observation: Any) -> Any:
+            out = apply_fn(params, observation)
+            return out.mode() if distribution else out
+
+        _jax_action_compiled = action
+    return _jax_action_compiled(apply_fn, distribution, params, observation)
+
+
+_jax_action_compiled: Any = None
+#: sbx's policy modules whose deterministic action is ``select_action``: whether their actor
+#: returns a distribution (PPO, SAC: its mode) or the action itself (TD3).
+_JAX_ACTORS = {"sbx.ppo.policies": True, "sbx.sac.policies": True, "sbx.td3.policies": False}
+
+
 def _plain_layers(module: Any) -> list[Any] | None:
     """``module``'s forward pass as the torch functions it calls on its own parameters (Linear's
     ``F.linear(x, weight, bias)``, Tanh's ``torch.tanh``, ...), in order, without nn.Module's
@@ -276,7 +338,15 @@ def _chain(*parts: Any) -> Any:
 def fast_predictor(model: Any) -> Any:
     """``model`` wrapped in :class:`DeterministicActions` when its policy is one whose deterministic
     action is a plain forward pass (PPO/A2C's Gaussian MLP, SAC's squashed Gaussian actor
-    without gSDE, TD3/DDPG's actor, on a Box observation); else ``model`` itself."""
+    without gSDE, TD3/DDPG's actor, on a Box observation); an sbx model with a Box observation
+    and action in :class:`DeterministicJaxActions`; else ``model`` itself."""
+    policy = getattr(model, "policy", None)
+    if library_of_module(type(policy).__module__) == "sbx":
+        from gymnasium import spaces
+
+        boxes = isinstance(getattr(policy, "observation_space", None), spaces.Box) and isinstance(getattr(policy, "action_space", None), spaces.Box)
+        known = type(policy).__module__ in _JAX_ACTORS and hasattr(getattr(policy, "actor_state", None), "apply_fn")
+        return DeterministicJaxActions(model, _JAX_ACTORS[type(policy).__module__]) if boxes and known else model
     try:
         import torch
         from gymnasium import spaces
