@@ -6,15 +6,16 @@ epochs) about 1 ms a minibatch and 2 ms an env step went to JAX dispatch, the ra
 sbx makes outside its compiled code each step, and the host syncs it makes per minibatch
 (docs/rl.md, ``benchmarks/sbx_ppo_profile.py``), several times the arithmetic. :class:`PPO` is
 the same algorithm: each rollout's epochs run as one compiled scan of sbx's own update over the
-same minibatches (the same numpy permutations), and each env step's key split is compiled. The
-rollouts are sbx's bit for bit; the updates are too on the Torque-v2 layouts measured, while on
+same minibatches (the same numpy permutations), and each env step's key split, action sample,
+log-probability and value are one compiled call on the networks' parameters. The rollouts are
+sbx's bit for bit; the updates are too on the Torque-v2 layouts measured, while on
 other shapes XLA, compiling the scan as a whole, may sum a gradient in another order (the value
 head's bias, one rounding step in 1e7: ``tests/test_sbx.py``). Its models are sbx's: they save
 with sbx's policy class and load with ``sbx.PPO.load``.
 
 What it leaves to sbx: ``target_kl`` (which adapts the learning rate minibatch by minibatch, on
-the host), image policies (their shared feature extractor) and discrete actions take sbx's own
-loop.
+the host), gSDE, image policies (their shared feature extractor) and discrete actions take
+sbx's own loop.
 """
 
 from __future__ import annotations
@@ -88,9 +89,15 @@ def _epochs(
     return states, stats.reshape(-1, stats.shape[-1])
 
 
-#: sbx's ``reset_noise`` split, compiled: outside a compiled function each split is a dispatch of
-#: its own, about 0.5 ms a step (the same bits either way: threefry is integer arithmetic).
-_split = jax.jit(partial(jax.random.split, num=2))
+@partial(jax.jit, static_argnames=("actor_fn", "vf_fn"))
+def _sample(actor_fn: Any, vf_fn: Any, actor_params: Any, vf_params: Any, observations: jax.Array, key: jax.Array):
+    """One env step's policy evaluation: sbx's ``reset_noise`` split, then its ``predict_all``
+    with the new noise key, compiled as one call on the parameters alone (handing sbx's whole
+    ``TrainState``s over flattens their optimiser states too, on every call)."""
+    key, noise_key = jax.random.split(key, 2)
+    dist = actor_fn(actor_params, observations)
+    actions = dist.sample(seed=noise_key)
+    return key, noise_key, actions, dist.log_prob(actions), vf_fn(vf_params, observations).flatten()
 
 
 def _flat(array: np.ndarray) -> np.ndarray:
@@ -161,9 +168,9 @@ class PPO(sbx.PPO):
         low, high = self.action_space.low, self.action_space.high
         while n_steps < n_rollout_steps:
             obs, _ = policy.prepare_obs(self._last_obs)
-            policy.key, policy.noise_key = _split(policy.key)
-            actions, log_probs, values = policy.predict_all(obs, policy.noise_key)
-            actions, log_probs, values = np.array(actions), np.array(log_probs), np.array(values)
+            actor, vf = policy.actor_state, policy.vf_state
+            policy.key, policy.noise_key, *out = _sample(actor.apply_fn, vf.apply_fn, actor.params, vf.params, obs, policy.key)
+            actions, log_probs, values = (np.array(a) for a in out)
             new_obs, rewards, dones, infos = env.step(np.clip(actions, low, high))
             self.num_timesteps += env.num_envs
             callback.update_locals(locals())
