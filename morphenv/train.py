@@ -132,11 +132,15 @@ def _persist_jax_compilations() -> None:
     """sbx compiles its updates afresh for every model (its jitted functions are keyed on the
     model object): 13 of a 28-second SAC run on GainTuning-v2 went to compiling. JAX's
     persistent cache, keyed on the computation, serves every later model of the same shapes,
-    the next seed of a benchmark or the next run; compiled code changes no result."""
+    the next seed of a benchmark or the next run; compiled code changes no result. JAX keeps
+    only programs that took a second or more to compile; most of sbx's take less (two of
+    Torque-v2's PPO programs, 0.85 s together, were compiled again for every model), so with our
+    cache it keeps them all."""
     import jax
 
     if not jax.config.jax_compilation_cache_dir:
         jax.config.update("jax_compilation_cache_dir", str(JAX_CACHE_DIR))
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
 
 
 def _has(module: str) -> bool:

@@ -352,3 +352,27 @@ def test_fast_deterministic_actions_are_sbx_predict_bit_for_bit(algo):
     single = rng.standard_normal(18).astype(np.float32)  # sbx's own predict
     np.testing.assert_array_equal(fast.predict(single, deterministic=True)[0], model.predict(single, deterministic=True)[0])
     assert fast.predict(obs, deterministic=False)[0].shape == expected.shape
+
+
+@needs_sbx
+def test_train_turns_on_the_persistent_cache_for_every_program_unless_the_user_chose_one(monkeypatch, tmp_path):
+    import jax
+
+    import morphenv.train
+
+    names = ("jax_compilation_cache_dir", "jax_persistent_cache_min_compile_time_secs")
+    saved = {name: getattr(jax.config, name) for name in names}
+    try:
+        jax.config.update("jax_compilation_cache_dir", None)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+        monkeypatch.setattr(morphenv.train, "JAX_CACHE_DIR", tmp_path / "cache")
+        morphenv.train._persist_jax_compilations()
+        # JAX keeps only programs that took 1 s or more to compile: most of sbx's take less
+        assert jax.config.jax_compilation_cache_dir == str(tmp_path / "cache") and jax.config.jax_persistent_cache_min_compile_time_secs == 0.0
+        jax.config.update("jax_compilation_cache_dir", str(tmp_path / "mine"))
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+        morphenv.train._persist_jax_compilations()  # the user's choice stands
+        assert jax.config.jax_compilation_cache_dir == str(tmp_path / "mine") and jax.config.jax_persistent_cache_min_compile_time_secs == 1.0
+    finally:
+        for name, value in saved.items():
+            jax.config.update(name, value)
