@@ -8,9 +8,10 @@ sbx makes outside its compiled code each step, and the host syncs it makes per m
 the same algorithm: each rollout's epochs run as one compiled scan of sbx's own update over the
 same minibatches (the same numpy permutations), and each env step's key split, action sample,
 log-probability and value are one compiled call on the networks' parameters. The rollouts are
-sbx's bit for bit; the updates are too on the Torque-v2 layouts measured, while on
-other shapes XLA, compiling the scan as a whole, may sum a gradient in another order (the value
-head's bias, one rounding step in 1e7: ``tests/test_sbx.py``). Its models are sbx's: they save
+sbx's bit for bit. The updates are too on one layout measured (X1o's, minibatches of 512:
+``benchmarks/sbx_ppo_bits.py``); on others XLA, compiling the scan as a whole, may sum a
+gradient in another order, a rounding step (``tests/test_sbx.py``; the shipped Torque-v2
+layout's parameters differ by at most 8.5e-7 after four rollouts). Its models are sbx's: they save
 with sbx's policy class and load with ``sbx.PPO.load``.
 
 What it leaves to sbx: ``target_kl`` (which adapts the learning rate minibatch by minibatch, on

@@ -107,7 +107,9 @@ def test_train_with_sbx_writes_a_run_that_score_loads(tmp_path, capsys):
     assert (_zip_algo(out / "model.zip"), _zip_library(out / "model.zip")) == ("sac", "sbx")
 
     policy = resolve(out)
-    assert type(policy.policy).__module__.startswith("sbx.") and policy.env_id == GAIN_TUNING and policy.algo == "sac"
+    # sbx's model, flown through fast_predictor's wrapper (its actions sbx's bit for bit: below)
+    assert type(policy.policy).__name__ == "DeterministicJaxActions" and type(policy.policy.model).__module__.startswith("sbx.")
+    assert policy.env_id == GAIN_TUNING and policy.algo == "sac"
     obs = np.random.default_rng(0).uniform(-1, 1, (3, 18)).astype(np.float32)
     first, _ = policy.predict(obs, deterministic=True)
     again, _ = policy.predict(obs, deterministic=True)
