@@ -378,3 +378,16 @@ def test_train_turns_on_the_persistent_cache_for_every_program_unless_the_user_c
     finally:
         for name, value in saved.items():
             jax.config.update(name, value)
+
+
+@needs_sbx
+@needs_yaml
+def test_robustness_flies_an_sbx_ppo_run(tmp_path, capsys):
+    # the third of the commands that load a model (score and benchmark: above and in the reference rows)
+    tiny_train(tmp_path / "run", algo="ppo", algo_kwargs={})
+    argv = ["robustness", "--policy", str(tmp_path / "run"), "--policy", "mmfac", "--runs", "2", "--steps", "100", "--no-progress", "--json"]
+    assert main([*argv, "--out", str(tmp_path / "a")]) == 0
+    first = json.loads(capsys.readouterr().out)["policies"]
+    assert len(first) == 2 and all(p["runs"] == 2 for p in first.values())
+    assert main([*argv, "--out", str(tmp_path / "b")]) == 0
+    assert json.loads(capsys.readouterr().out)["policies"] == first  # the same runs, the same numbers
