@@ -101,12 +101,6 @@ def _sample(actor_fn: Any, vf_fn: Any, actor_params: Any, vf_params: Any, observ
     return key, noise_key, actions, dist.log_prob(actions), vf_fn(vf_params, observations).flatten()
 
 
-def _flat(array: np.ndarray) -> np.ndarray:
-    """SB3's ``swap_and_flatten``: (n_steps, n_envs, ...) to (n_envs * n_steps, ...), env-major."""
-    shape = array.shape
-    return array.swapaxes(0, 1).reshape(shape[0] * shape[1], *shape[2:])
-
-
 class PPO(sbx.PPO):
     """sbx's PPO (same arguments, same results' distribution, same saved models) whose rollout
     collection and epochs run compiled whole."""
@@ -126,14 +120,15 @@ class PPO(sbx.PPO):
         n = buffer.buffer_size * buffer.n_envs
         # One draw per epoch from numpy's global generator, as each of SB3's buffer.get() makes.
         permutations = np.stack([np.random.permutation(n) for _ in range(self.n_epochs)])
+        flat = buffer.swap_and_flatten  # SB3's: (n_steps, n_envs, ...) to (n_envs * n_steps, ...), as its get()
         (self.policy.actor_state, self.policy.vf_state), stats = _epochs(
             self.policy.actor_state,
             self.policy.vf_state,
-            _flat(buffer.observations),
-            _flat(buffer.actions),
-            _flat(buffer.advantages).reshape(-1),
-            _flat(buffer.returns).reshape(-1),
-            _flat(buffer.log_probs).reshape(-1),
+            flat(buffer.observations),
+            flat(buffer.actions),
+            flat(buffer.advantages).reshape(-1),
+            flat(buffer.returns).reshape(-1),
+            flat(buffer.log_probs).reshape(-1),
             permutations,
             clip_range,
             self.ent_coef,

@@ -8,6 +8,7 @@ The library is imported only to load a model.
 
 from __future__ import annotations
 
+import functools
 import json
 import zipfile
 from collections.abc import Mapping
@@ -240,7 +241,7 @@ class DeterministicJaxActions:
     ``TrainState`` (parameters and optimiser state, a few dozen arrays) to the compiled action
     function, which flattens every array of it on every call. It compiles the same function on the
     parameters alone (the distribution's mode, as sbx's ``select_action``) and makes the same clip
-    or rescale as sbx's ``predict``, so its actions are sbx's bit for bit (tests/test_sbx.py). An
+    or rescale as sbx's ``predict``, so its actions are sbx's bit for bit (tests/test_train.py). An
     evaluation of a Torque-v2 policy (three batches, 7 056 calls) takes 1.01 s against sbx's
     1.23 s. Anything else is sbx's own ``predict``; every other attribute is the model's."""
 
@@ -265,22 +266,21 @@ class DeterministicJaxActions:
 
 def _jax_action(apply_fn: Any, distribution: bool, params: Any, observation: Any) -> Any:
     """sbx's ``select_action`` on the parameters alone, compiled once per actor function."""
-    global _jax_action_compiled
-    if _jax_action_compiled is None:
-        import functools
-
-        import jax
-
-        @functools.partial(jax.jit, static_argnums=(0, 1))
-        def action(apply_fn: Any, distribution: bool, params: Any, observation: Any) -> Any:
-            out = apply_fn(params, observation)
-            return out.mode() if distribution else out
-
-        _jax_action_compiled = action
-    return _jax_action_compiled(apply_fn, distribution, params, observation)
+    return _compiled_jax_action()(apply_fn, distribution, params, observation)
 
 
-_jax_action_compiled: Any = None
+@functools.cache
+def _compiled_jax_action() -> Any:
+    """The jitted action function, built on first use (JAX is imported only for sbx models)."""
+    import jax
+
+    def action(apply_fn: Any, distribution: bool, params: Any, observation: Any) -> Any:
+        out = apply_fn(params, observation)
+        return out.mode() if distribution else out
+
+    return jax.jit(action, static_argnums=(0, 1))
+
+
 #: sbx's policy modules whose deterministic action is ``select_action``: whether their actor
 #: returns a distribution (PPO, SAC: its mode) or the action itself (TD3).
 _JAX_ACTORS = {"sbx.ppo.policies": True, "sbx.sac.policies": True, "sbx.td3.policies": False}
