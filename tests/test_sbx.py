@@ -292,10 +292,11 @@ def test_the_compiled_ppo_is_sbx_ppo(normalize_advantage):
     inside the scan."""
     import jax
     import sbx
+    from stable_baselines3.common.buffers import RolloutBuffer
     from stable_baselines3.common.vec_env import VecNormalize
 
     from morphenv.sb3 import MorphVecEnv
-    from morphenv.sbx_ppo import PPO, _flat
+    from morphenv.sbx_ppo import PPO
 
     def trained(cls):
         venv = VecNormalize(MorphVecEnv("morphenv/Torque-v2", n_envs=2, seed=3, max_episode_steps=30), norm_obs=True, norm_reward=False)
@@ -310,7 +311,7 @@ def test_the_compiled_ppo_is_sbx_ppo(normalize_advantage):
     for x, y in zip(ours[0], theirs[0], strict=True):
         np.testing.assert_array_equal(x, y)
     # sbx's buffer.get() flattens the buffer in place (env-major); ours is left as collected
-    np.testing.assert_array_equal(_flat(ours[2]).reshape(-1), theirs[2].reshape(-1))
+    np.testing.assert_array_equal(RolloutBuffer.swap_and_flatten(ours[2]).reshape(-1), theirs[2].reshape(-1))
     assert len(ours[3]) > 2 and ours[3] == theirs[3]  # episodes ended inside the rollouts
     assert len(ours[1]) == len(theirs[1]) > 0
     for x, y in zip(ours[1], theirs[1], strict=True):
@@ -327,33 +328,6 @@ def test_the_compiled_ppo_leaves_target_kl_to_sbx():
     assert not model._fused()
     model.learn(64)
     assert model.num_timesteps == 64
-
-
-@needs_sbx
-@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
-def test_fast_deterministic_actions_are_sbx_predict_bit_for_bit(algo):
-    # evaluations and score fly sbx models through fast_predictor too: it must change no action
-    import sbx
-
-    from morphenv.policies.sb3 import DeterministicJaxActions, fast_predictor
-    from morphenv.sb3 import MorphVecEnv
-
-    env = MorphVecEnv("morphenv/Torque-v2", n_envs=2, seed=0, max_episode_steps=40)
-    Algo = {"ppo": sbx.PPO, "sac": sbx.SAC, "td3": sbx.TD3}[algo]
-    extra = {"n_steps": 32, "batch_size": 32} if algo == "ppo" else {"learning_starts": 8, "batch_size": 16}
-    model = Algo("MlpPolicy", env, seed=0, device="cpu", policy_kwargs={"net_arch": [16, 16]}, **extra)
-    model.learn(64)  # trained parameters, not the initial ones
-    fast = fast_predictor(model)
-    assert isinstance(fast, DeterministicJaxActions)
-    rng = np.random.default_rng(1)
-    for dtype in (np.float32, np.float64):  # VecNormalize hands float64 over
-        obs = (3.0 * rng.standard_normal((5, 18))).astype(dtype)
-        expected = model.predict(obs, deterministic=True)[0]
-        got = fast.predict(obs, deterministic=True)[0]
-        assert got.dtype == expected.dtype and np.array_equal(got, expected)
-    single = rng.standard_normal(18).astype(np.float32)  # sbx's own predict
-    np.testing.assert_array_equal(fast.predict(single, deterministic=True)[0], model.predict(single, deterministic=True)[0])
-    assert fast.predict(obs, deterministic=False)[0].shape == expected.shape
 
 
 @needs_sbx

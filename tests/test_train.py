@@ -693,29 +693,30 @@ def test_a_killed_run_resumes_from_its_checkpoint_and_finishes_all_steps(tmp_pat
 
 
 @needs_sb3
+@pytest.mark.parametrize("library", ["sb3", "sbx"])
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
-def test_fast_deterministic_actions_are_sb3_predict_bit_for_bit(algo):
-    # evaluations and score fly SB3 models through fast_predictor: it must change no action
+def test_fast_deterministic_actions_are_the_librarys_predict_bit_for_bit(algo, library):
+    # evaluations and score fly SB3 (and sbx) models through fast_predictor: it must change no action
     import numpy as np
-    import stable_baselines3 as sb3
 
-    from morphenv.policies.sb3 import DeterministicActions, fast_predictor
+    from morphenv.policies.sb3 import DeterministicActions, DeterministicJaxActions, fast_predictor
     from morphenv.sb3 import MorphVecEnv
 
+    lib = pytest.importorskip("stable_baselines3" if library == "sb3" else "sbx")
     env = MorphVecEnv(TORQUE, n_envs=2, seed=0, max_episode_steps=40)
-    Algo = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+    Algo = {"ppo": lib.PPO, "sac": lib.SAC, "td3": lib.TD3}[algo]
     extra = {"n_steps": 32, "batch_size": 32} if algo == "ppo" else {"learning_starts": 8, "batch_size": 16}
     model = Algo("MlpPolicy", env, seed=0, device="cpu", policy_kwargs={"net_arch": [16, 16]}, **extra)
     model.learn(64)  # trained parameters, not the initial ones
     fast = fast_predictor(model)
-    assert isinstance(fast, DeterministicActions)
+    assert isinstance(fast, DeterministicActions if library == "sb3" else DeterministicJaxActions)
     rng = np.random.default_rng(1)
     for dtype in (np.float32, np.float64):  # VecNormalize hands float64 over
         obs = (3.0 * rng.standard_normal((5, 18))).astype(dtype)
         expected = model.predict(obs, deterministic=True)[0]
         got = fast.predict(obs, deterministic=True)[0]
         assert got.dtype == expected.dtype and np.array_equal(got, expected)
-    # what it does not speed up is SB3's own: stochastic actions, a single observation
+    # what it does not speed up is the library's own: stochastic actions, a single observation
     single = rng.standard_normal(18).astype(np.float32)
     np.testing.assert_array_equal(fast.predict(single, deterministic=True)[0], model.predict(single, deterministic=True)[0])
     assert fast.predict(obs, deterministic=False)[0].shape == expected.shape
