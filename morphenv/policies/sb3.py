@@ -242,8 +242,8 @@ class DeterministicJaxActions:
     function, which flattens every array of it on every call. It compiles the same function on the
     parameters alone (the distribution's mode, as sbx's ``select_action``) and makes the same clip
     or rescale as sbx's ``predict``, so its actions are sbx's bit for bit (tests/test_train.py). An
-    evaluation of a Torque-v2 policy (three batches, 7 056 calls) takes 1.01 s against sbx's
-    1.23 s. Anything else is sbx's own ``predict``; every other attribute is the model's."""
+    evaluation of a Torque-v2 policy (three batches, 21 752 episode steps) takes 1.01 s against
+    sbx's 1.22 s (``benchmarks/fast_predictor_speed.py``). Anything else is sbx's own ``predict``; every other attribute is the model's."""
 
     def __init__(self, model: Any, distribution: bool) -> None:
         self.model = model
